@@ -1,0 +1,1 @@
+"""Scene catalogue (object variants, table regions, camera) and the seeded scene sampler."""

@@ -1,0 +1,136 @@
+"""Typed view of `catalogue.toml`: the one place where object variants, regions and the camera live."""
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+CATALOGUE_FILE = "catalogue.toml"
+
+
+@dataclass(frozen=True)
+class CupSpec:
+    name: str
+    rgba: tuple[float, ...]
+    rim_diameter: float
+    height: float
+
+
+@dataclass(frozen=True)
+class CupGeometry:
+    wall: float
+    bottom: float
+    segments: int
+    mass: float
+
+
+@dataclass(frozen=True)
+class Content:
+    rgba: tuple[float, ...]
+    level: float
+
+
+@dataclass(frozen=True)
+class SpoonSpec:
+    name: str
+    rgba: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class SpoonGeometry:
+    handle: tuple[float, float, float]
+    bowl_radius: float
+    bowl_thickness: float
+    bowl_offset: float
+    mass: float
+
+
+@dataclass(frozen=True)
+class Distractor:
+    rgba: tuple[float, ...]
+    size: tuple[float, float, float]
+    footprint: float
+
+
+@dataclass(frozen=True)
+class Region:
+    """An annulus sector around the arm's base: radius in metres, bearing in degrees from +x."""
+    radius: tuple[float, float]
+    bearing: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Table:
+    size: tuple[float, float, float]
+    centre_xy: tuple[float, float]
+    rgba: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Placement:
+    clearance: float
+    spoon_footprint: float
+    max_tries: int
+    distractors: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Camera:
+    eye: tuple[float, float, float]
+    target: tuple[float, float, float]
+    up: tuple[float, float, float]
+    fov: float
+    near: float
+    far: float
+
+
+@dataclass(frozen=True)
+class Catalogue:
+    version: int
+    table: Table
+    cups: tuple[CupSpec, ...]
+    cup_geometry: CupGeometry
+    contents: dict[str, Content]
+    spoons: tuple[SpoonSpec, ...]
+    spoon_geometry: SpoonGeometry
+    distractors: dict[str, Distractor]
+    regions: dict[str, Region]
+    placement: Placement
+    camera: Camera
+    digest: str
+
+    def cup(self, name: str) -> CupSpec:
+        return next(c for c in self.cups if c.name == name)
+
+    def spoon(self, name: str) -> SpoonSpec:
+        return next(s for s in self.spoons if s.name == name)
+
+
+def _tuple(d: dict) -> dict:
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+
+
+def catalogue_path() -> Path:
+    return Path(str(resources.files("scenes"))) / CATALOGUE_FILE
+
+
+def load_catalogue(path: Path | None = None) -> Catalogue:
+    """Parse the catalogue; its SHA-256 goes into every dataset so a changed catalogue is noticed."""
+    raw = (path or catalogue_path()).read_bytes()
+    d = tomllib.loads(raw.decode())
+    return Catalogue(
+        version=d["version"],
+        table=Table(**_tuple(d["table"])),
+        cups=tuple(CupSpec(**_tuple(c)) for c in d["cups"]),
+        cup_geometry=CupGeometry(**d["cup_geometry"]),
+        contents={k: Content(**_tuple(v)) for k, v in d["contents"].items()},
+        spoons=tuple(SpoonSpec(**_tuple(s)) for s in d["spoons"]),
+        spoon_geometry=SpoonGeometry(**_tuple(d["spoon_geometry"])),
+        distractors={k: Distractor(**_tuple(v)) for k, v in d["distractors"].items()},
+        regions={k: Region(**_tuple(v)) for k, v in d["regions"].items()},
+        placement=Placement(**_tuple(d["placement"])),
+        camera=Camera(**_tuple(d["camera"])),
+        digest=hashlib.sha256(raw).hexdigest(),
+    )

@@ -1,0 +1,33 @@
+"""The workbench's URDF files, found wherever the project is installed or checked out."""
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+ARM = "so101_arm.urdf"
+
+
+def urdf_dir() -> Path:
+    """The folder that holds every URDF of the workbench."""
+    return Path(str(resources.files(__name__)))
+
+
+def urdf_path(name: str) -> Path:
+    """Path of one URDF by file name; a clear error when it is not shipped."""
+    path = urdf_dir() / name
+    if not path.is_file():
+        raise FileNotFoundError(f"no URDF named {name!r} in {urdf_dir()}")
+    return path
+
+
+def cup_urdf(cup: str, content: str | None = None) -> str:
+    """File name of a cup variant, optionally holding powder, coffee or water."""
+    return f"cup_{cup}.urdf" if content is None else f"cup_{cup}_{content}.urdf"
+
+
+def spoon_urdf(spoon: str) -> str:
+    return f"spoon_{spoon}.urdf"
+
+
+def distractor_urdf(kind: str) -> str:
+    return f"distractor_{kind}.urdf"

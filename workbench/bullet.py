@@ -1,0 +1,42 @@
+"""PyBullet, imported and connected without its C-level banners ('pybullet build time', 'argv[0]=').
+
+They are printed straight to file descriptors 1 and 2, so they would break the CLI's promise of a
+one-line error and clutter progress output; silencing the descriptors briefly is the only way.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+
+
+@contextlib.contextmanager
+def quiet_fds():
+    """Send fds 1 and 2 to /dev/null for the duration (Python-level streams are flushed first)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+with quiet_fds():
+    import pybullet as p  # noqa: E402
+    from pybullet_utils.bullet_client import BulletClient  # noqa: E402
+
+
+def connect() -> BulletClient:
+    """A headless (DIRECT) physics client of its own."""
+    with quiet_fds():
+        return BulletClient(connection_mode=p.DIRECT)
+
+
+__all__ = ["p", "connect", "BulletClient", "quiet_fds"]

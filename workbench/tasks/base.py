@@ -1,0 +1,149 @@
+"""What every coffee task shares: the scene it starts from, and the plan its scripted expert follows.
+
+Ravens-style: one task a file, each a small `Task` that places its objects (`sample`) and scripts its
+expert as joint-space segments solved by closed-form IK (`plan`). The executor is generic (expert.py).
+"""
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from scenes.catalogue import Catalogue
+from scenes.sampler import Placed, Want, place
+from urdf import distractor_urdf
+from workbench.arm import PlanarIK
+
+SCENE_TYPES = ("simple", "complex")
+
+
+@dataclass(frozen=True)
+class Held:
+    """An object held in the gripper from the first frame: fixed to the `tcp` link at this offset."""
+    kind: str
+    variant: str
+    urdf: str
+    offset_xyz: tuple[float, float, float]       # in the tcp frame
+    offset_rpy: tuple[float, float, float]
+    content: str | None = None
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """Everything needed to build one demo's world: the label's target included."""
+    task: str
+    scene: str
+    seed: int
+    objects: tuple[Placed, ...]
+    held: Held | None
+    home: tuple[float, ...]                      # the six joint angles of the first frame
+    target_xyz: tuple[float, float, float]       # rim centre (pour, stir) or grasp point (take_spoon)
+    height_ref: float                            # rim z (must be exceeded) or spoon top z (not exceeded)
+
+    def meta(self) -> dict:
+        return {"task": self.task, "scene": self.scene, "seed": self.seed,
+                "objects": [asdict(o) for o in self.objects],
+                "held": asdict(self.held) if self.held else None,
+                "home_joints": list(self.home), "target_xyz": list(self.target_xyz),
+                "height_ref": self.height_ref}
+
+
+@dataclass
+class Segment:
+    """A stretch of the expert's motion: joint keyframes passed through in `duration` seconds."""
+    name: str
+    keyframes: list[np.ndarray]
+    duration: float
+    goal: bool = False          # the goal pose is reached at the end of this segment: it is the label
+    grasp: str | None = None    # at the end: attach this role's object when both jaws touch it
+
+
+@dataclass
+class Plan:
+    segments: list[Segment] = field(default_factory=list)
+
+    def add(self, seg: Segment) -> "Plan":
+        self.segments.append(seg)
+        return self
+
+    @property
+    def goal_joints(self) -> np.ndarray:
+        return next(s.keyframes[-1] for s in self.segments if s.goal)
+
+
+def line(ik: PlanarIK, start, end, pitches, roll: float, gripper: float, n: int = 6) -> list[np.ndarray] | None:
+    """IK keyframes along a straight TCP line, so a descent stays a descent."""
+    out = []
+    for s in np.linspace(0.0, 1.0, n + 1)[1:]:
+        q = ik.solve_near(np.asarray(start) + s * (np.asarray(end) - np.asarray(start)), pitches, roll, gripper)
+        if q is None:
+            return None
+        out.append(q)
+    return out
+
+
+def pitch_range(first: float, last: float, step_deg: float = 2.5) -> list[float]:
+    """Candidate tool pitches from the preferred one outwards to `last`."""
+    n = int(abs(last - first) / math.radians(step_deg)) + 1
+    return list(np.linspace(first, last, n))
+
+
+class Task(ABC):
+    """One coffee task: its table objects, its initial held object, and its expert."""
+
+    name: str
+    index: int                  # 1..3 as in the paper
+    home_tcp: tuple[float, float, float]
+    home_pitch: float
+    home_gripper: float
+
+    def home(self, ik: PlanarIK) -> np.ndarray:
+        q = ik.solve_near(self.home_tcp, pitch_range(self.home_pitch, 0.0), 0.0, self.home_gripper)
+        assert q is not None, f"{self.name}: home pose out of reach"
+        return q
+
+    @abstractmethod
+    def wants(self, rng: np.random.Generator, cat: Catalogue, ik: PlanarIK, held: Held | None) -> list[Want]:
+        """The task's own table objects, target first (reachability may depend on what is held)."""
+
+    @abstractmethod
+    def held(self, rng: np.random.Generator, cat: Catalogue) -> Held | None:
+        """What the gripper holds in the first frame."""
+
+    @abstractmethod
+    def target(self, cat: Catalogue, target: Placed) -> tuple[tuple[float, float, float], float]:
+        """The goal point and the height reference of the success criterion."""
+
+    @abstractmethod
+    def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
+        """The expert's segments, or None when IK finds no way (the attempt is then retried)."""
+
+    def sample(self, seed: int, scene: str, cat: Catalogue, ik: PlanarIK) -> SceneSpec:
+        """Build the scene for this seed: task objects, then 1-3 distractors in a complex scene."""
+        rng = np.random.default_rng(seed)
+        held = self.held(rng, cat)
+        wants = self.wants(rng, cat, ik, held)
+        if scene == "complex":
+            lo, hi = cat.placement.distractors
+            kinds = list(cat.distractors)
+            count = int(rng.integers(lo, hi + 1))
+            for kind in rng.choice(kinds, size=count, replace=False):
+                d = cat.distractors[str(kind)]
+                wants.append(Want("distractor", "distractor", str(kind), distractor_urdf(str(kind)),
+                                  "distractor", d.footprint))
+        objects = place(rng, cat, wants)
+        target_xyz, height_ref = self.target(cat, objects[0])
+        return SceneSpec(self.name, scene, seed, tuple(objects), held, tuple(self.home(ik)), target_xyz, height_ref)
+
+
+def cup_dims(cat: Catalogue, variant: str) -> tuple[float, float]:
+    """(rim radius, height) of a cup variant."""
+    c = cat.cup(variant)
+    return c.rim_diameter / 2, c.height
+
+
+def choose(rng: np.random.Generator, names) -> str:
+    names = list(names)
+    return names[int(rng.integers(len(names)))]

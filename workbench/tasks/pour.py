@@ -1,0 +1,66 @@
+"""Task 1, pour: the gripper holds a water cup; carry it over the cup of coffee powder and tilt it."""
+from __future__ import annotations
+
+import numpy as np
+
+from scenes.catalogue import Catalogue
+from scenes.sampler import Placed, Want
+from urdf import cup_urdf
+from workbench.arm import PlanarIK
+from workbench.tasks.base import Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line
+
+PITCHES = [0.0, 0.1, -0.1, 0.2, -0.2, 0.3]   # forward-pointing tool keeps the held cup upright
+TILT = -1.9                                  # wrist_roll while pouring: the cup's body swings up, its lip stays at the TCP
+GRIP_BELOW_RIM = 0.02                        # the jaws hold the cup's wall this far below its rim
+CLEARANCE = 0.02                             # held cup's bottom above the target rim
+APPROACH = 0.04
+
+
+class Pour(Task):
+    name = "pour"
+    index = 1
+    home_tcp = (0.20, 0.0, 0.26)
+    home_pitch = 0.0
+    home_gripper = 0.0
+
+    def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
+        variant = choose(rng, [c.name for c in cat.cups])
+        r, h = cup_dims(cat, variant)
+        offset = (0.0, -(r - 0.003), -(h - GRIP_BELOW_RIM))
+        return Held("cup", variant, cup_urdf(variant, "water"), offset, (0.0, 0.0, 0.0), "water")
+
+    def wants(self, rng, cat, ik, held):
+        lift = _lift(cat, held)
+        variant = choose(rng, [c.name for c in cat.cups])
+        r, h = cup_dims(cat, variant)
+        return [Want("target_cup", "cup", variant, cup_urdf(variant, "powder"), "pour_target", r,
+                     content="powder", accept=lambda x, y, yaw: self._goal_q(ik, (x, y, h), lift) is not None)]
+
+    def target(self, cat: Catalogue, target: Placed):
+        r, h = cup_dims(cat, target.variant)
+        return (target.xyz[0], target.xyz[1], h), h
+
+    @staticmethod
+    def _goal_q(ik: PlanarIK, rim, lift: float):
+        goal = np.array(rim) + [0, 0, lift]
+        q = ik.solve_near(goal, PITCHES, TILT, 0.0)
+        pre = ik.solve_near(goal + [0, 0, APPROACH], PITCHES, 0.0, 0.0)
+        return None if q is None or pre is None else q
+
+    def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
+        goal = np.array(spec.target_xyz) + [0, 0, _lift(cat, spec.held)]
+        pre = ik.solve_near(goal + [0, 0, APPROACH], PITCHES, 0.0, 0.0)
+        down = line(ik, goal + [0, 0, APPROACH], goal, PITCHES, 0.0, 0.0, n=4)
+        if pre is None or down is None:
+            return None
+        tilted = down[-1].copy()
+        tilted[4] = TILT
+        return (Plan().add(Segment("carry", [pre], 1.0))
+                .add(Segment("lower", down, 0.4))
+                .add(Segment("tilt", [tilted], 0.7))
+                .add(Segment("pour", [tilted], 0.3, goal=True)))
+
+
+def _lift(cat: Catalogue, held: Held) -> float:
+    """TCP height above the target rim that keeps the held cup's bottom CLEARANCE above it."""
+    return cup_dims(cat, held.variant)[1] - GRIP_BELOW_RIM + CLEARANCE

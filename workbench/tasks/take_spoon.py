@@ -1,0 +1,85 @@
+"""Task 2, take_spoon: an empty open gripper; close on the spoon's handle (not the cup) and lift it."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from scenes.catalogue import Catalogue
+from scenes.sampler import Placed, Want
+from urdf import cup_urdf, spoon_urdf
+from workbench.arm import PlanarIK
+from workbench.tasks.base import Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
+
+PITCHES = pitch_range(math.pi / 2, math.pi / 2 - 0.45)   # from the vertical, tilting back
+OPEN, CLOSED = 0.7, -0.1
+APPROACH = 0.07
+
+
+def roll_across(ik: PlanarIK, q: np.ndarray, yaw: float) -> float:
+    """wrist_roll that sets the jaws' closing direction across a handle lying at `yaw`."""
+    rot = ik.arm.fk(np.concatenate([q[:4], [0.0, q[5]]]))[:3, :3]
+    s = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    roll = math.atan2(-(rot[:, 1] @ s), rot[:, 2] @ s)
+    if roll > math.pi / 2:
+        roll -= math.pi
+    elif roll < -math.pi / 2:
+        roll += math.pi
+    return roll
+
+
+class TakeSpoon(Task):
+    name = "take_spoon"
+    index = 2
+    home_tcp = (0.15, 0.0, 0.16)
+    home_pitch = math.pi / 2
+    home_gripper = OPEN
+
+    def held(self, rng, cat):
+        return None
+
+    def wants(self, rng, cat: Catalogue, ik: PlanarIK, held):
+        spoon = choose(rng, [s.name for s in cat.spoons])
+        cup = choose(rng, [c.name for c in cat.cups])
+        z = cat.spoon_geometry.handle[2] / 2
+        accept = lambda x, y, yaw: self._grasp(ik, (x, y, z), yaw) is not None
+        return [Want("spoon", "spoon", spoon, spoon_urdf(spoon), "spoon", cat.placement.spoon_footprint, z=z,
+                     accept=accept),
+                Want("interference_cup", "cup", cup, cup_urdf(cup), "interference_cup", cup_dims(cat, cup)[0])]
+
+    def target(self, cat: Catalogue, target: Placed):
+        top = cat.spoon_geometry.handle[2]
+        return tuple(target.xyz), top
+
+    @staticmethod
+    def _grasp(ik: PlanarIK, point, yaw: float):
+        q = ik.solve_near(point, PITCHES, 0.0, OPEN)
+        if q is None or ik.solve_near(np.array(point) + [0, 0, APPROACH], PITCHES, 0.0, OPEN) is None:
+            return None
+        return ik.solve(point, _pitch_of(q), roll_across(ik, q, yaw), OPEN)
+
+    def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
+        spoon = spec.objects[0]
+        grasp = np.array(spec.target_xyz)
+        q = self._grasp(ik, grasp, spoon.yaw)
+        if q is None:
+            return None
+        roll = q[4]
+        pre = grasp + [0, 0, APPROACH]
+        q_pre = ik.solve_near(pre, PITCHES, roll, OPEN)
+        down = line(ik, pre, grasp, PITCHES, roll, OPEN)
+        up = line(ik, grasp, pre, PITCHES, roll, CLOSED)
+        if q_pre is None or down is None or up is None:
+            return None
+        closed = down[-1].copy()
+        closed[5] = CLOSED
+        return (Plan().add(Segment("approach", [q_pre], 0.9))
+                .add(Segment("descend", down, 0.5))
+                .add(Segment("settle", [down[-1]], 0.15))
+                .add(Segment("close", [closed], 0.3, grasp="spoon"))
+                .add(Segment("grasp", [closed], 0.1, goal=True))
+                .add(Segment("lift", up, 0.5)))
+
+
+def _pitch_of(q: np.ndarray) -> float:
+    return float(q[1] + q[2] + q[3])

@@ -1,0 +1,144 @@
+"""The coffee-maker world in PyBullet: table, arm, cups, spoons, distractors and the fixed camera.
+
+One `World` per process; `build(spec)` resets the simulation, so a demo never depends on the one
+before it in the same worker (that is what makes output independent of the number of workers).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from scenes.catalogue import Catalogue
+from urdf import ARM, urdf_path
+from workbench.arm import JOINT_NAMES, TCP_LINK, load_arm
+from workbench.bullet import connect, p
+from workbench.tasks.base import SceneSpec
+
+PHYSICS_HZ = 240
+GRIPPER_LINKS = ("gripper", "jaw", TCP_LINK)
+
+
+def camera_matrices(cat: Catalogue, width: int, height: int) -> tuple[list[float], list[float]]:
+    c = cat.camera
+    view = p.computeViewMatrix(c.eye, c.target, c.up)
+    proj = p.computeProjectionMatrixFOV(c.fov, width / height, c.near, c.far)
+    return view, proj
+
+
+class World:
+    """A headless PyBullet world that builds a `SceneSpec` and renders the fixed third-person view."""
+
+    def __init__(self, cat: Catalogue, resolution: tuple[int, int] = (640, 480), depth: bool = False):
+        self.cat = cat
+        self.width, self.height = resolution
+        self.depth = depth
+        self.bc = connect()
+        self.view, self.proj = camera_matrices(cat, self.width, self.height)
+        self.arm_spec = load_arm()
+        self.arm = -1
+        self.bodies: list[int] = []          # spec.objects order, then the held object
+        self.held_constraint: int | None = None
+
+    # --- building -------------------------------------------------------------------------------
+    def build(self, spec: SceneSpec) -> None:
+        bc = self.bc
+        bc.resetSimulation()
+        bc.setGravity(0, 0, -9.81)
+        bc.setTimeStep(1.0 / PHYSICS_HZ)
+        bc.loadURDF(str(urdf_path("table.urdf")), useFixedBase=True)
+        self.arm = bc.loadURDF(str(urdf_path(ARM)), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
+        self._index_links()
+        self.bodies = []
+        for obj in spec.objects:
+            quat = bc.getQuaternionFromEuler((0, 0, obj.yaw))
+            fixed = obj.kind != "spoon"          # the spoon is grasped; cups and distractors stand still
+            body = bc.loadURDF(str(urdf_path(obj.urdf)), obj.xyz, quat, useFixedBase=fixed)
+            bc.changeDynamics(body, -1, lateralFriction=1.0)
+            self.bodies.append(body)
+        self.reset_joints(np.array(spec.home))
+        self.held_constraint = None
+        if spec.held is not None:
+            pos, orn = self.tcp_pose()
+            rel = bc.getQuaternionFromEuler(spec.held.offset_rpy)
+            wpos, worn = bc.multiplyTransforms(pos, orn, spec.held.offset_xyz, rel)
+            body = bc.loadURDF(str(urdf_path(spec.held.urdf)), wpos, worn)
+            self.bodies.append(body)
+            self.attach(body)
+
+    def _index_links(self) -> None:
+        self.joint_index: dict[str, int] = {}
+        self.link_index: dict[str, int] = {}
+        for i in range(self.bc.getNumJoints(self.arm)):
+            info = self.bc.getJointInfo(self.arm, i)
+            self.joint_index[info[1].decode()] = i
+            self.link_index[info[12].decode()] = i
+        self.joints = [self.joint_index[n] for n in JOINT_NAMES]
+        self.tcp = self.link_index[TCP_LINK]
+        self.efforts = [j.effort for j in self.arm_spec.joints]
+
+    def reset_joints(self, q: np.ndarray) -> None:
+        for j, v in zip(self.joints, q):
+            self.bc.resetJointState(self.arm, j, float(v))
+        self.command(q)
+
+    # --- acting ---------------------------------------------------------------------------------
+    def command(self, q: np.ndarray) -> None:
+        """Position control toward `q`, at the servos' rated effort."""
+        self.bc.setJointMotorControlArray(self.arm, self.joints, p.POSITION_CONTROL,
+                                          targetPositions=[float(v) for v in q], forces=self.efforts,
+                                          positionGains=[0.3] * 6, velocityGains=[1.0] * 6)
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.bc.stepSimulation()
+
+    def attach(self, body: int) -> None:
+        """Fix `body` to the tcp link where it is now (a held or grasped object)."""
+        pos, orn = self.tcp_pose()
+        bpos, born = self.bc.getBasePositionAndOrientation(body)
+        inv_pos, inv_orn = self.bc.invertTransform(pos, orn)
+        rel_pos, rel_orn = self.bc.multiplyTransforms(inv_pos, inv_orn, bpos, born)
+        for name in GRIPPER_LINKS + ("wrist",):
+            self.bc.setCollisionFilterPair(self.arm, body, self.link_index[name], -1, 0)
+        self.held_constraint = self.bc.createConstraint(self.arm, self.tcp, body, -1, p.JOINT_FIXED, (0, 0, 0),
+                                                        rel_pos, (0, 0, 0), rel_orn)
+        self.bc.changeConstraint(self.held_constraint, maxForce=50)
+
+    def jaws_touch(self, body: int, tol: float = 0.002) -> bool:
+        """Both jaws (the fixed one on `gripper`, the moving `jaw`) within `tol` of `body`."""
+        return all(self.bc.getClosestPoints(self.arm, body, tol, linkIndexA=self.link_index[name])
+                   for name in ("gripper", "jaw"))
+
+    # --- observing ------------------------------------------------------------------------------
+    def joint_positions(self) -> np.ndarray:
+        return np.array([s[0] for s in self.bc.getJointStates(self.arm, self.joints)])
+
+    def tcp_pose(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        s = self.bc.getLinkState(self.arm, self.tcp, computeForwardKinematics=True)
+        return s[4], s[5]
+
+    def object_poses(self) -> np.ndarray:
+        """(n_objects, 7): xyz + xyzw quaternion of every object, in spec order then the held one."""
+        out = [np.concatenate(self.bc.getBasePositionAndOrientation(b)) for b in self.bodies]
+        return np.array(out).reshape(len(self.bodies), 7)
+
+    def state(self) -> np.ndarray:
+        """Joint positions then object poses: enough to restore the scene."""
+        return np.concatenate([self.joint_positions(), self.object_poses().ravel()])
+
+    def render(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """RGB (H, W, 3) uint8 and, if asked for, depth (H, W, 1) float32 in metres."""
+        _, _, rgba, zbuf, _ = self.bc.getCameraImage(self.width, self.height, self.view, self.proj,
+                                                     renderer=p.ER_TINY_RENDERER,
+                                                     flags=p.ER_NO_SEGMENTATION_MASK, shadow=0)
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[:, :, :3].copy()
+        if not self.depth:
+            return rgb, None
+        near, far = self.cat.camera.near, self.cat.camera.far
+        z = np.asarray(zbuf, dtype=np.float64).reshape(self.height, self.width, 1)
+        return rgb, (far * near / (far - (far - near) * z)).astype(np.float32)
+
+    def close(self) -> None:
+        try:
+            self.bc.disconnect()
+        except p.error:
+            pass

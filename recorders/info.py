@@ -1,0 +1,52 @@
+"""`workbench info`: what a dataset holds, at a glance (counts, splits, resolution, size, schema)."""
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+
+from recorders.hdf5 import IMAGE_KEY, SPLITS, mask_names, open_dataset, read_header
+
+
+def dataset_info(path: Path) -> dict:
+    with open_dataset(path) as f:
+        head = read_header(f)
+        data = f["data"]
+        demos = list(data)
+        by = Counter((data[d].attrs["task_name"], data[d].attrs["scene"]) for d in demos)
+        env = json.loads(head["env_args"])
+        first = data[demos[0]] if demos else None
+        schema = {}
+        if first is not None:
+            first.visititems(lambda name, obj: schema.__setitem__(name, [list(obj.shape), str(obj.dtype)])
+                             if hasattr(obj, "shape") else None)
+        lengths = [int(data[d].attrs["num_samples"]) for d in demos]
+        return {
+            "file": str(path), "size_bytes": path.stat().st_size, "demos": len(demos),
+            "transitions": int(data.attrs.get("total", sum(lengths))),
+            "mean_length": (sum(lengths) / len(lengths)) if lengths else 0,
+            "per_task_scene": {f"{t}/{s}": n for (t, s), n in sorted(by.items())},
+            "splits": {k: len(mask_names(f, k)) for k in SPLITS},
+            "masks": sorted(f["mask"]) if "mask" in f else [],
+            "resolution": env["env_kwargs"]["resolution"], "record_hz": env["env_kwargs"]["record_hz"],
+            "depth": env["env_kwargs"]["depth"],
+            "schema_version": int(head.get("schema_version", 0)),
+            "shard": json.loads(head.get("shard", "null")),
+            "job": json.loads(head["job"]),
+            "demo_schema": schema,
+            "image_compression": first[IMAGE_KEY].compression if first is not None else None,
+        }
+
+
+def format_info(info: dict) -> str:
+    lines = [f"{info['file']}: {info['demos']} demos, {info['transitions']} frames "
+             f"(mean {info['mean_length']:.1f}/demo), {info['size_bytes'] / 2**20:.1f} MiB",
+             f"  images {info['resolution'][0]}x{info['resolution'][1]} at {info['record_hz']:g} Hz, "
+             f"depth {'yes' if info['depth'] else 'no'}, compression {info['image_compression']}, "
+             f"schema v{info['schema_version']}" + (f", shard {info['shard'][0]}/{info['shard'][1]}" if info['shard'] else ""),
+             "  demos per task/scene: " + ", ".join(f"{k} {v}" for k, v in info["per_task_scene"].items()),
+             "  splits: " + ", ".join(f"{k} {v}" for k, v in info["splits"].items()),
+             "  masks: " + " ".join(info["masks"]),
+             "  per-demo datasets:"]
+    lines += [f"    {k:24s} {tuple(shape)} {dtype}" for k, (shape, dtype) in sorted(info["demo_schema"].items())]
+    return "\n".join(lines)

@@ -1,0 +1,56 @@
+"""`workbench show`: a contact sheet of initial frames (what the model sees) and a GIF of one demo."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from recorders.hdf5 import IMAGE_KEY, demo_index, open_dataset
+from workbench.errors import WorkbenchError
+
+THUMB_W = 256
+
+
+def _thumb(frame: np.ndarray) -> Image.Image:
+    img = Image.fromarray(frame)
+    return img.resize((THUMB_W, round(THUMB_W * img.height / img.width)), Image.BILINEAR)
+
+
+def contact_sheet(path: Path, out: Path, per_group: int = 6) -> None:
+    """Rows: (task, scene) groups; columns: the first `per_group` demos' initial frames, labelled."""
+    with open_dataset(path) as f:
+        data = f["data"]
+        groups: dict[tuple[int, str], list[str]] = {}
+        for name in sorted(data, key=demo_index):
+            a = data[name].attrs
+            groups.setdefault((int(a["task"]), str(a["scene"])), []).append(name)
+        if not groups:
+            raise WorkbenchError(f"{path}: holds no demos")
+        rows = []
+        for (task, scene), names in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1] != "simple")):
+            thumbs = []
+            for name in names[:per_group]:
+                t = _thumb(data[name][IMAGE_KEY][0])
+                ImageDraw.Draw(t).text((4, 4), f"{name} {data[name].attrs['task_name']} {scene}", fill=(0, 0, 0))
+                thumbs.append(t)
+            rows.append(thumbs)
+    w, h = THUMB_W, rows[0][0].height
+    sheet = Image.new("RGB", (w * max(len(r) for r in rows), h * len(rows)), "white")
+    for i, row in enumerate(rows):
+        for j, t in enumerate(row):
+            sheet.paste(t, (j * w, i * h))
+    sheet.save(out)
+
+
+def demo_gif(path: Path, out: Path, demo: str | None = None, fps: float | None = None) -> None:
+    """Every recorded frame of one demo as an animated GIF (no video codec needed)."""
+    with open_dataset(path) as f:
+        data = f["data"]
+        name = demo or min(data, key=demo_index)
+        if name not in data:
+            raise WorkbenchError(f"{path}: no demo named {name!r}")
+        frames = [Image.fromarray(fr) for fr in data[name][IMAGE_KEY][()]]
+        import json
+        hz = fps or json.loads(data.attrs["env_args"])["env_kwargs"]["record_hz"]
+    frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 / hz), loop=0)

@@ -1,0 +1,180 @@
+"""The `workbench` console script: one subcommand per job (collect, merge, info, show)."""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+from workbench.errors import WorkbenchError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports bad arguments in one line (exit 2) instead of usage plus error."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"(\d+)x(\d+)", text)
+    if not m or not (16 <= int(m[1]) <= 4096 and 16 <= int(m[2]) <= 4096):
+        raise argparse.ArgumentTypeError(f"expected WxH between 16 and 4096, got {text!r}")
+    return int(m[1]), int(m[2])
+
+
+def _shard(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"(\d+)/(\d+)", text)
+    if not m or int(m[2]) < 1 or int(m[1]) >= int(m[2]):
+        raise argparse.ArgumentTypeError(f"expected K/N with 0 <= K < N, got {text!r}")
+    return int(m[1]), int(m[2])
+
+
+def _positive(kind):
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if v <= 0:
+            raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+        return v
+    return parse
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from workbench.tasks import TASK_NAMES
+
+    top = _Parser(prog="workbench", description=__doc__)
+    sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    c = sub.add_parser("collect", help="record IK-scripted demonstrations to HDF5")
+    c.add_argument("--scenes", choices=("simple", "complex", "all"), default="all")
+    c.add_argument("--tasks", nargs="+", choices=TASK_NAMES, default=list(TASK_NAMES))
+    c.add_argument("--demos-per-task", type=_nonneg_int, help="demos per task in each chosen scene type")
+    c.add_argument("--simple", type=_nonneg_int, help="simple-scene demos per task (default 100)")
+    c.add_argument("--complex", type=_nonneg_int, help="complex-scene demos per task (default 40)")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--out", type=Path, default=Path("data/cm.hdf5"))
+    c.add_argument("--workers", type=_positive(int), help="worker processes (default: all cores)")
+    c.add_argument("--resolution", type=_resolution, default=(640, 480), metavar="WxH")
+    c.add_argument("--record-hz", type=_positive(float), default=10.0)
+    c.add_argument("--depth", action="store_true", help="also record depth (obs/agentview_depth, metres)")
+    c.add_argument("--shard", type=_shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
+    c.add_argument("--quiet", action="store_true")
+
+    m = sub.add_parser("merge", help="merge shard files of one collection into a single dataset")
+    m.add_argument("shards", nargs="+", type=Path)
+    m.add_argument("--out", type=Path, required=True)
+
+    i = sub.add_parser("info", help="summarise a dataset")
+    i.add_argument("file", type=Path)
+    i.add_argument("--json", action="store_true")
+
+    s = sub.add_parser("show", help="contact sheet PNG of initial frames (and a GIF of one demo)")
+    s.add_argument("file", type=Path)
+    s.add_argument("--out", type=Path, help="PNG path (default: next to the file)")
+    s.add_argument("--per-group", type=_positive(int), default=6, help="initial frames per (task, scene)")
+    s.add_argument("--gif", type=Path, help="also write this demo's frames as a GIF")
+    s.add_argument("--demo", default=None, help="demo for --gif (default: the first)")
+    return top
+
+
+def _counts(args) -> tuple[tuple[str, int], ...]:
+    from workbench.collect import PAPER_COUNTS
+
+    scenes = ("simple", "complex") if args.scenes == "all" else (args.scenes,)
+    if args.demos_per_task is not None and (args.simple is not None or args.complex is not None):
+        raise WorkbenchError("give --demos-per-task or --simple/--complex, not both")
+    out = []
+    for scene in scenes:
+        given = getattr(args, scene)
+        n = args.demos_per_task if args.demos_per_task is not None else (
+            given if given is not None else PAPER_COUNTS[scene])
+        if n > 0:
+            out.append((scene, n))
+    if not out:
+        raise WorkbenchError("nothing to collect: every demo count is 0")
+    return tuple(out)
+
+
+def cmd_collect(args) -> int:
+    from workbench.collect import CollectConfig, collect, default_workers
+
+    cfg = CollectConfig(tasks=tuple(t for t in _task_order() if t in args.tasks), counts=_counts(args),
+                        seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth)
+    workers = args.workers or default_workers()
+    summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet)
+    if summary["status"] != "written":
+        print(f"{args.out}: {summary['status']} (same configuration); nothing to do")
+        return 0
+    size = summary["size_bytes"] / 2**20
+    rate = summary["made_now"] / summary["collect_s"] if summary["collect_s"] > 0 else float("nan")
+    sr = summary["expert_success_rate"]
+    print(f"wrote {summary['out']}: {summary['demos']} demos ({summary['resumed_from']} resumed), "
+          f"{size:.1f} MiB, {summary['total_s']:.1f} s, {rate:.2f} demos/s, "
+          f"expert success {'n/a' if sr is None else f'{sr:.1%}'} over {summary['attempts']} attempts")
+    return 0
+
+
+def _task_order():
+    from workbench.tasks import TASK_NAMES
+    return TASK_NAMES
+
+
+def cmd_merge(args) -> int:
+    from workbench.collect import merge_shards
+
+    n = merge_shards(args.shards, args.out)
+    print(f"wrote {args.out}: {n} demos from {len(args.shards)} shards")
+    return 0
+
+
+def cmd_info(args) -> int:
+    from recorders.info import dataset_info, format_info
+
+    info = dataset_info(args.file)
+    print(json.dumps(info, indent=2) if args.json else format_info(info))
+    return 0
+
+
+def cmd_show(args) -> int:
+    from recorders.sheet import contact_sheet, demo_gif
+
+    out = args.out or args.file.with_suffix(".sheet.png")
+    contact_sheet(args.file, out, args.per_group)
+    print(f"wrote {out}")
+    if args.gif:
+        demo_gif(args.file, args.gif, args.demo)
+        print(f"wrote {args.gif}")
+    return 0
+
+
+COMMANDS = {"collect": cmd_collect, "merge": cmd_merge, "info": cmd_info, "show": cmd_show}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except WorkbenchError as exc:
+        print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"workbench {args.command}: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,277 @@
+"""`workbench collect`: the job plan, its seeds, the worker pool, resuming, shards and the final merge.
+
+A demo's content depends only on (seed, task, scene, slot): its seed is drawn from a SeedSequence
+keyed by those, and a failed expert attempt moves on to the next attempt's seed. So the data are the
+same whatever the number of workers, the order they finish in, or how often the run was resumed.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from recorders.hdf5 import SCHEMA_VERSION, merge, open_dataset, read_header, write_part
+from scenes.catalogue import Catalogue, load_catalogue
+from urdf import urdf_dir
+from workbench import __version__
+from workbench.arm import PlanarIK, load_arm
+from workbench.errors import WorkbenchError
+from workbench.expert import run_expert
+from workbench.tasks import SCENE_TYPES, TASK_NAMES, TASKS
+
+MAX_ATTEMPTS = 25
+PAPER_COUNTS = {"simple": 100, "complex": 40}   # per task: the CM dataset, 420 demos
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """Everything that decides a dataset's content; two runs with equal configs write equal data."""
+    tasks: tuple[str, ...] = TASK_NAMES
+    counts: tuple[tuple[str, int], ...] = tuple(PAPER_COUNTS.items())   # scene -> demos per task
+    seed: int = 0
+    resolution: tuple[int, int] = (640, 480)
+    record_hz: float = 10.0
+    depth: bool = False
+
+    def env_args(self, cat: Catalogue) -> dict:
+        digests = {p.name: hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in sorted(urdf_dir().glob("*.urdf"))}
+        c = cat.camera
+        arm = load_arm()
+        return {"env_name": "workbench-coffee-maker", "type": "workbench",
+                "env_kwargs": {"camera": {"name": "agentview", "eye": c.eye, "target": c.target, "up": c.up,
+                                          "fov": c.fov, "near": c.near, "far": c.far},
+                               "resolution": list(self.resolution), "record_hz": self.record_hz,
+                               "depth": self.depth, "physics_hz": 240, "renderer": "ER_TINY_RENDERER",
+                               "actions": {"type": "joint_position", "normalized": "2 (q - low) / (high - low) - 1",
+                                           "joints": list(arm.names), "low": arm.lower.tolist(),
+                                           "high": arm.upper.tolist()},
+                               "catalogue": {"version": cat.version, "sha256": cat.digest},
+                               "urdf_sha256": digests}}
+
+    def job(self) -> dict:
+        # counts stay an ordered list: the plan's order (and so every demo's name) follows it
+        return {"tasks": list(self.tasks), "counts": [[scene, n] for scene, n in self.counts], "seed": self.seed}
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One demo to make: its global index names it `demo_<index>`."""
+    index: int
+    task: str
+    scene: str
+    slot: int
+
+
+def plan_slots(cfg: CollectConfig) -> list[Slot]:
+    """Every demo of the job, in a fixed order: task (paper order), scene, slot."""
+    out, k = [], 0
+    for task in cfg.tasks:
+        for scene, n in cfg.counts:
+            for i in range(n):
+                out.append(Slot(k, task, scene, i))
+                k += 1
+    return out
+
+
+def attempt_seed(cfg: CollectConfig, s: Slot, attempt: int) -> int:
+    key = (TASKS[s.task].index, SCENE_TYPES.index(s.scene), s.slot, attempt)
+    return int(np.random.SeedSequence(cfg.seed, spawn_key=key).generate_state(1, np.uint32)[0])
+
+
+def split_masks(cfg: CollectConfig, slots: list[Slot]) -> dict[str, list[str]]:
+    """train/valid/test 80/10/10 within every (task, scene) stratum, plus per-scene and per-task masks."""
+    masks: dict[str, list[str]] = {k: [] for k in ("train", "valid", "test", *SCENE_TYPES, *cfg.tasks)}
+    for task in cfg.tasks:
+        for scene, n in cfg.counts:
+            names = [f"demo_{s.index}" for s in slots if s.task == task and s.scene == scene]
+            rng = np.random.default_rng(np.random.SeedSequence(cfg.seed, spawn_key=(
+                TASKS[task].index, SCENE_TYPES.index(scene), 99)))
+            order = [names[i] for i in rng.permutation(len(names))]
+            n_valid = int(round(0.1 * n)) if n >= 10 else int(n >= 3)
+            n_test = int(round(0.1 * n)) if n >= 10 else int(n >= 2)
+            n_train = n - n_valid - n_test
+            masks["train"] += order[:n_train]
+            masks["valid"] += order[n_train:n_train + n_valid]
+            masks["test"] += order[n_train + n_valid:]
+            masks[scene] += names
+            masks[task] += names
+    return {k: sorted(v, key=lambda d: int(d[5:])) for k, v in masks.items()}
+
+
+def header(cfg: CollectConfig, cat: Catalogue, shard: tuple[int, int] | None) -> dict:
+    return {"env_args": json.dumps(cfg.env_args(cat), sort_keys=True), "job": json.dumps(cfg.job(), sort_keys=True),
+            "shard": json.dumps(list(shard) if shard else None), "schema_version": SCHEMA_VERSION,
+            "workbench_version": __version__}
+
+
+# --- the worker --------------------------------------------------------------------------------
+_WORKER: dict = {}
+
+
+def _init_worker(cfg: CollectConfig, parts: str, head: dict) -> None:
+    from workbench.world import World
+
+    cat = load_catalogue()
+    _WORKER.update(cfg=cfg, cat=cat, ik=PlanarIK(load_arm()), parts=Path(parts), header=head,
+                   world=World(cat, cfg.resolution, cfg.depth))
+
+
+def make_demo(s: Slot) -> dict:
+    """Try seeds for this slot until the expert succeeds; write the demo as a part file."""
+    cfg, cat, ik, world = _WORKER["cfg"], _WORKER["cat"], _WORKER["ik"], _WORKER["world"]
+    task = TASKS[s.task]
+    for attempt in range(MAX_ATTEMPTS):
+        seed = attempt_seed(cfg, s, attempt)
+        spec = task.sample(seed, s.scene, cat, ik)
+        plan = task.plan(spec, cat, ik)
+        if plan is None:
+            continue
+        world.build(spec)
+        ep = run_expert(world, spec, plan, cfg.record_hz)
+        if not ep.kept:
+            continue
+        meta = spec.meta() | {"attempts": attempt + 1, "goal_tcp": ep.goal_tcp.tolist(),
+                              "goal_error": ep.goal_error, "expert_success": True,
+                              "object_order": [o.role for o in spec.objects] + (["held"] if spec.held else [])}
+        attrs = {"task": task.index, "task_name": task.name, "scene": s.scene, "seed": seed,
+                 "slot": s.slot, "ep_meta": json.dumps(meta)}
+        name = f"demo_{s.index}"
+        write_part(_WORKER["parts"] / f"{name}.hdf5", name, ep, attrs, _WORKER["header"])
+        return {"index": s.index, "attempts": attempt + 1, "frames": len(ep)}
+    raise RuntimeError(f"demo_{s.index} ({s.task}, {s.scene}): no expert success in {MAX_ATTEMPTS} attempts")
+
+
+# --- the job -----------------------------------------------------------------------------------
+def parts_dir(out: Path) -> Path:
+    return out.with_name(out.name + ".parts")
+
+
+def _check_parts(parts: Path, head: dict) -> set[int]:
+    """Demos already made by an earlier, interrupted run of the same job; stale temp files removed."""
+    job_file = parts / "job.json"
+    if job_file.exists():
+        if json.loads(job_file.read_text()) != head:
+            raise WorkbenchError(f"{parts}: holds parts of a different collection; remove it or change --out")
+    else:
+        job_file.write_text(json.dumps(head, sort_keys=True))
+    done = set()
+    for p in parts.glob("demo_*.hdf5"):
+        try:
+            with open_dataset(p):
+                pass
+            done.add(int(p.stem.split("_")[1]))
+        except WorkbenchError:
+            p.unlink()                       # a part is renamed into place only when whole; be safe
+    for p in parts.glob("*.tmp"):
+        p.unlink()
+    return done
+
+
+def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] | None = None,
+            progress: bool = True) -> dict:
+    """Make (or finish making) the dataset at `out`; returns a summary with timings."""
+    cat = load_catalogue()
+    head = header(cfg, cat, shard)
+    if out.exists():
+        with open_dataset(out) as f:
+            existing = read_header(f)
+        if existing != head:
+            raise WorkbenchError(f"{out}: exists with another configuration; choose another --out or remove it")
+        return {"out": str(out), "status": "complete already", "demos": 0}
+    slots = plan_slots(cfg)
+    if shard:
+        k, n = shard
+        slots = [s for s in slots if s.index % n == k]
+    parts = parts_dir(out)
+    try:
+        parts.mkdir(parents=True, exist_ok=True)
+        done = _check_parts(parts, head)
+    except OSError as exc:
+        raise WorkbenchError(f"{out.parent}: cannot write there ({exc.strerror or exc})") from None
+    todo = [s for s in slots if s.index not in done]
+    t0 = time.perf_counter()
+    results = _run(cfg, todo, parts, head, workers, progress, len(slots), len(done))
+    collect_s = time.perf_counter() - t0
+    masks = split_masks(cfg, plan_slots(cfg))
+    n = merge(sorted(parts.glob("demo_*.hdf5")), out, masks, head)
+    shutil.rmtree(parts)
+    attempts = sum(r["attempts"] for r in results)
+    return {"out": str(out), "status": "written", "demos": n, "made_now": len(results),
+            "resumed_from": len(done), "attempts": attempts,
+            "expert_success_rate": (len(results) / attempts) if attempts else None,
+            "frames": sum(r["frames"] for r in results), "collect_s": collect_s,
+            "total_s": time.perf_counter() - t0, "size_bytes": out.stat().st_size}
+
+
+def _run(cfg, todo, parts, head, workers, progress, total, done) -> list[dict]:
+    from tqdm import tqdm
+
+    results: list[dict] = []
+    bar = tqdm(total=total, initial=done, unit="demo", disable=not progress, dynamic_ncols=True)
+
+    def tick(r: dict) -> None:
+        results.append(r)
+        bar.update(1)
+        att = sum(x["attempts"] for x in results)
+        bar.set_postfix(expert_success=f"{len(results) / att:.0%}", frames=sum(x["frames"] for x in results))
+
+    try:
+        if workers <= 1 or len(todo) <= 1:
+            _init_worker(cfg, str(parts), head)
+            for s in todo:
+                tick(make_demo(s))
+        else:
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(workers, initializer=_init_worker, initargs=(cfg, str(parts), head)) as pool:
+                for r in pool.imap_unordered(make_demo, todo):
+                    tick(r)
+    finally:
+        bar.close()
+    return results
+
+
+def default_workers() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def config_summary(cfg: CollectConfig) -> dict:
+    return asdict(cfg)
+
+
+def config_from_header(head: dict) -> CollectConfig:
+    """Rebuild the collection config a file was made with (for merging and resuming)."""
+    job, env = json.loads(head["job"]), json.loads(head["env_args"])["env_kwargs"]
+    return CollectConfig(tasks=tuple(job["tasks"]), counts=tuple((scene, int(n)) for scene, n in job["counts"]), seed=job["seed"],
+                         resolution=tuple(env["resolution"]), record_hz=env["record_hz"], depth=env["depth"])
+
+
+def merge_shards(shards: list[Path], out: Path) -> int:
+    """Join the shard files of one collection (`--shard K/N`) into one dataset with global masks."""
+    if out.exists():
+        raise WorkbenchError(f"{out}: exists; choose another --out")
+    heads = []
+    for path in shards:
+        with open_dataset(path) as f:
+            heads.append(read_header(f))
+    base = {k: v for k, v in heads[0].items() if k != "shard"}
+    for path, h in zip(shards, heads):
+        if {k: v for k, v in h.items() if k != "shard"} != base:
+            raise WorkbenchError(f"{path}: belongs to another collection than {shards[0]}")
+    cfg = config_from_header(heads[0])
+    expected = {f"demo_{s.index}" for s in plan_slots(cfg)}
+    present: set[str] = set()
+    for path in shards:
+        with open_dataset(path) as f:
+            present |= set(f["data"])
+    if expected - present:
+        raise WorkbenchError(f"{len(expected - present)} demos missing (e.g. {sorted(expected - present)[0]}): "
+                             "are all shards given and finished?")
+    head = base | {"shard": json.dumps(None)}
+    return merge(list(shards), out, split_masks(cfg, plan_slots(cfg)), head)

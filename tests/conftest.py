@@ -1,0 +1,58 @@
+"""Shared fixtures: small datasets made once per session, at a small resolution so the suite stays fast."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT.parent / "shared" / "reference"
+SMALL = ["--resolution", "96x72", "--quiet"]
+
+
+def run_cli(*args: str, check: bool = False, timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run the `workbench` CLI in a subprocess, as a user would."""
+    proc = subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"workbench {' '.join(args)} failed ({proc.returncode}):\n{proc.stderr}")
+    return proc
+
+
+def h5_contents(path: Path) -> dict:
+    """Every dataset's value and every attribute of a file, by path, for equality checks."""
+    out: dict = {}
+    with h5py.File(path, "r") as f:
+        def visit(name, obj):
+            for k, v in obj.attrs.items():
+                out[f"{name}@{k}"] = v
+            if isinstance(obj, h5py.Dataset):
+                out[name] = obj[()]
+        f.visititems(visit)
+        for k, v in f["data"].attrs.items():
+            out[f"data@{k}"] = v
+    return out
+
+
+def assert_same_contents(a: Path, b: Path) -> None:
+    ca, cb = h5_contents(a), h5_contents(b)
+    assert sorted(ca) == sorted(cb)
+    for k in ca:
+        va, vb = ca[k], cb[k]
+        if isinstance(va, np.ndarray):
+            assert va.dtype == vb.dtype and va.shape == vb.shape and np.array_equal(va, vb), k
+        else:
+            assert va == vb, k
+
+
+@pytest.fixture(scope="session")
+def small_dataset(tmp_path_factory) -> Path:
+    """2 simple + 2 complex demos per task, collected with 2 workers."""
+    out = tmp_path_factory.mktemp("small") / "small.hdf5"
+    run_cli("collect", "--simple", "2", "--complex", "2", "--seed", "7", "--workers", "2", "--out", str(out),
+            *SMALL, check=True)
+    return out

@@ -20,7 +20,9 @@ from workbench.errors import WorkbenchError
 SCHEMA_VERSION = 1
 IMAGE_KEY = "obs/agentview_image"
 DEPTH_KEY = "obs/agentview_depth"
-IMAGE_COMPRESSION = {"compression": "gzip", "compression_opts": 4}
+# gzip level 1: ~2 ms a 640x480 frame against ~6 ms at level 4, for ~11 KiB instead of ~7 KiB a frame;
+# rendering (~60 ms a frame) is the cost of collection, so the cheaper level keeps it render-bound.
+IMAGE_COMPRESSION = {"compression": "gzip", "compression_opts": 1}
 SPLITS = ("train", "valid", "test")
 
 

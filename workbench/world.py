@@ -130,7 +130,8 @@ class World:
         _, _, rgba, zbuf, _ = self.bc.getCameraImage(self.width, self.height, self.view, self.proj,
                                                      renderer=p.ER_TINY_RENDERER,
                                                      flags=p.ER_NO_SEGMENTATION_MASK, shadow=0)
-        rgb = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[:, :, :3].copy()
+        # a view: the recorder's np.stack makes the one copy that is needed
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[:, :, :3]
         if not self.depth:
             return rgb, None
         near, far = self.cat.camera.near, self.cat.camera.far

@@ -1,0 +1,1 @@
+"""Backbones written in torch alone (torchvision's parameter names, so ImageNet files load) and MSRnet."""

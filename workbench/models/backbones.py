@@ -1,0 +1,77 @@
+"""The feature extractors the paper compares (Table III), by name, and ImageNet weights from a local file."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from workbench.errors import WorkbenchError
+from workbench.models.darknet import Darknet53
+from workbench.models.inception import STEM as INCEPTION_STEM, Inception3
+from workbench.models.vgg import STEM_LAYERS, VGG16
+
+BACKBONES = ("inception_v3", "vgg16", "darknet53")
+
+
+def make_backbone(name: str, num_classes: int, width: float = 1.0, aux: bool = False) -> nn.Module:
+    if name == "inception_v3":
+        return Inception3(num_classes=num_classes, aux_logits=aux, width=width)
+    if name == "vgg16":
+        return VGG16(num_classes=num_classes, width=width)
+    if name == "darknet53":
+        return Darknet53(num_classes=num_classes, width=width)
+    raise WorkbenchError(f"unknown backbone {name!r} (choose from {', '.join(BACKBONES)})")
+
+
+def stem_prefixes(name: str) -> tuple[str, ...]:
+    """State-dict prefixes of a backbone's stem: the shallow layers that SSP shares."""
+    if name == "inception_v3":
+        return tuple(f"{m}." for m in INCEPTION_STEM)
+    if name == "vgg16":
+        return tuple(f"features.{i}." for i in range(STEM_LAYERS))
+    return ("conv0.", "stage1.")
+
+
+def drop_stem(backbone: nn.Module, name: str) -> None:
+    """Remove a branch's own stem modules (with SSP it runs on the shared stem's output)."""
+    if name == "inception_v3":
+        for m in INCEPTION_STEM:
+            delattr(backbone, m)
+    elif name == "vgg16":
+        for i in range(STEM_LAYERS):
+            backbone.features[i] = nn.Identity()
+    else:
+        backbone.conv0 = nn.Identity()
+        backbone.stage1 = nn.Identity()
+
+
+def load_imagenet(name: str, path: Path) -> dict[str, torch.Tensor]:
+    """Read a torchvision ImageNet checkpoint file and check it fits the backbone exactly (strict)."""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise WorkbenchError(f"{path}: no such file") from None
+    except Exception as exc:  # torch raises many kinds for a bad file
+        raise WorkbenchError(f"{path}: not a readable torch checkpoint ({exc.__class__.__name__})") from None
+    if isinstance(state, dict) and "model" in state and isinstance(state["model"], dict):
+        state = state["model"]
+    reference = make_backbone(name, 1000, 1.0, aux=(name == "inception_v3"))
+    try:
+        reference.load_state_dict(state, strict=True)
+    except (RuntimeError, TypeError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
+        raise WorkbenchError(f"{path}: names or shapes do not fit torchvision's {name} ({first[:160]})") from None
+    return reference.state_dict()
+
+
+def transfer(target: nn.Module, source: dict[str, torch.Tensor]) -> int:
+    """Copy every tensor whose name and shape match (the task-sized heads keep their fresh init)."""
+    own = target.state_dict()
+    n = 0
+    with torch.no_grad():
+        for k, v in source.items():
+            if k in own and own[k].shape == v.shape:
+                own[k].copy_(v)
+                n += 1
+    return n

@@ -1,0 +1,108 @@
+"""MSRnet (paper section III-B): a shared stem, a self-reasoning branch and a feature branch, a control module.
+
+    image -> stem -> reasoning body -> 3-way softmax  (cla-embedding)  -\
+                  -> feature body   -> 2048-d vector   (fea-embedding) --> control module (5 FC) -> 6 joints
+    Inception's auxiliary head (on the reasoning branch's Mixed_6e) also predicts the task (L_aux).
+
+Variants: `msrnet` (SSP: one stem feeds both bodies), `msrnet-nossp` (each branch has its own stem),
+`task-specific` (one backbone, no reasoning branch; trained on one task's data).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import torch
+from torch import nn
+
+from workbench.errors import WorkbenchError
+from workbench.models.backbones import BACKBONES, drop_stem, make_backbone
+
+VARIANTS = ("msrnet", "msrnet-nossp", "task-specific")
+CONTROL_HIDDEN = (1024, 512, 256, 128)          # five fully connected layers with the output
+
+
+@dataclass
+class ModelConfig:
+    """What rebuilds a model: saved in every checkpoint."""
+    variant: str = "msrnet"
+    backbone: str = "inception_v3"
+    width: float = 1.0
+    input_size: tuple[int, int] = (640, 480)     # W, H
+    tasks: tuple[str, ...] = ("pour", "take_spoon", "stir")
+    joints: tuple[str, ...] = ()
+    joint_low: tuple[float, ...] = ()
+    joint_high: tuple[float, ...] = ()
+    task: str | None = None                      # the one task of a task-specific model
+    control_hidden: tuple[int, ...] = field(default=CONTROL_HIDDEN)
+
+    def validate(self) -> None:
+        if self.variant not in VARIANTS:
+            raise WorkbenchError(f"unknown variant {self.variant!r} (choose from {', '.join(VARIANTS)})")
+        if self.backbone not in BACKBONES:
+            raise WorkbenchError(f"unknown backbone {self.backbone!r} (choose from {', '.join(BACKBONES)})")
+        if self.variant == "task-specific" and self.task not in self.tasks:
+            raise WorkbenchError(f"a task-specific model needs --task, one of {', '.join(self.tasks)}")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ModelConfig":
+        known = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k in cls.__dataclass_fields__}
+        return cls(**known)
+
+
+def _normal_init(module: nn.Module) -> None:
+    """New layers N(0, 0.01), as the paper initialises the control module."""
+    for m in module.modules():
+        if isinstance(m, nn.Linear):
+            nn.init.normal_(m.weight, 0.0, 0.01)
+            nn.init.zeros_(m.bias)
+
+
+class MSRnet(nn.Module):
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        cfg.validate()
+        self.cfg = cfg
+        n_tasks = len(cfg.tasks)
+        n_joints = len(cfg.joints) or 6
+        inception = cfg.backbone == "inception_v3"
+        self.reasoning = cfg.variant != "task-specific"
+        # the feature branch owns the (shared) stem; its classifier head is unused
+        self.feature_branch = make_backbone(cfg.backbone, n_tasks, cfg.width, aux=False)
+        fea_dim = self.feature_branch.num_features
+        if self.reasoning:
+            self.reasoning_branch = make_backbone(cfg.backbone, n_tasks, cfg.width, aux=inception)
+            if cfg.variant == "msrnet":
+                drop_stem(self.reasoning_branch, cfg.backbone)
+            _normal_init(self._reasoning_head())
+        layers, cin = [], fea_dim + (n_tasks if self.reasoning else 0)
+        for h in cfg.control_hidden:
+            layers += [nn.Linear(cin, h), nn.ReLU(inplace=True)]
+            cin = h
+        layers.append(nn.Linear(cin, n_joints))
+        self.control = nn.Sequential(*layers)
+        _normal_init(self.control)
+
+    @property
+    def ssp(self) -> bool:
+        return self.cfg.variant == "msrnet"
+
+    def _reasoning_head(self) -> nn.Module:
+        b = self.reasoning_branch
+        return b.classifier[6] if self.cfg.backbone == "vgg16" else b.fc
+
+    def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor | None]:
+        """-> joints (B, 6, normalised to [-1, 1]), task_logits (B, 3) or None, aux_logits or None."""
+        shared = self.feature_branch.stem(x)
+        fea, _ = self.feature_branch.body(shared)
+        if not self.reasoning:
+            return {"joints": self.control(fea), "task_logits": None, "aux_logits": None}
+        rb = self.reasoning_branch
+        feats, aux = rb.body(shared if self.ssp else rb.stem(x))
+        logits = self._reasoning_head()(feats)
+        cla = torch.softmax(logits, dim=1)                      # the cla-embedding
+        joints = self.control(torch.cat([cla, fea], dim=1))
+        return {"joints": joints, "task_logits": logits, "aux_logits": aux}

@@ -56,3 +56,12 @@ def small_dataset(tmp_path_factory) -> Path:
     run_cli("collect", "--simple", "2", "--complex", "2", "--seed", "7", "--workers", "2", "--out", str(out),
             *SMALL, check=True)
     return out
+
+
+@pytest.fixture(scope="session")
+def train_dataset(tmp_path_factory) -> Path:
+    """4 simple + 3 complex demos per task: every stratum has a train, a valid and a test demo."""
+    out = tmp_path_factory.mktemp("train") / "train.hdf5"
+    run_cli("collect", "--simple", "4", "--complex", "3", "--seed", "11", "--workers", "2", "--out", str(out),
+            *SMALL, check=True)
+    return out

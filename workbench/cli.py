@@ -74,6 +74,32 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--shard", type=_shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
     c.add_argument("--quiet", action="store_true")
 
+    t = sub.add_parser("train", help="train MSRnet or a baseline on a dataset")
+    t.add_argument("--dataset", type=Path, required=True)
+    t.add_argument("--variant", default="msrnet", help="msrnet | msrnet-nossp | task-specific")
+    t.add_argument("--backbone", default="inception_v3", help="inception_v3 | vgg16 | darknet53")
+    t.add_argument("--task", choices=TASK_NAMES, help="the task of a task-specific model")
+    t.add_argument("--scenes", choices=("simple", "complex", "all"), default="all")
+    t.add_argument("--profile", default="cpu", help="paper | cpu | smoke")
+    t.add_argument("--epochs", type=_positive(int))
+    t.add_argument("--batch-size", type=_positive(int), default=10)
+    t.add_argument("--lr", type=_positive(float))
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--pretrained", type=Path, help="torchvision ImageNet checkpoint file for the backbone")
+    t.add_argument("--init-from", type=Path, help="workbench checkpoint to fine-tune from")
+    t.add_argument("--out", type=Path, default=Path("runs/msrnet"))
+    t.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
+    t.add_argument("--device", default="auto")
+    t.add_argument("--loader-workers", type=_nonneg_int, default=0)
+    t.add_argument("--stop-after", type=_positive(int), metavar="N",
+                   help="end after N more epochs (for time-sliced jobs; --resume continues)")
+    t.add_argument("--l1", type=float, default=1.0, help="weight of the reasoning loss")
+    t.add_argument("--l2", type=float, default=10.0, help="weight of the prediction loss")
+    t.add_argument("--l-aux", type=float, default=0.4, help="weight of the auxiliary loss")
+    t.add_argument("--fk-loss", type=float, default=0.0, metavar="WEIGHT", help="weight of the FK (TCP) loss")
+    t.add_argument("--mu", type=float, nargs=6, help="per-joint weights of the prediction loss (sum 1)")
+    t.add_argument("--quiet", action="store_true")
+
     m = sub.add_parser("merge", help="merge shard files of one collection into a single dataset")
     m.add_argument("shards", nargs="+", type=Path)
     m.add_argument("--out", type=Path, required=True)
@@ -133,6 +159,28 @@ def _task_order():
     return TASK_NAMES
 
 
+def cmd_train(args) -> int:
+    from workbench.train.loss import LossConfig
+    from workbench.train.trainer import TrainConfig, train
+
+    loss = LossConfig(l1=args.l1, l2=args.l2, l_aux=args.l_aux, l_fk=args.fk_loss,
+                      **({"mu": tuple(args.mu)} if args.mu else {}))
+    cfg = TrainConfig(dataset=str(args.dataset), out=str(args.out), variant=args.variant, backbone=args.backbone,
+                      task=args.task, scenes=args.scenes, profile=args.profile, epochs=args.epochs,
+                      batch_size=args.batch_size, lr=args.lr, seed=args.seed,
+                      pretrained=str(args.pretrained) if args.pretrained else None,
+                      init_from=str(args.init_from) if args.init_from else None, resume=args.resume,
+                      device=args.device, loader_workers=args.loader_workers,
+                      stop_after=args.stop_after, loss=loss)
+    result = train(cfg, progress=not args.quiet)
+    b = result["best"]
+    rea = "n/a" if b["rea_rate"] is None else f"{b['rea_rate']:.3f}"
+    print(f"trained {cfg.variant}/{cfg.backbone} in {result['wall_s']:.1f} s ({result['epochs']} epochs, "
+          f"{result['train_demos']} train demos): best valid Pre-rate(4.5) {b['pre_rate_4.5']:.3f}, "
+          f"Pre-rate(2.25) {b['pre_rate_2.25']:.3f}, Rea-rate {rea} (n={b['n']}); wrote {args.out}/best.pt")
+    return 0
+
+
 def cmd_merge(args) -> int:
     from workbench.collect import merge_shards
 
@@ -161,7 +209,7 @@ def cmd_show(args) -> int:
     return 0
 
 
-COMMANDS = {"collect": cmd_collect, "merge": cmd_merge, "info": cmd_info, "show": cmd_show}
+COMMANDS = {"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info, "show": cmd_show}
 
 
 def main(argv: list[str] | None = None) -> int:

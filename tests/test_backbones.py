@@ -1,0 +1,109 @@
+"""Backbones: torchvision's names and shapes, the reference logits, the stem/body cut, 640x480 input."""
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from tests.conftest import REFERENCE
+from workbench.errors import WorkbenchError
+from workbench.models.backbones import load_imagenet, make_backbone
+from workbench.models.darknet import Darknet53
+
+SD_FILES = {"inception_v3": "torchvision_inception_v3_state_dict.json", "vgg16": "torchvision_vgg16_state_dict.json"}
+
+
+def reference(name: str) -> dict:
+    path = REFERENCE / SD_FILES[name]
+    if not path.exists():
+        pytest.skip(f"reference data not found at {REFERENCE} (shared/ beside the checkout)")
+    return json.loads(path.read_text())
+
+
+def fill(model: torch.nn.Module, names) -> None:
+    """The deterministic fill of shared/reference/README.md, in the JSON's order."""
+    g = torch.Generator().manual_seed(0)
+    sd = model.state_dict()
+    with torch.no_grad():
+        for name in names:
+            t = sd[name]
+            if name.endswith("num_batches_tracked"):
+                continue
+            if name.endswith("running_var"):
+                t.copy_(1.0 + torch.rand(t.shape, generator=g, dtype=torch.float64).float())
+            else:
+                t.copy_((torch.randn(t.shape, generator=g, dtype=torch.float64) * 0.05).float())
+
+
+@pytest.mark.parametrize("name", SD_FILES)
+def test_state_dict_names_and_shapes_are_torchvisions(name):
+    ref = reference(name)
+    sd = make_backbone(name, 1000, aux=True).state_dict()
+    assert list(sd) == list(ref)
+    assert {k: list(v.shape) for k, v in sd.items()} == ref
+
+
+@pytest.mark.parametrize("name", SD_FILES)
+def test_reference_logits(name):
+    ref = reference(name)
+    logits = json.loads((REFERENCE / "torchvision_reference_logits.json").read_text())[name]
+    model = make_backbone(name, 1000, aux=True).eval()
+    fill(model, ref)
+    x = eval(logits["input"], {"torch": torch})
+    with torch.no_grad():
+        out = model(x)
+    want = torch.tensor(logits["logits"])
+    scale = want.abs().max()
+    assert out.shape == want.shape
+    assert torch.allclose(out / scale, want / scale, rtol=1e-3, atol=1e-4)
+
+
+@pytest.mark.parametrize("name", ["inception_v3", "vgg16", "darknet53"])
+def test_stem_body_cut_rebuilds_the_network(name):
+    torch.manual_seed(0)
+    model = make_backbone(name, 10, width=0.25).eval()
+    x = torch.randn(2, 3, 160, 200)
+    with torch.no_grad():
+        whole = model(x)
+        feats, _ = model.body(model.stem(x))
+        head = model.classifier[6] if name == "vgg16" else model.fc
+        cut = head(feats)
+    assert torch.equal(whole, cut)
+
+
+@pytest.mark.parametrize("name", ["inception_v3", "vgg16", "darknet53"])
+def test_accepts_640x480(name):
+    model = make_backbone(name, 3, width=0.125).eval()
+    with torch.no_grad():
+        stem = model.stem(torch.zeros(1, 3, 480, 640))
+        feats, _ = model.body(stem)
+    assert stem.shape[1] == model.stem_channels
+    assert feats.shape == (1, model.num_features)
+
+
+def test_darknet53_is_yolov3s_backbone():
+    model = Darknet53(width=1.0)
+    convs = [m for m in model.modules() if isinstance(m, torch.nn.Conv2d)]
+    assert len(convs) == 52
+    assert model.num_features == 1024
+    assert [len(s) - 1 for s in (model.stage1, model.stage2, model.stage3, model.stage4, model.stage5)] == [1, 2, 8, 8, 4]
+
+
+def test_pretrained_file_loads_strictly_and_bad_names_are_refused(tmp_path):
+    ref = reference("vgg16")
+    model = make_backbone("vgg16", 1000)
+    fill(model, ref)
+    good = tmp_path / "vgg16-397923af.pth"
+    torch.save(model.state_dict(), good)
+    state = load_imagenet("vgg16", good)
+    assert all(torch.equal(state[k], v) for k, v in model.state_dict().items())
+    renamed = {k.replace("features", "feats"): v for k, v in model.state_dict().items()}
+    bad = tmp_path / "renamed.pth"
+    torch.save(renamed, bad)
+    with pytest.raises(WorkbenchError, match="do not fit"):
+        load_imagenet("vgg16", bad)
+    junk = tmp_path / "junk.pth"
+    junk.write_bytes(b"not a checkpoint")
+    with pytest.raises(WorkbenchError, match="not a readable"):
+        load_imagenet("vgg16", junk)

@@ -1,0 +1,81 @@
+"""MSRnet: output shapes, SSP shares exactly the stem, torchvision names in each branch, N(0, 0.01) init."""
+from __future__ import annotations
+
+import pytest
+import torch
+
+from workbench.errors import WorkbenchError
+from workbench.models.backbones import make_backbone, stem_prefixes
+from workbench.models.msrnet import MSRnet, ModelConfig
+
+BACKBONES = ["inception_v3", "vgg16", "darknet53"]
+
+
+def cfg(variant="msrnet", backbone="inception_v3", **kw) -> ModelConfig:
+    return ModelConfig(variant=variant, backbone=backbone, width=0.125, input_size=(128, 96), **kw)
+
+
+def n_params(m: torch.nn.Module) -> int:
+    return sum(p.numel() for p in m.parameters())
+
+
+@pytest.mark.parametrize("backbone", BACKBONES)
+@pytest.mark.parametrize("variant", ["msrnet", "msrnet-nossp", "task-specific"])
+def test_output_shapes(variant, backbone):
+    model = MSRnet(cfg(variant, backbone, task="stir")).train()
+    out = model(torch.randn(2, 3, 96, 128))
+    assert out["joints"].shape == (2, 6)
+    if variant == "task-specific":
+        assert out["task_logits"] is None and out["aux_logits"] is None
+    else:
+        assert out["task_logits"].shape == (2, 3)
+        assert (out["aux_logits"] is not None) == (backbone == "inception_v3")
+    model.eval()
+    assert model(torch.randn(1, 3, 96, 128))["aux_logits"] is None       # aux only while training
+
+
+@pytest.mark.parametrize("backbone", BACKBONES)
+def test_ssp_shares_exactly_the_stem(backbone):
+    ssp, nossp = MSRnet(cfg("msrnet", backbone)), MSRnet(cfg("msrnet-nossp", backbone))
+    stem = sum(v.numel() for k, v in make_backbone(backbone, 3, 0.125).named_parameters()
+               if k.startswith(stem_prefixes(backbone)))
+    assert stem > 0
+    assert n_params(nossp) - n_params(ssp) == stem
+    keys = ssp.state_dict().keys()
+    assert not any(k.startswith(tuple("reasoning_branch." + p for p in stem_prefixes(backbone))) for k in keys)
+    assert any(k.startswith(tuple("feature_branch." + p for p in stem_prefixes(backbone))) for k in keys)
+    # the two bodies see the same stem output: changing the shared stem changes the reasoning output
+    x = torch.randn(1, 3, 96, 128)
+    ssp.eval()
+    before = ssp(x)["task_logits"].clone()
+    with torch.no_grad():
+        next(p for k, p in ssp.named_parameters() if k.startswith("feature_branch.")).mul_(3.0)
+    assert not torch.allclose(before, ssp(x)["task_logits"])
+
+
+def test_branch_names_are_torchvisions():
+    model = MSRnet(cfg("msrnet-nossp"))
+    names = {k.split(".", 1)[1] for k in model.state_dict() if k.startswith("reasoning_branch.")}
+    tv = set(make_backbone("inception_v3", 3, 0.125, aux=True).state_dict())
+    assert names == tv
+
+
+def test_control_module_is_five_fc_layers_initialised_n001():
+    torch.manual_seed(0)
+    model = MSRnet(ModelConfig(width=0.25))
+    linears = [m for m in model.control if isinstance(m, torch.nn.Linear)]
+    assert len(linears) == 5 and linears[0].in_features == 3 + model.feature_branch.num_features
+    assert linears[-1].out_features == 6
+    w = torch.cat([m.weight.detach().flatten() for m in linears])
+    assert abs(float(w.std()) - 0.01) < 0.001 and abs(float(w.mean())) < 0.001
+    assert MSRnet(ModelConfig(width=1.0)).feature_branch.num_features == 2048      # the fea-embedding
+
+
+@pytest.mark.parametrize("bad, match", [
+    ({"variant": "resnet"}, "unknown variant"),
+    ({"backbone": "alexnet"}, "unknown backbone"),
+    ({"variant": "task-specific"}, "needs --task"),
+])
+def test_bad_configs(bad, match):
+    with pytest.raises(WorkbenchError, match=match):
+        MSRnet(ModelConfig(**bad))

@@ -1,0 +1,1 @@
+"""Training MSRnet and the paper's baselines from a workbench HDF5 dataset."""

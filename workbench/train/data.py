@@ -1,0 +1,113 @@
+"""The MSRnet data loader: first frame, goal joints and task of each demo, read lazily from HDF5.
+
+Each worker process opens the file once; images are resized to the profile's input and normalised
+as ImageNet backbones expect; colours are kept (no augmentation that would change which cup it is).
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch.utils.data import Dataset
+
+from recorders.hdf5 import IMAGE_KEY, mask_names, open_dataset
+from workbench.arm import load_arm
+from workbench.errors import WorkbenchError
+
+IMAGENET_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
+IMAGENET_STD = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
+REQUIRED = (IMAGE_KEY, "goal_joints")
+
+
+@dataclass(frozen=True)
+class Sample:
+    demo: str
+    task: str
+    scene: str
+    target_xyz: tuple[float, float, float]
+    height_ref: float
+
+
+def select_demos(path: Path, split: str, scenes: str = "all", task: str | None = None) -> list[Sample]:
+    """Demos of one split (mask/train|valid|test), optionally one scene type and one task."""
+    with open_dataset(path) as f:
+        if "mask" not in f or f"mask/{split}" not in f:
+            raise WorkbenchError(f"{path}: has no mask/{split} split")
+        names = mask_names(f, split)
+        if scenes != "all":
+            names = [n for n in names if n in set(mask_names(f, scenes))]
+        out = []
+        for n in names:
+            g = f["data"][n]
+            missing = [k for k in REQUIRED if k not in g] + [a for a in ("task_name", "scene", "ep_meta")
+                                                             if a not in g.attrs]
+            if missing:
+                raise WorkbenchError(f"{path}: {n} lacks {', '.join(missing)}; not a workbench CM dataset")
+            if task is not None and g.attrs["task_name"] != task:
+                continue
+            meta = json.loads(g.attrs["ep_meta"])
+            out.append(Sample(n, str(g.attrs["task_name"]), str(g.attrs["scene"]), tuple(meta["target_xyz"]),
+                              float(meta["height_ref"])))
+    return out
+
+
+def resize_frame(frame: np.ndarray, size: tuple[int, int]) -> torch.Tensor:
+    """(H, W, 3) uint8 -> (3, h, w) uint8 at `size` = (w, h), antialiased."""
+    x = torch.from_numpy(np.ascontiguousarray(frame)).permute(2, 0, 1).unsqueeze(0).float()
+    if (x.shape[-1], x.shape[-2]) != tuple(size):
+        x = F.interpolate(x, size=(size[1], size[0]), mode="bilinear", antialias=True, align_corners=False)
+    return x.squeeze(0).round().clamp(0, 255).to(torch.uint8)
+
+
+def normalise(img: torch.Tensor) -> torch.Tensor:
+    return (img.float() / 255.0 - IMAGENET_MEAN) / IMAGENET_STD
+
+
+class CMDataset(Dataset):
+    """(image, normalised goal joints, task index) per demo; the HDF5 file is opened once per process."""
+
+    def __init__(self, path: Path, samples: list[Sample], tasks: tuple[str, ...], input_size: tuple[int, int],
+                 cache: bool = False):
+        self.path = Path(path)
+        self.samples = samples
+        self.tasks = tasks
+        self.input_size = input_size
+        arm = load_arm()
+        self.low, self.high = arm.lower.astype(np.float32), arm.upper.astype(np.float32)
+        self.cache: dict[int, torch.Tensor] | None = {} if cache else None
+        self._file: h5py.File | None = None
+        self._pid: int | None = None
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def _h5(self) -> h5py.File:
+        if self._file is None or self._pid != os.getpid():
+            self._file = h5py.File(self.path, "r")
+            self._pid = os.getpid()
+        return self._file
+
+    def image(self, i: int) -> torch.Tensor:
+        if self.cache is not None and i in self.cache:
+            return self.cache[i]
+        img = resize_frame(self._h5()["data"][self.samples[i].demo][IMAGE_KEY][0], self.input_size)
+        if self.cache is not None:
+            self.cache[i] = img
+        return img
+
+    def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, int]:
+        s = self.samples[i]
+        q = self._h5()["data"][s.demo]["goal_joints"][()].astype(np.float32)
+        joints = 2.0 * (q - self.low) / (self.high - self.low) - 1.0
+        return normalise(self.image(i)), torch.from_numpy(joints), self.tasks.index(s.task)
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_file"], state["_pid"] = None, None      # each worker opens its own
+        return state

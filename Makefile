@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 TORCH ?= torch==2.13.0
 STAMP := $(VENV)/.installed
 
-.PHONY: quickstart test collect bench clean
+.PHONY: quickstart test collect reproduce-cpu bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -18,10 +18,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q termcolor psutil
 	touch $@
 
+# the whole loop on its small default: collect, train the Tables I-III grid, evaluate, tables, heatmap
 quickstart: $(STAMP)
-	$(BIN)/workbench collect --demos-per-task 4 --out out/quickstart.hdf5
-	$(BIN)/workbench info out/quickstart.hdf5
-	$(BIN)/workbench show out/quickstart.hdf5 --out out/quickstart_sheet.png --gif out/quickstart_demo.gif
+	$(BIN)/workbench reproduce --profile smoke --runs out/quickstart
+	$(BIN)/workbench info out/quickstart/cm.hdf5
+	$(BIN)/workbench show out/quickstart/cm.hdf5 --out out/quickstart/contact_sheet.png --gif out/quickstart/demo.gif
+	@echo "quickstart wrote everything under out/quickstart/: cm.hdf5, tables.md, table_[123].png, heatmap_msrnet.png, contact_sheet.png"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
@@ -29,8 +31,16 @@ test: $(STAMP)
 collect: $(STAMP)
 	$(BIN)/workbench collect --out data/cm.hdf5
 
+# the paper's grid at the cpu profile on the CM dataset (about half an hour on 2 cores)
+reproduce-cpu: $(STAMP)
+	$(BIN)/workbench collect --out data/cm.hdf5
+	$(BIN)/workbench reproduce --profile cpu --dataset data/cm.hdf5 --runs runs/reproduce-cpu
+
 bench: $(STAMP)
 	$(BIN)/python benchmarks/collect_throughput.py
+	test -f data/cm.hdf5 || $(BIN)/workbench collect --out data/cm.hdf5
+	$(BIN)/python benchmarks/train_throughput.py --dataset data/cm.hdf5
+	$(BIN)/python benchmarks/fk_throughput.py
 
 clean:
 	rm -rf out .pytest_cache

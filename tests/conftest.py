@@ -23,6 +23,38 @@ def run_cli(*args: str, check: bool = False, timeout: float = 600) -> subprocess
     return proc
 
 
+def one_line_error(proc: subprocess.CompletedProcess) -> str:
+    """Bad input's promise: exit code 2 and one line on stderr, never a traceback; returns the line."""
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "error" in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+    return lines[0]
+
+
+def pybullet_tcp(qs: np.ndarray) -> np.ndarray:
+    """TCP positions that PyBullet gives for joint vectors, one body, one at a time."""
+    import pybullet as p
+
+    from urdf import ARM, urdf_path
+    from workbench.arm import JOINT_NAMES
+
+    cid = p.connect(p.DIRECT)
+    try:
+        body = p.loadURDF(str(urdf_path(ARM)), useFixedBase=True, physicsClientId=cid)
+        index = {p.getJointInfo(body, i, physicsClientId=cid)[1].decode(): i
+                 for i in range(p.getNumJoints(body, physicsClientId=cid))}
+        links = {p.getJointInfo(body, i, physicsClientId=cid)[12].decode(): i
+                 for i in range(p.getNumJoints(body, physicsClientId=cid))}
+        out = []
+        for q in qs:
+            for name, v in zip(JOINT_NAMES, q):
+                p.resetJointState(body, index[name], float(v), physicsClientId=cid)
+            out.append(p.getLinkState(body, links["tcp"], computeForwardKinematics=True, physicsClientId=cid)[4])
+        return np.array(out)
+    finally:
+        p.disconnect(cid)
+
+
 def h5_contents(path: Path) -> dict:
     """Every dataset's value and every attribute of a file, by path, for equality checks."""
     out: dict = {}

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from recorders.hdf5 import IMAGE_KEY, mask_names
-from tests.conftest import ROOT, SMALL, assert_same_contents, run_cli
+from tests.conftest import one_line_error, ROOT, SMALL, assert_same_contents, run_cli
 
 TASKS = ("pour", "take_spoon", "stir")
 
@@ -160,10 +160,6 @@ def test_resume_after_kill_9(tmp_path):
     assert "nothing to do" in again.stdout
 
 
-def _one_line_error(proc: subprocess.CompletedProcess) -> None:
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "error" in lines[0] and "Traceback" not in proc.stderr
 
 
 @pytest.mark.parametrize("args", [
@@ -179,7 +175,7 @@ def _one_line_error(proc: subprocess.CompletedProcess) -> None:
     ["info", "/nonexistent/file.hdf5"],
 ])
 def test_bad_arguments(args):
-    _one_line_error(run_cli(*args))
+    one_line_error(run_cli(*args))
 
 
 def test_unwritable_path(tmp_path):
@@ -191,7 +187,7 @@ def test_unwritable_path(tmp_path):
             target = Path("/proc/workbench/cm.hdf5")     # root ignores modes; /proc refuses everyone
         else:
             target = locked / "cm.hdf5"
-        _one_line_error(run_cli("collect", "--demos-per-task", "1", "--out", str(target), *SMALL))
+        one_line_error(run_cli("collect", "--demos-per-task", "1", "--out", str(target), *SMALL))
     finally:
         locked.chmod(0o700)
 
@@ -201,7 +197,7 @@ def test_existing_file_of_another_configuration_is_kept(small_dataset, tmp_path)
     out.write_bytes(small_dataset.read_bytes())
     before = out.read_bytes()
     proc = run_cli("collect", "--simple", "2", "--complex", "2", "--seed", "8", "--out", str(out), *SMALL)
-    _one_line_error(proc)
+    one_line_error(proc)
     assert "another configuration" in proc.stderr and out.read_bytes() == before
 
 
@@ -212,7 +208,7 @@ def test_corrupt_file_is_named_and_kept(small_dataset, tmp_path):
     for args in (["info", str(bad)], ["show", str(bad)],
                  ["collect", "--demos-per-task", "1", "--out", str(bad), *SMALL]):
         proc = run_cli(*args)
-        _one_line_error(proc)
+        one_line_error(proc)
         assert "corrupt" in proc.stderr and str(bad) in proc.stderr
     assert bad.read_bytes() == before
 

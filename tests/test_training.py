@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.conftest import run_cli
+from tests.conftest import one_line_error, run_cli
 from workbench.models.inception import Inception3
 from workbench.models.msrnet import MSRnet, ModelConfig
 from workbench.train.checkpoint import FORMAT, load_checkpoint
@@ -72,21 +72,16 @@ def test_task_specific_and_fine_tuning(train_dataset, tmp_path):
     assert r["train_demos"] == 3
 
 
-def _one_line_error(proc) -> str:
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "error" in lines[0] and "Traceback" not in proc.stderr
-    return lines[0]
 
 
 def test_bad_inputs(train_dataset, tmp_path):
     base = ["train", "--dataset", str(train_dataset), "--profile", "smoke", "--epochs", "1", "--quiet"]
     out = ["--out", str(tmp_path / "x")]
-    assert "unknown variant" in _one_line_error(run_cli(*base, *out, "--variant", "resnet"))
-    assert "unknown backbone" in _one_line_error(run_cli(*base, *out, "--backbone", "alexnet"))
-    assert "--task" in _one_line_error(run_cli(*base, *out, "--variant", "task-specific"))
-    assert "unknown profile" in _one_line_error(run_cli(*base, *out, "--profile", "gpu9000"))
-    assert "no such file" in _one_line_error(run_cli("train", "--dataset", str(tmp_path / "none.hdf5"), *out))
+    assert "unknown variant" in one_line_error(run_cli(*base, *out, "--variant", "resnet"))
+    assert "unknown backbone" in one_line_error(run_cli(*base, *out, "--backbone", "alexnet"))
+    assert "--task" in one_line_error(run_cli(*base, *out, "--variant", "task-specific"))
+    assert "unknown profile" in one_line_error(run_cli(*base, *out, "--profile", "gpu9000"))
+    assert "no such file" in one_line_error(run_cli("train", "--dataset", str(tmp_path / "none.hdf5"), *out))
 
     nokeys = tmp_path / "nokeys.hdf5"
     with h5py.File(nokeys, "w") as f:
@@ -94,15 +89,15 @@ def test_bad_inputs(train_dataset, tmp_path):
         f["data"].attrs["env_args"] = "{}"
         for k in ("train", "valid"):
             f.create_dataset(f"mask/{k}", data=np.array([b"demo_0"]))
-    assert "lacks" in _one_line_error(run_cli("train", "--dataset", str(nokeys), "--profile", "smoke", *out))
+    assert "lacks" in one_line_error(run_cli("train", "--dataset", str(nokeys), "--profile", "smoke", *out))
 
     renamed = tmp_path / "renamed.pth"
     torch.save({k.replace("Mixed_5b", "Mixed_5x"): v for k, v in Inception3().state_dict().items()}, renamed)
-    assert "do not fit" in _one_line_error(run_cli(*base, *out, "--pretrained", str(renamed)))
+    assert "do not fit" in one_line_error(run_cli(*base, *out, "--pretrained", str(renamed)))
 
     corrupt = tmp_path / "corrupt.pt"
     corrupt.write_bytes(b"PK\x03\x04 truncated")
-    assert "corrupt" in _one_line_error(run_cli(*base, *out, "--init-from", str(corrupt)))
+    assert "corrupt" in one_line_error(run_cli(*base, *out, "--init-from", str(corrupt)))
     pickled = tmp_path / "pickled.pt"
     torch.save({"format": "workbench-checkpoint", "thing": Path("/")}, pickled)   # an object: refused
-    assert "corrupt or not" in _one_line_error(run_cli(*base, *out, "--init-from", str(pickled)))
+    assert "corrupt or not" in one_line_error(run_cli(*base, *out, "--init-from", str(pickled)))

@@ -9,8 +9,9 @@ import pytest
 import yourdfpy
 
 from scenes.catalogue import load_catalogue
-from urdf import ARM, urdf_dir, urdf_path
+from urdf import urdf_dir, urdf_path
 from urdf.build import all_urdfs
+from tests.conftest import pybullet_tcp
 from workbench.arm import JOINT_NAMES, PlanarIK, load_arm, tcp_positions
 
 URDFS = sorted(path.name for path in urdf_dir().glob("*.urdf"))
@@ -53,24 +54,6 @@ def test_arm_joints_as_design():
     assert tcp.kind == "fixed" and tcp.xyz == (0.098, 0, 0)
 
 
-def _pybullet_tcp(qs: np.ndarray) -> np.ndarray:
-    cid = p.connect(p.DIRECT)
-    try:
-        body = p.loadURDF(str(urdf_path(ARM)), useFixedBase=True, physicsClientId=cid)
-        index = {p.getJointInfo(body, i, physicsClientId=cid)[1].decode(): i
-                 for i in range(p.getNumJoints(body, physicsClientId=cid))}
-        links = {p.getJointInfo(body, i, physicsClientId=cid)[12].decode(): i
-                 for i in range(p.getNumJoints(body, physicsClientId=cid))}
-        out = []
-        for q in qs:
-            for name, v in zip(JOINT_NAMES, q):
-                p.resetJointState(body, index[name], float(v), physicsClientId=cid)
-            out.append(p.getLinkState(body, links["tcp"], computeForwardKinematics=True, physicsClientId=cid)[4])
-        return np.array(out)
-    finally:
-        p.disconnect(cid)
-
-
 def test_fk_agrees_pytorch_kinematics_yourdfpy_pybullet():
     arm = load_arm()
     rng = np.random.default_rng(0)
@@ -82,7 +65,7 @@ def test_fk_agrees_pytorch_kinematics_yourdfpy_pybullet():
         robot.update_cfg(dict(zip(JOINT_NAMES, q)))
         ydf.append(robot.get_transform("tcp", "base")[:3, 3])
     ydf = np.array(ydf)
-    pb = _pybullet_tcp(qs)
+    pb = pybullet_tcp(qs)
     own = np.array([arm.fk(q)[:3, 3] for q in qs])
     assert np.abs(pk_xyz - ydf).max() < 1e-5
     assert np.abs(pk_xyz - pb).max() < 1e-5

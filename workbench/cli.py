@@ -1,4 +1,7 @@
-"""The `workbench` console script: one subcommand per job (collect, merge, info, show)."""
+"""The `workbench` console script: one subcommand per job.
+
+collect, merge, info, show (data); train (models); evaluate, reproduce, tables, heatmap (analysis).
+"""
 from __future__ import annotations
 
 import argparse
@@ -97,8 +100,39 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--l2", type=float, default=10.0, help="weight of the prediction loss")
     t.add_argument("--l-aux", type=float, default=0.4, help="weight of the auxiliary loss")
     t.add_argument("--fk-loss", type=float, default=0.0, metavar="WEIGHT", help="weight of the FK (TCP) loss")
+    t.add_argument("--init-std", type=_positive(float), default=0.01, help="std of new layers' init (paper: 0.01)")
     t.add_argument("--mu", type=float, nargs=6, help="per-joint weights of the prediction loss (sum 1)")
     t.add_argument("--quiet", action="store_true")
+
+    e = sub.add_parser("evaluate", help="score a checkpoint the paper's way; writes results.json")
+    e.add_argument("--checkpoint", type=Path, required=True)
+    e.add_argument("--dataset", type=Path, help="default: the dataset the checkpoint names")
+    e.add_argument("--split", default="test", choices=("train", "valid", "test"))
+    e.add_argument("--scenes", choices=("simple", "complex", "all"), default="all")
+    e.add_argument("--radii", type=_positive(float), nargs="+", default=[4.5, 2.25], metavar="CM")
+    e.add_argument("--out", type=Path, help="folder for results.json and samples.csv (default: beside the checkpoint)")
+    e.add_argument("--closed-loop", action="store_true", help="also drive the arm in PyBullet and score that TCP")
+    e.add_argument("--device", default="auto")
+
+    r = sub.add_parser("reproduce", help="train and evaluate every model of Tables I-III")
+    r.add_argument("--profile", default="smoke", help="paper | cpu | smoke")
+    r.add_argument("--runs", type=Path, help="default: runs/reproduce-PROFILE")
+    r.add_argument("--dataset", type=Path, help="default: collect one into the runs folder")
+    r.add_argument("--epochs", type=_positive(int), help="override the profile's epochs")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--workers", type=_positive(int), help="collection workers (default: all cores)")
+    r.add_argument("--closed-loop", action="store_true")
+    r.add_argument("--quiet", action="store_true")
+
+    tb = sub.add_parser("tables", help="Tables I-III beside the paper's numbers, and their figures")
+    tb.add_argument("--runs", type=Path, required=True)
+    tb.add_argument("--format", choices=("md", "csv", "tex"), default="md")
+    tb.add_argument("--no-figures", action="store_true")
+
+    h = sub.add_parser("heatmap", help="failure heatmap over the table from a results.json")
+    h.add_argument("--results", type=Path, required=True)
+    h.add_argument("--out", type=Path, help="PNG path (default: beside the results)")
+    h.add_argument("--cells", type=_positive(int), default=5)
 
     m = sub.add_parser("merge", help="merge shard files of one collection into a single dataset")
     m.add_argument("shards", nargs="+", type=Path)
@@ -171,13 +205,67 @@ def cmd_train(args) -> int:
                       pretrained=str(args.pretrained) if args.pretrained else None,
                       init_from=str(args.init_from) if args.init_from else None, resume=args.resume,
                       device=args.device, loader_workers=args.loader_workers,
-                      stop_after=args.stop_after, loss=loss)
+                      stop_after=args.stop_after, init_std=args.init_std, loss=loss)
     result = train(cfg, progress=not args.quiet)
     b = result["best"]
     rea = "n/a" if b["rea_rate"] is None else f"{b['rea_rate']:.3f}"
     print(f"trained {cfg.variant}/{cfg.backbone} in {result['wall_s']:.1f} s ({result['epochs']} epochs, "
           f"{result['train_demos']} train demos): best valid Pre-rate(4.5) {b['pre_rate_4.5']:.3f}, "
           f"Pre-rate(2.25) {b['pre_rate_2.25']:.3f}, Rea-rate {rea} (n={b['n']}); wrote {args.out}/best.pt")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from analysis.evaluate import evaluate, summary_table, write_results
+
+    result = evaluate(args.checkpoint, args.dataset, args.split, args.scenes, args.radii, args.closed_loop, args.device)
+    out = args.out or args.checkpoint.parent / f"eval_{args.split}_{args.scenes}"
+    path, csv_path = write_results(result, out)
+    m = result["model"]
+    print(f"{m['variant']}/{m['backbone']} on {args.split} ({args.scenes} scenes) of {result['dataset']}")
+    print(summary_table(result))
+    print(f"wrote {path} and {csv_path}")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from analysis.heatmap import heatmap
+    from analysis.reproduce import reproduce
+    from analysis.tables import collect_rows, format_tables, plot_tables
+    from workbench.collect import default_workers
+    from workbench.train.profiles import get_profile
+
+    get_profile(args.profile)
+    runs = args.runs or Path("runs") / f"reproduce-{args.profile}"
+    index = reproduce(runs, args.profile, args.dataset, args.workers or default_workers(), args.seed, args.epochs,
+                      args.closed_loop, progress=not args.quiet)
+    tables = collect_rows(runs)
+    text = format_tables(tables, "md")
+    (runs / "tables.md").write_text(text)
+    figures = plot_tables(tables, runs)
+    hm = heatmap(runs / index["tables"]["table_1"]["MSRnet"], runs / "heatmap_msrnet.png")
+    print(text)
+    print(f"wrote {runs / 'tables.md'}, {', '.join(str(f) for f in figures)} and {hm} "
+          f"({index['wall_s_this_call']:.0f} s this call)")
+    return 0
+
+
+def cmd_tables(args) -> int:
+    from analysis.tables import collect_rows, format_tables, plot_tables
+
+    tables = collect_rows(args.runs)
+    print(format_tables(tables, args.format), end="")
+    if not args.no_figures:
+        for f in plot_tables(tables, args.runs):
+            print(f"wrote {f}")
+    return 0
+
+
+def cmd_heatmap(args) -> int:
+    from analysis.heatmap import heatmap
+
+    out = args.out or args.results.with_name("heatmap.png")
+    print(f"wrote {heatmap(args.results, out, args.cells)}")
     return 0
 
 
@@ -209,7 +297,8 @@ def cmd_show(args) -> int:
     return 0
 
 
-COMMANDS = {"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info, "show": cmd_show}
+COMMANDS = {"collect": cmd_collect, "train": cmd_train, "evaluate": cmd_evaluate, "reproduce": cmd_reproduce,
+            "tables": cmd_tables, "heatmap": cmd_heatmap, "merge": cmd_merge, "info": cmd_info, "show": cmd_show}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -34,6 +34,7 @@ class ModelConfig:
     joint_high: tuple[float, ...] = ()
     task: str | None = None                      # the one task of a task-specific model
     control_hidden: tuple[int, ...] = field(default=CONTROL_HIDDEN)
+    init_std: float = 0.01                       # the paper's N(0, 0.01) for new layers
 
     def validate(self) -> None:
         if self.variant not in VARIANTS:
@@ -53,11 +54,11 @@ class ModelConfig:
         return cls(**known)
 
 
-def _normal_init(module: nn.Module) -> None:
-    """New layers N(0, 0.01), as the paper initialises the control module."""
+def _normal_init(module: nn.Module, std: float) -> None:
+    """New layers N(0, std): the paper initialises the control module with std 0.01."""
     for m in module.modules():
         if isinstance(m, nn.Linear):
-            nn.init.normal_(m.weight, 0.0, 0.01)
+            nn.init.normal_(m.weight, 0.0, std)
             nn.init.zeros_(m.bias)
 
 
@@ -77,14 +78,14 @@ class MSRnet(nn.Module):
             self.reasoning_branch = make_backbone(cfg.backbone, n_tasks, cfg.width, aux=inception)
             if cfg.variant == "msrnet":
                 drop_stem(self.reasoning_branch, cfg.backbone)
-            _normal_init(self._reasoning_head())
+            _normal_init(self._reasoning_head(), cfg.init_std)
         layers, cin = [], fea_dim + (n_tasks if self.reasoning else 0)
         for h in cfg.control_hidden:
             layers += [nn.Linear(cin, h), nn.ReLU(inplace=True)]
             cin = h
         layers.append(nn.Linear(cin, n_joints))
         self.control = nn.Sequential(*layers)
-        _normal_init(self.control)
+        _normal_init(self.control, cfg.init_std)
 
     @property
     def ssp(self) -> bool:

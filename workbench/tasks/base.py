@@ -42,6 +42,15 @@ class SceneSpec:
     target_xyz: tuple[float, float, float]       # rim centre (pour, stir) or grasp point (take_spoon)
     height_ref: float                            # rim z (must be exceeded) or spoon top z (not exceeded)
 
+    @classmethod
+    def from_meta(cls, meta: dict) -> "SceneSpec":
+        """Rebuild the spec a demo was recorded from (its `ep_meta`), to restore the scene."""
+        tup = lambda d: {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+        held = meta.get("held")
+        return cls(meta["task"], meta["scene"], int(meta["seed"]), tuple(Placed(**tup(o)) for o in meta["objects"]),
+                   Held(**tup(held)) if held else None, tuple(meta["home_joints"]), tuple(meta["target_xyz"]),
+                   float(meta["height_ref"]))
+
     def meta(self) -> dict:
         return {"task": self.task, "scene": self.scene, "seed": self.seed,
                 "objects": [asdict(o) for o in self.objects],

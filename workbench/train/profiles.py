@@ -25,7 +25,7 @@ class Profile:
 
 PROFILES = {
     "paper": Profile("paper", (640, 480), 1.0, epochs=40, lr=0.01),
-    "cpu": Profile("cpu", (160, 120), 0.25, epochs=12, lr=0.02, cache_images=True),
+    "cpu": Profile("cpu", (160, 120), 0.25, epochs=20, lr=0.02, cache_images=True),
     "smoke": Profile("smoke", (96, 80), 0.125, epochs=2, lr=0.02, cache_images=True),
 }
 

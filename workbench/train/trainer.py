@@ -49,6 +49,7 @@ class TrainConfig:
     resume: bool = False
     device: str = "auto"
     loader_workers: int = 0
+    init_std: float = 0.01            # std of the new layers' N(0, std) init (the paper's 0.01)
     stop_after: int | None = None     # end this run after N more epochs (time-sliced jobs; --resume goes on)
     loss: LossConfig = field(default_factory=LossConfig)
 
@@ -89,7 +90,8 @@ def model_config(cfg: TrainConfig) -> ModelConfig:
     arm = load_arm()
     return ModelConfig(variant=cfg.variant, backbone=cfg.backbone, width=prof.width, input_size=prof.input_size,
                        tasks=TASKS, joints=arm.names, joint_low=tuple(arm.lower.tolist()),
-                       joint_high=tuple(arm.upper.tolist()), task=cfg.task if cfg.variant == "task-specific" else None)
+                       joint_high=tuple(arm.upper.tolist()), task=cfg.task if cfg.variant == "task-specific" else None,
+                       init_std=cfg.init_std)
 
 
 def load_pretrained(model: MSRnet, path: Path) -> int:
@@ -215,7 +217,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
                 for k, v in terms.items():
                     sums[k] = sums.get(k, 0.0) + float(v.detach()) * len(x)
                 bar.update(1)
-                bar.set_postfix(loss=f"{float(terms['total']):.3f}")
+                bar.set_postfix(loss=f"{float(terms['total'].detach()):.3f}")
             sched.step()
             train_terms = {k: v / len(train_ds) for k, v in sums.items()}
             metrics = validation_metrics(predict(model, valid_dl, device), valid_s, cfg.loss)

@@ -1,0 +1,159 @@
+"""`workbench evaluate`: predictions on a split, scored through differentiable FK, written as results.json.
+
+Predicted joint angles go through the arm's batched pytorch-kinematics chain to the `tcp`; the
+paper's criteria decide success at each radius; with --closed-loop PyBullet also drives the arm to the
+predicted joints from the stored first state and the TCP that physics reached is scored beside it.
+"""
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from analysis.criteria import DEFAULT_RADII_CM, distance_xy, success
+from analysis.rates import rate
+from recorders.hdf5 import open_dataset
+from workbench.arm import load_arm, tcp_positions
+from workbench.errors import WorkbenchError
+from workbench.models.msrnet import MSRnet, ModelConfig
+from workbench.train.checkpoint import load_checkpoint
+from workbench.train.data import CMDataset, select_demos
+from workbench.train.loss import denormalise
+from workbench.train.trainer import TASKS, pick_device, predict
+
+RESULTS_FORMAT = "workbench-results"
+RESULTS_VERSION = 1
+
+
+def model_from_checkpoint(ck: dict, path: Path) -> MSRnet:
+    """Rebuild the model, refusing a checkpoint made for another arm or another task set."""
+    mcfg = ModelConfig.from_dict(ck["config"]["model"])
+    arm = load_arm()
+    if tuple(mcfg.joints) != arm.names or not np.allclose(mcfg.joint_low, arm.lower) \
+            or not np.allclose(mcfg.joint_high, arm.upper):
+        raise WorkbenchError(f"{path}: made for another arm (joints {list(mcfg.joints)})")
+    if tuple(mcfg.tasks) != TASKS:
+        raise WorkbenchError(f"{path}: made for another task set ({list(mcfg.tasks)})")
+    model = MSRnet(mcfg)
+    try:
+        model.load_state_dict(ck["model"], strict=True)
+    except RuntimeError:
+        raise WorkbenchError(f"{path}: its weights do not fit its own config") from None
+    return model.eval()
+
+
+def aggregate(rows: list[dict], radii: list[float], key: str = "success") -> dict:
+    out = {"n": len(rows), "pre_rate": {f"{r:g}": rate(x[key][f"{r:g}"] for x in rows) for r in radii}}
+    with_task = [x for x in rows if x["pred_task"] is not None]
+    out["rea_rate"] = rate(x["pred_task"] == x["task"] for x in with_task) if with_task and len(with_task) == len(rows) else None
+    return out
+
+
+def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test", scenes: str = "all",
+             radii: list[float] | None = None, closed_loop: bool = False, device: str = "auto") -> dict:
+    radii = list(radii or DEFAULT_RADII_CM)
+    if any(r <= 0 for r in radii):
+        raise WorkbenchError("--radii must be positive (centimetres)")
+    ck = load_checkpoint(checkpoint)
+    model = model_from_checkpoint(ck, checkpoint)
+    dataset = Path(dataset or ck["dataset"]["path"])
+    own_task = model.cfg.task if model.cfg.variant == "task-specific" else None
+    samples = select_demos(dataset, split, scenes, own_task)
+    if not samples:
+        raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes}" + (f" task={own_task}" if own_task else ""))
+    dev = pick_device(device)
+    model.to(dev)
+    ds = CMDataset(dataset, samples, TASKS, tuple(model.cfg.input_size))
+    torch.manual_seed(0)
+    pred = predict(model, DataLoader(ds, batch_size=16, shuffle=False), dev)
+    q = denormalise(torch.from_numpy(pred["joints"]).double())
+    tcp = tcp_positions(q).numpy()
+    reached = None
+    if closed_loop:
+        from analysis.closed_loop import drive_to
+
+        reached = drive_to(dataset, [s.demo for s in samples], q.numpy())
+    rows = []
+    for i, s in enumerate(samples):
+        target = np.array(s.target_xyz)
+        row = {"demo": s.demo, "task": s.task, "scene": s.scene, "target_xyz": list(s.target_xyz),
+               "height_ref": s.height_ref, "pred_joints": q[i].tolist(), "pred_tcp_xyz": tcp[i].tolist(),
+               "distance_xy": float(distance_xy(tcp[i], target)),
+               "pred_task": TASKS[int(pred["logits"][i].argmax())] if pred["logits"] is not None else None,
+               "success": {f"{r:g}": bool(success(s.task, tcp[i], target, s.height_ref, r / 100)) for r in radii}}
+        if reached is not None:
+            row["closed_loop"] = {"tcp_xyz": reached[i].tolist(),
+                                  "distance_xy": float(distance_xy(reached[i], target)),
+                                  "success": {f"{r:g}": bool(success(s.task, reached[i], target, s.height_ref, r / 100))
+                                              for r in radii}}
+        rows.append(row)
+    with open_dataset(dataset) as f:
+        camera = json.loads(f["data"].attrs["env_args"])["env_kwargs"]["camera"]
+    result = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "checkpoint": str(checkpoint),
+              "dataset": str(dataset), "split": split, "scenes": scenes, "radii_cm": radii,
+              "model": {"variant": model.cfg.variant, "backbone": model.cfg.backbone, "task": model.cfg.task,
+                        "input_size": list(model.cfg.input_size), "width": model.cfg.width},
+              "camera": camera, "samples": rows, "overall": aggregate(rows, radii),
+              "per_task": {t: aggregate([r for r in rows if r["task"] == t], radii)
+                           for t in TASKS if any(r["task"] == t for r in rows)}}
+    if closed_loop:
+        cl = [r | {"success": r["closed_loop"]["success"]} for r in rows]
+        result["overall"]["closed_loop"] = aggregate(cl, radii)["pre_rate"]
+        for t in result["per_task"]:
+            result["per_task"][t]["closed_loop"] = aggregate([r for r in cl if r["task"] == t], radii)["pre_rate"]
+    return result
+
+
+def write_results(result: dict, out: Path) -> tuple[Path, Path]:
+    """results.json (atomically) and a per-sample CSV beside it."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "results.json"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(result, indent=1))
+    tmp.replace(path)
+    csv_path = out / "samples.csv"
+    radii = [f"{r:g}" for r in result["radii_cm"]]
+    with open(csv_path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["demo", "task", "scene", "pred_task", "target_x", "target_y", "target_z", "pred_x", "pred_y",
+                    "pred_z", "distance_xy", *[f"success_{r}" for r in radii],
+                    *([f"closed_loop_success_{r}" for r in radii] if "closed_loop" in result["overall"] else [])])
+        for s in result["samples"]:
+            row = [s["demo"], s["task"], s["scene"], s["pred_task"] or "", *s["target_xyz"], *s["pred_tcp_xyz"],
+                   s["distance_xy"], *[int(s["success"][r]) for r in radii]]
+            if "closed_loop" in s:
+                row += [int(s["closed_loop"]["success"][r]) for r in radii]
+            w.writerow(row)
+    return path, csv_path
+
+
+def load_results(path: Path) -> dict:
+    try:
+        d = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise WorkbenchError(f"{path}: no such file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise WorkbenchError(f"{path}: not JSON (corrupt?)") from None
+    if not isinstance(d, dict) or d.get("format") != RESULTS_FORMAT or d.get("version") != RESULTS_VERSION:
+        raise WorkbenchError(f"{path}: not workbench results (format {d.get('format') if isinstance(d, dict) else None!r})")
+    return d
+
+
+def summary_table(result: dict) -> str:
+    radii = [f"{r:g}" for r in result["radii_cm"]]
+    head = f"{'':12}{'n':>4}" + "".join(f"  {'Pre-rate(' + r + ')':>22}" for r in radii) + f"  {'Rea-rate':>22}"
+    lines = [head]
+
+    def fmt(x):
+        return "-" if x is None else f"{x['rate']:.3f} [{x['ci95'][0]:.2f},{x['ci95'][1]:.2f}]"
+
+    for name, agg in [("overall", result["overall"]), *result["per_task"].items()]:
+        lines.append(f"{name:12}{agg['n']:>4}" + "".join(f"  {fmt(agg['pre_rate'][r]):>22}" for r in radii)
+                     + f"  {fmt(agg['rea_rate']):>22}")
+        if "closed_loop" in agg:
+            lines.append(f"{'  physics':12}{agg['n']:>4}" + "".join(f"  {fmt(agg['closed_loop'][r]):>22}" for r in radii))
+    return "\n".join(lines)

@@ -1,0 +1,28 @@
+"""Rates with their uncertainty: every Pre-rate and Rea-rate comes with n and a 95% Wilson interval.
+
+The paper tested on 30 demos and gave no error bars; at n = 30 a rate of 0.8 is [0.63, 0.90].
+"""
+from __future__ import annotations
+
+import math
+
+Z95 = 1.959963984540054
+
+
+def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval for k successes in n trials (0..1); (0, 1) when n is 0."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def rate(flags) -> dict:
+    """{"rate", "ci95", "k", "n"} of a list of booleans."""
+    flags = [bool(f) for f in flags]
+    k, n = sum(flags), len(flags)
+    lo, hi = wilson(k, n)
+    return {"rate": (k / n) if n else None, "ci95": [lo, hi], "k": k, "n": n}

@@ -1,0 +1,118 @@
+"""Evaluation: FK equals PyBullet's TCP, repeatable results, closed loop, reproduce, tables, heatmap, errors."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from analysis.closed_loop import drive_to
+from analysis.evaluate import evaluate
+from recorders.hdf5 import mask_names
+from tests.conftest import one_line_error, pybullet_tcp, run_cli
+from workbench.train.trainer import TrainConfig, train
+
+
+@pytest.fixture(scope="module")
+def checkpoint(train_dataset, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("ck") / "msrnet"
+    train(TrainConfig(dataset=str(train_dataset), out=str(out), profile="smoke", epochs=1), progress=False)
+    return out / "best.pt"
+
+
+def test_results_format_and_fk_equals_pybullet(checkpoint, train_dataset, tmp_path):
+    proc = run_cli("evaluate", "--checkpoint", str(checkpoint), "--out", str(tmp_path / "ev"), check=True)
+    assert "Pre-rate(4.5)" in proc.stdout and "overall" in proc.stdout
+    res = json.loads((tmp_path / "ev" / "results.json").read_text())
+    assert res["format"] == "workbench-results" and res["version"] == 1 and res["split"] == "test"
+    assert res["radii_cm"] == [4.5, 2.25] and res["dataset"] == str(train_dataset)
+    import h5py
+    with h5py.File(train_dataset, "r") as f:
+        assert sorted(s["demo"] for s in res["samples"]) == sorted(mask_names(f, "test"))
+    s0 = res["samples"][0]
+    assert set(s0) >= {"demo", "task", "scene", "target_xyz", "pred_joints", "pred_tcp_xyz", "distance_xy",
+                       "pred_task", "success"}
+    assert set(s0["success"]) == {"4.5", "2.25"}
+    for agg in [res["overall"], *res["per_task"].values()]:
+        assert set(agg["pre_rate"]) == {"4.5", "2.25"} and len(agg["pre_rate"]["4.5"]["ci95"]) == 2
+    assert res["overall"]["n"] == len(res["samples"]) == sum(a["n"] for a in res["per_task"].values())
+    joints = np.array([s["pred_joints"] for s in res["samples"]])
+    pb = pybullet_tcp(joints)
+    assert np.abs(np.array([s["pred_tcp_xyz"] for s in res["samples"]]) - pb).max() < 1e-5
+    assert (tmp_path / "ev" / "samples.csv").read_text().count("\n") == len(res["samples"]) + 1
+
+
+def test_evaluated_twice_gives_identical_results(checkpoint):
+    a = evaluate(checkpoint, radii=[4.5, 2.25, 1.0])
+    b = evaluate(checkpoint, radii=[4.5, 2.25, 1.0])
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert set(a["overall"]["pre_rate"]) == {"4.5", "2.25", "1"}
+
+
+def test_closed_loop_reaches_the_labels_and_is_reported(checkpoint, train_dataset):
+    import h5py
+    with h5py.File(train_dataset, "r") as f:
+        demos = mask_names(f, "test")
+        goals = np.array([f["data"][d]["goal_joints"][()] for d in demos], dtype=float)
+        targets = np.array([json.loads(f["data"][d].attrs["ep_meta"])["goal_tcp"] for d in demos])
+    reached = drive_to(train_dataset, demos, goals)
+    # driving to the label from the first state lands where the expert's TCP was, within 1.5 cm
+    assert np.linalg.norm(reached - targets, axis=1).max() < 0.015
+    res = evaluate(checkpoint, closed_loop=True)
+    assert "closed_loop" in res["overall"] and "closed_loop" in res["samples"][0]
+
+
+def test_task_specific_is_scored_on_its_own_task(train_dataset, tmp_path):
+    out = tmp_path / "ts"
+    train(TrainConfig(dataset=str(train_dataset), out=str(out), profile="smoke", epochs=1,
+                      variant="task-specific", task="stir"), progress=False)
+    res = evaluate(out / "best.pt")
+    assert {s["task"] for s in res["samples"]} == {"stir"} and res["overall"]["rea_rate"] is None
+
+
+def test_reproduce_smoke_writes_three_tables_and_a_heatmap(train_dataset, tmp_path):
+    runs = tmp_path / "runs"
+    proc = run_cli("reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--runs", str(runs),
+                   "--epochs", "1", "--quiet", check=True)
+    for name in ("tables.md", "table_1.png", "table_2.png", "table_3.png", "heatmap_msrnet.png", "reproduce.json"):
+        assert (runs / name).exists(), name
+    md = (runs / "tables.md").read_text()
+    for label in ("task-specific model 2", "MSRnet without SSP", "Complex scenes + fine-tune", "Darknet53",
+                  "InceptionV3 + SSP"):
+        assert label in md
+    assert "0.833" in md                                   # the paper's numbers stand beside ours
+    again = run_cli("reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--runs", str(runs),
+                    "--epochs", "1", "--quiet", check=True)
+    assert again.stdout.count("done already") == 8         # resumable: nothing is trained twice
+    csv = run_cli("tables", "--runs", str(runs), "--format", "csv", "--no-figures", check=True).stdout
+    tex = run_cli("tables", "--runs", str(runs), "--format", "tex", "--no-figures", check=True).stdout
+    assert csv.count("\n") >= 15 and "\\begin{tabular}" in tex
+
+
+
+
+def test_bad_inputs(checkpoint, train_dataset, tmp_path):
+    ck = torch.load(checkpoint, weights_only=True)
+    other_arm = dict(ck, config=dict(ck["config"], model=dict(ck["config"]["model"], joints=["j1"] * 6)))
+    torch.save(other_arm, tmp_path / "arm.pt")
+    assert "another arm" in one_line_error(run_cli("evaluate", "--checkpoint", str(tmp_path / "arm.pt")))
+    other_tasks = dict(ck, config=dict(ck["config"], model=dict(ck["config"]["model"], tasks=["a", "b", "c"])))
+    torch.save(other_tasks, tmp_path / "tasks.pt")
+    assert "task set" in one_line_error(run_cli("evaluate", "--checkpoint", str(tmp_path / "tasks.pt")))
+
+    import h5py
+    notest = tmp_path / "notest.hdf5"
+    notest.write_bytes(train_dataset.read_bytes())
+    with h5py.File(notest, "a") as f:
+        del f["mask/test"]
+    assert "mask/test" in one_line_error(run_cli("evaluate", "--checkpoint", str(checkpoint), "--dataset", str(notest)))
+
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({"format": "lerobot-eval", "version": 1}))
+    assert "not workbench results" in one_line_error(run_cli("heatmap", "--results", str(other)))
+    (tmp_path / "broken.json").write_text("{not json")
+    assert "not JSON" in one_line_error(run_cli("heatmap", "--results", str(tmp_path / "broken.json")))
+    assert "reproduce.json" in one_line_error(run_cli("tables", "--runs", str(tmp_path)))
+    assert "radii" in one_line_error(run_cli("evaluate", "--checkpoint", str(checkpoint), "--radii", "-1"))

@@ -77,8 +77,12 @@ def ensure_dataset(runs: Path, dataset: Path | None, profile: str, workers: int,
 
 def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: int = 1, seed: int = 0,
               epochs: int | None = None, closed_loop: bool = False, progress: bool = True,
-              log=print) -> dict:
-    """Train and evaluate the grid into `runs/`; writes `runs/reproduce.json` (the tables' index)."""
+              pretrained: dict[str, Path] | None = None, log=print) -> dict:
+    """Train and evaluate the grid into `runs/`; writes `runs/reproduce.json` (the tables' index).
+
+    `pretrained` maps a backbone name to its ImageNet file, used by every run of that backbone that does
+    not start from another run (the paper initialises from ImageNet)."""
+    pretrained = pretrained or {}
     from workbench.train.trainer import TrainConfig, train
 
     runs.mkdir(parents=True, exist_ok=True)
@@ -96,6 +100,8 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
         cfg = TrainConfig(dataset=str(dataset), out=str(out), variant=run.variant, backbone=run.backbone,
                           task=run.task, scenes=run.scenes, profile=profile, epochs=epochs, seed=seed,
                           init_from=str(runs / run.init_from / "best.pt") if run.init_from else None,
+                          pretrained=None if run.init_from or run.backbone not in pretrained
+                          else str(pretrained[run.backbone]),
                           resume=(out / "last.pt").exists())
         result = train(cfg, progress=progress)
         done.write_text(json.dumps({"wall_s": result["wall_s"], "best": result["best"]}))

@@ -116,3 +116,5 @@ def test_bad_inputs(checkpoint, train_dataset, tmp_path):
     assert "not JSON" in one_line_error(run_cli("heatmap", "--results", str(tmp_path / "broken.json")))
     assert "reproduce.json" in one_line_error(run_cli("tables", "--runs", str(tmp_path)))
     assert "radii" in one_line_error(run_cli("evaluate", "--checkpoint", str(checkpoint), "--radii", "-1"))
+    assert "BACKBONE=PATH" in one_line_error(run_cli("reproduce", "--runs", str(tmp_path / "r"), "--pretrained",
+                                                     "resnet50=weights.pth"))

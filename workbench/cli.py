@@ -122,6 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--workers", type=_positive(int), help="collection workers (default: all cores)")
     r.add_argument("--closed-loop", action="store_true")
+    r.add_argument("--pretrained", nargs="+", default=[], metavar="BACKBONE=PATH",
+                   help="ImageNet files, e.g. inception_v3=inception_v3_google-0cc3c7bd.pth vgg16=vgg16-397923af.pth")
     r.add_argument("--quiet", action="store_true")
 
     tb = sub.add_parser("tables", help="Tables I-III beside the paper's numbers, and their figures")
@@ -236,9 +238,15 @@ def cmd_reproduce(args) -> int:
     from workbench.train.profiles import get_profile
 
     get_profile(args.profile)
+    pretrained = {}
+    for item in args.pretrained:
+        name, sep, path = item.partition("=")
+        if not sep or name not in ("inception_v3", "vgg16", "darknet53") or not path:
+            raise WorkbenchError(f"--pretrained wants BACKBONE=PATH (inception_v3, vgg16, darknet53), got {item!r}")
+        pretrained[name] = Path(path)
     runs = args.runs or Path("runs") / f"reproduce-{args.profile}"
     index = reproduce(runs, args.profile, args.dataset, args.workers or default_workers(), args.seed, args.epochs,
-                      args.closed_loop, progress=not args.quiet)
+                      args.closed_loop, progress=not args.quiet, pretrained=pretrained)
     tables = collect_rows(runs)
     text = format_tables(tables, "md")
     (runs / "tables.md").write_text(text)

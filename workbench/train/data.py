@@ -14,6 +14,7 @@ import h5py
 import numpy as np
 import torch
 import torch.nn.functional as F
+from PIL import Image
 from torch.utils.data import Dataset
 
 from recorders.hdf5 import IMAGE_KEY, mask_names, open_dataset
@@ -58,7 +59,15 @@ def select_demos(path: Path, split: str, scenes: str = "all", task: str | None =
 
 
 def resize_frame(frame: np.ndarray, size: tuple[int, int]) -> torch.Tensor:
-    """(H, W, 3) uint8 -> (3, h, w) uint8 at `size` = (w, h), antialiased."""
+    """(H, W, 3) uint8 -> (3, h, w) uint8 at `size` = (w, h), antialiased.
+
+    An integer reduction (640x480 -> 160x120) is a box average, done by PIL in a fraction of the time
+    of a float resample: it keeps the first, uncached epoch's loader well ahead of training."""
+    h0, w0 = frame.shape[:2]
+    k = w0 // size[0]
+    if k > 1 and w0 == k * size[0] and h0 == k * size[1]:
+        small = np.asarray(Image.fromarray(np.ascontiguousarray(frame)).reduce(k))
+        return torch.from_numpy(small.copy()).permute(2, 0, 1).contiguous()
     x = torch.from_numpy(np.ascontiguousarray(frame)).permute(2, 0, 1).unsqueeze(0).float()
     if (x.shape[-1], x.shape[-2]) != tuple(size):
         x = F.interpolate(x, size=(size[1], size[0]), mode="bilinear", antialias=True, align_corners=False)

@@ -55,8 +55,8 @@ def heatmap(results_path: Path, out: Path, cells: int = 5) -> Path:
             cx, cy = np.clip(ex, *X_RANGE), np.clip(ey, *Y_RANGE)
             ax.annotate("", xy=(ty, tx), xytext=(cy, cx), arrowprops=dict(arrowstyle="-|>", color="purple", lw=2))
             ax.scatter([cy], [cx], marker="s", s=80, c="purple", zorder=4)
-            ax.text(cy, cx, f"  camera\n  (eye at x={ex:.2f}, y={ey:.2f},\n  z={cam['eye'][2]:.2f})", color="purple",
-                    fontsize=8, va="top")
+            ax.text(cy, cx, f"camera (eye x={ex:.2f}, y={ey:.2f}, z={cam['eye'][2]:.2f})  ", color="purple",
+                    fontsize=8, va="center", ha="left" if cy > 0 else "right")
         ax.set_xlim(Y_RANGE[1], Y_RANGE[0])
         ax.set_ylim(X_RANGE[0] - 0.06, X_RANGE[1])
         ax.set_aspect("equal")

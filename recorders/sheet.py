@@ -1,6 +1,7 @@
 """`workbench show`: a contact sheet of initial frames (what the model sees) and a GIF of one demo."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,5 @@ def demo_gif(path: Path, out: Path, demo: str | None = None, fps: float | None =
         if name not in data:
             raise WorkbenchError(f"{path}: no demo named {name!r}")
         frames = [Image.fromarray(fr) for fr in data[name][IMAGE_KEY][()]]
-        import json
         hz = fps or json.loads(data.attrs["env_args"])["env_kwargs"]["record_hz"]
     frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 / hz), loop=0)

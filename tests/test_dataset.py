@@ -231,3 +231,21 @@ def test_info_and_show(small_dataset, tmp_path):
         anim.seek(i)
         total_ms += anim.info["duration"]
     assert 1 < anim.n_frames <= n and total_ms == n * 100
+
+
+def test_depth_is_recorded_in_metres(tmp_path):
+    out = tmp_path / "depth.hdf5"
+    run_cli("collect", "--tasks", "stir", "--simple", "1", "--complex", "0", "--depth", "--resolution", "64x48",
+            "--quiet", "--out", str(out), check=True)
+    with h5py.File(out, "r") as f:
+        g = f["data/demo_0"]
+        depth = g["obs/agentview_depth"]
+        assert depth.shape == (g.attrs["num_samples"], 48, 64, 1) and depth.dtype == np.float32
+        assert depth.chunks == (1, 48, 64, 1)
+        d0 = depth[0]
+        eye = np.array(json.loads(f["data"].attrs["env_args"])["env_kwargs"]["camera"]["eye"])
+        # the table and the arm lie between 0.3 m and the far corner of the table from the camera
+        assert 0.3 < float(d0.min()) and float(np.median(d0)) < np.linalg.norm(eye) + 0.8
+        assert float(d0.std()) > 0.02
+    info = json.loads(run_cli("info", str(out), "--json", check=True).stdout)
+    assert info["depth"] is True and info["demos"] == 1 and "obs/agentview_depth" in info["demo_schema"]

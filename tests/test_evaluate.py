@@ -74,7 +74,7 @@ def test_task_specific_is_scored_on_its_own_task(train_dataset, tmp_path):
 
 def test_reproduce_smoke_writes_three_tables_and_a_heatmap(train_dataset, tmp_path):
     runs = tmp_path / "runs"
-    proc = run_cli("reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--runs", str(runs),
+    run_cli("reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--runs", str(runs),
                    "--epochs", "1", "--quiet", check=True)
     for name in ("tables.md", "table_1.png", "table_2.png", "table_3.png", "heatmap_msrnet.png", "reproduce.json"):
         assert (runs / name).exists(), name

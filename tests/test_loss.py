@@ -37,7 +37,7 @@ def test_fk_loss_gradient_reaches_the_joints():
     true = torch.rand(4, 6) * 0.6 - 0.3
     terms = combined_loss({"joints": pred, "task_logits": None, "aux_logits": None}, true, torch.zeros(4, dtype=torch.long),
                           LossConfig(l2=0.0, l_fk=100.0))
-    assert float(terms["fk"]) > 0
+    assert float(terms["fk"].detach()) > 0
     terms["total"].backward()
     g = pred.grad
     assert g is not None and torch.isfinite(g).all()

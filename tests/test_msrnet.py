@@ -9,6 +9,8 @@ from workbench.models.backbones import make_backbone, stem_prefixes
 from workbench.models.msrnet import MSRnet, ModelConfig
 
 BACKBONES = ["inception_v3", "vgg16", "darknet53"]
+LAST_STEM = {"inception_v3": "maxpool2", "vgg16": "features.9", "darknet53": "stage1"}
+FIRST_BODY = {"inception_v3": "Mixed_5b", "vgg16": "features.10", "darknet53": "stage2"}
 
 
 def cfg(variant="msrnet", backbone="inception_v3", **kw) -> ModelConfig:
@@ -44,13 +46,17 @@ def test_ssp_shares_exactly_the_stem(backbone):
     keys = ssp.state_dict().keys()
     assert not any(k.startswith(tuple("reasoning_branch." + p for p in stem_prefixes(backbone))) for k in keys)
     assert any(k.startswith(tuple("feature_branch." + p for p in stem_prefixes(backbone))) for k in keys)
-    # the two bodies see the same stem output: changing the shared stem changes the reasoning output
-    x = torch.randn(1, 3, 96, 128)
-    ssp.eval()
-    before = ssp(x)["task_logits"].clone()
-    with torch.no_grad():
-        next(p for k, p in ssp.named_parameters() if k.startswith("feature_branch.")).mul_(3.0)
-    assert not torch.allclose(before, ssp(x)["task_logits"])
+    # the reasoning body's input is the very tensor the shared stem produced (without SSP it is not)
+    for model, shared in ((ssp, True), (nossp, False)):
+        seen = {}
+        stem_out = model.feature_branch.get_submodule(LAST_STEM[backbone])
+        body_in = model.reasoning_branch.get_submodule(FIRST_BODY[backbone])
+        h1 = stem_out.register_forward_hook(lambda m, i, o: seen.__setitem__("stem", o))
+        h2 = body_in.register_forward_pre_hook(lambda m, i: seen.__setitem__("body", i[0]))
+        model.eval()(torch.randn(1, 3, 96, 128))
+        h1.remove()
+        h2.remove()
+        assert (seen["body"] is seen["stem"]) == shared
 
 
 def test_branch_names_are_torchvisions():

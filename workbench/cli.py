@@ -174,7 +174,9 @@ def _counts(args) -> tuple[tuple[str, int], ...]:
 def cmd_collect(args) -> int:
     from workbench.collect import CollectConfig, collect, default_workers
 
-    cfg = CollectConfig(tasks=tuple(t for t in _task_order() if t in args.tasks), counts=_counts(args),
+    from workbench.tasks import TASK_NAMES
+
+    cfg = CollectConfig(tasks=tuple(t for t in TASK_NAMES if t in args.tasks), counts=_counts(args),
                         seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth)
     workers = args.workers or default_workers()
     summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet)
@@ -188,11 +190,6 @@ def cmd_collect(args) -> int:
           f"{size:.1f} MiB, {summary['total_s']:.1f} s, {rate:.2f} demos/s, "
           f"expert success {'n/a' if sr is None else f'{sr:.1%}'} over {summary['attempts']} attempts")
     return 0
-
-
-def _task_order():
-    from workbench.tasks import TASK_NAMES
-    return TASK_NAMES
 
 
 def cmd_train(args) -> int:

@@ -12,7 +12,7 @@ import multiprocessing as mp
 import os
 import shutil
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -145,7 +145,8 @@ def make_demo(s: Slot) -> dict:
         name = f"demo_{s.index}"
         write_part(_WORKER["parts"] / f"{name}.hdf5", name, ep, attrs, _WORKER["header"])
         return {"index": s.index, "attempts": attempt + 1, "frames": len(ep)}
-    raise RuntimeError(f"demo_{s.index} ({s.task}, {s.scene}): no expert success in {MAX_ATTEMPTS} attempts")
+    raise WorkbenchError(f"demo_{s.index} ({s.task}, {s.scene}): no expert success in {MAX_ATTEMPTS} attempts; "
+                         "the parts made so far are kept")
 
 
 # --- the job -----------------------------------------------------------------------------------
@@ -239,10 +240,6 @@ def _run(cfg, todo, parts, head, workers, progress, total, done) -> list[dict]:
 
 def default_workers() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
-def config_summary(cfg: CollectConfig) -> dict:
-    return asdict(cfg)
 
 
 def config_from_header(head: dict) -> CollectConfig:

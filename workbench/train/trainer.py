@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -79,10 +78,6 @@ def pick_device(name: str) -> torch.device:
     if dev.type == "cuda" and not torch.cuda.is_available():
         raise WorkbenchError("--device cuda asked for, but torch sees no CUDA device")
     return dev
-
-
-def build_model(mcfg: ModelConfig) -> MSRnet:
-    return MSRnet(mcfg)
 
 
 def model_config(cfg: TrainConfig) -> ModelConfig:
@@ -164,7 +159,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
         raise WorkbenchError(f"{dataset}: no validation demos for scenes={cfg.scenes} task={task_filter}")
     device = pick_device(cfg.device)
     torch.manual_seed(cfg.seed)
-    model = build_model(mcfg).to(device)
+    model = MSRnet(mcfg).to(device)
     if cfg.pretrained:
         load_pretrained(model, Path(cfg.pretrained))
     if cfg.init_from:

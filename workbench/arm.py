@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import sys
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import lru_cache
@@ -58,12 +59,24 @@ class Arm:
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
 
+    def _limits_like(self, x):
+        """The limits as arrays of x's kind: numpy, or a torch tensor of x's dtype and device."""
+        torch = sys.modules.get("torch")
+        if torch is not None and isinstance(x, torch.Tensor):
+            return (torch.as_tensor(self.lower, dtype=x.dtype, device=x.device),
+                    torch.as_tensor(self.upper, dtype=x.dtype, device=x.device))
+        return self.lower, self.upper
+
     def normalize(self, q):
-        """Joint angles to [-1, 1] by the URDF limits: robomimic's action range, and the model's target."""
-        return 2.0 * (q - self.lower) / (self.upper - self.lower) - 1.0
+        """Joint angles to [-1, 1] by the URDF limits: robomimic's action range, and the model's target.
+
+        Works on numpy arrays and (differentiably) on torch tensors."""
+        lo, hi = self._limits_like(q)
+        return 2.0 * (q - lo) / (hi - lo) - 1.0
 
     def denormalize(self, a):
-        return self.lower + (a + 1.0) * 0.5 * (self.upper - self.lower)
+        lo, hi = self._limits_like(a)
+        return lo + (a + 1.0) * 0.5 * (hi - lo)
 
     def clamp(self, q: np.ndarray) -> np.ndarray:
         return np.clip(q, self.lower, self.upper)

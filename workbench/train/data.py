@@ -87,8 +87,7 @@ class CMDataset(Dataset):
         self.samples = samples
         self.tasks = tasks
         self.input_size = input_size
-        arm = load_arm()
-        self.low, self.high = arm.lower.astype(np.float32), arm.upper.astype(np.float32)
+        self.arm = load_arm()
         self.cache: dict[int, torch.Tensor] | None = {} if cache else None
         self._file: h5py.File | None = None
         self._pid: int | None = None
@@ -112,8 +111,8 @@ class CMDataset(Dataset):
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, int]:
         s = self.samples[i]
-        q = self._h5()["data"][s.demo]["goal_joints"][()].astype(np.float32)
-        joints = 2.0 * (q - self.low) / (self.high - self.low) - 1.0
+        q = self._h5()["data"][s.demo]["goal_joints"][()].astype(np.float64)
+        joints = self.arm.normalize(q).astype(np.float32)
         return normalise(self.image(i)), torch.from_numpy(joints), self.tasks.index(s.task)
 
     def __getstate__(self):

@@ -35,10 +35,8 @@ class LossConfig:
 
 
 def denormalise(a: torch.Tensor) -> torch.Tensor:
-    arm = load_arm()
-    low = torch.as_tensor(arm.lower, dtype=a.dtype, device=a.device)
-    high = torch.as_tensor(arm.upper, dtype=a.dtype, device=a.device)
-    return low + (a + 1.0) * 0.5 * (high - low)
+    """Normalised joints back to radians (the arm's own mapping, kept differentiable)."""
+    return load_arm().denormalize(a)
 
 
 def combined_loss(out: dict, joints: torch.Tensor, task: torch.Tensor, cfg: LossConfig) -> dict[str, torch.Tensor]:

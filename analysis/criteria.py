@@ -30,3 +30,10 @@ def success(task: str, tcp, target, height_ref, radius: float) -> bool | np.ndar
     tcp = np.asarray(tcp, dtype=float)
     ok = (distance_xy(tcp, target) < radius) & height_ok(task, tcp[..., 2], height_ref)
     return bool(ok) if np.ndim(ok) == 0 else ok
+
+
+def score(task: str, tcp, target, height_ref: float, radii_cm) -> tuple[float, dict[str, bool]]:
+    """One prediction against its target: xy distance (m) and success keyed by radius ("4.5", "2.25")."""
+    target = np.asarray(target, dtype=float)
+    return float(distance_xy(tcp, target)), {f"{r:g}": bool(success(task, tcp, target, height_ref, r / 100))
+                                             for r in radii_cm}

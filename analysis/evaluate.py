@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from analysis.criteria import DEFAULT_RADII_CM, distance_xy, success
+from analysis.criteria import DEFAULT_RADII_CM, score
 from analysis.rates import rate
 from recorders.hdf5 import open_dataset
 from workbench.arm import load_arm, tcp_positions
@@ -46,8 +46,8 @@ def model_from_checkpoint(ck: dict, path: Path) -> MSRnet:
     return model.eval()
 
 
-def aggregate(rows: list[dict], radii: list[float], key: str = "success") -> dict:
-    out = {"n": len(rows), "pre_rate": {f"{r:g}": rate(x[key][f"{r:g}"] for x in rows) for r in radii}}
+def aggregate(rows: list[dict], radii: list[float]) -> dict:
+    out = {"n": len(rows), "pre_rate": {f"{r:g}": rate(x["success"][f"{r:g}"] for x in rows) for r in radii}}
     with_task = [x for x in rows if x["pred_task"] is not None]
     out["rea_rate"] = rate(x["pred_task"] == x["task"] for x in with_task) if with_task and len(with_task) == len(rows) else None
     return out
@@ -79,17 +79,15 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
         reached = drive_to(dataset, [s.demo for s in samples], q.numpy())
     rows = []
     for i, s in enumerate(samples):
-        target = np.array(s.target_xyz)
+        dist, ok = score(s.task, tcp[i], s.target_xyz, s.height_ref, radii)
         row = {"demo": s.demo, "task": s.task, "scene": s.scene, "target_xyz": list(s.target_xyz),
                "height_ref": s.height_ref, "pred_joints": q[i].tolist(), "pred_tcp_xyz": tcp[i].tolist(),
-               "distance_xy": float(distance_xy(tcp[i], target)),
+               "distance_xy": dist,
                "pred_task": TASKS[int(pred["logits"][i].argmax())] if pred["logits"] is not None else None,
-               "success": {f"{r:g}": bool(success(s.task, tcp[i], target, s.height_ref, r / 100)) for r in radii}}
+               "success": ok}
         if reached is not None:
-            row["closed_loop"] = {"tcp_xyz": reached[i].tolist(),
-                                  "distance_xy": float(distance_xy(reached[i], target)),
-                                  "success": {f"{r:g}": bool(success(s.task, reached[i], target, s.height_ref, r / 100))
-                                              for r in radii}}
+            dist, ok = score(s.task, reached[i], s.target_xyz, s.height_ref, radii)
+            row["closed_loop"] = {"tcp_xyz": reached[i].tolist(), "distance_xy": dist, "success": ok}
         rows.append(row)
     with open_dataset(dataset) as f:
         camera = json.loads(f["data"].attrs["env_args"])["env_kwargs"]["camera"]

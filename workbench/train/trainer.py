@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from analysis.criteria import success
+from analysis.criteria import score
 from recorders.hdf5 import open_dataset, read_header
 from workbench.arm import load_arm, tcp_positions
 from workbench.errors import WorkbenchError
@@ -119,14 +119,14 @@ def validation_metrics(pred: dict, samples, loss_cfg: LossConfig) -> dict:
     """Rea-rate, Pre-rate(4.5) and Pre-rate(2.25) (through FK), and the prediction loss."""
     q = denormalise(torch.from_numpy(pred["joints"]).double())
     tcp = tcp_positions(q).numpy()
-    ok = {r: [bool(success(s.task, tcp[i], np.array(s.target_xyz), s.height_ref, r / 100))
-              for i, s in enumerate(samples)] for r in (4.5, 2.25)}
+    scored = [score(s.task, tcp[i], s.target_xyz, s.height_ref, (4.5, 2.25))[1] for i, s in enumerate(samples)]
+    ok = {r: [x[r] for x in scored] for r in ("4.5", "2.25")}
     mu = np.asarray(loss_cfg.mu)
     pred_loss = float((((pred["joints"] - pred["true_joints"]) ** 2) * mu).sum(axis=1).mean())
     rea = None
     if pred["logits"] is not None:
         rea = float((pred["logits"].argmax(axis=1) == pred["true_task"]).mean())
-    return {"n": len(samples), "pre_rate_4.5": float(np.mean(ok[4.5])), "pre_rate_2.25": float(np.mean(ok[2.25])),
+    return {"n": len(samples), "pre_rate_4.5": float(np.mean(ok["4.5"])), "pre_rate_2.25": float(np.mean(ok["2.25"])),
             "rea_rate": rea, "prediction_loss": pred_loss}
 
 

@@ -1,7 +1,9 @@
 """Closed-loop scoring: rebuild each test scene in PyBullet and let position control reach the prediction.
 
 FK says where the predicted joints put the TCP in an ideal arm; physics says where the arm actually
-gets with its effort limits, gravity, a held cup, and contacts with the table or objects on it.
+gets with its effort limits, gravity, a held cup, and contacts with the table or objects on it. The
+arm comes onto the predicted joints the way the scene's expert came onto its label (`Task.approach`:
+above the goal, then straight down), so the labels themselves meet every criterion: the ceiling.
 """
 from __future__ import annotations
 
@@ -10,34 +12,85 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.evaluate import aggregate, assemble, check_radii, scored_rows
 from recorders.hdf5 import open_dataset
 from scenes.catalogue import load_catalogue
-from workbench.tasks.base import SceneSpec
-from workbench.world import PHYSICS_HZ, World
+from workbench.arm import PlanarIK, load_arm
+from workbench.errors import WorkbenchError
+from workbench.expert import execute
+from workbench.tasks import TASKS
+from workbench.tasks.base import Plan, SceneSpec
+from workbench.train.data import select_demos
+from workbench.world import World
 
-MOVE_S, SETTLE_S = 1.0, 0.5
+RESOLUTION = (64, 48)       # nothing is rendered; the world only needs a camera to exist
+VARIANT = "labels (closed loop)"
+
+
+def reach(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan) -> np.ndarray:
+    """Build `spec`, put the arm at `start`, run `plan`; the TCP where physics is at the end of its goal segment.
+
+    A grasp is attached when both jaws touch, as the expert does, but a miss is no failure here: the
+    TCP is what is scored."""
+    world.build(spec)
+    world.reset_joints(start)
+    roles = [o.role for o in spec.objects]
+    for seg, _ in execute(world, np.asarray(spec.home, dtype=float), plan):
+        if seg.grasp is not None and world.jaws_touch(body := world.bodies[roles.index(seg.grasp)]):
+            world.attach(body)
+        if seg.goal:
+            break
+    return np.array(world.tcp_pose()[0])
 
 
 def drive_to(dataset: Path, demos: list[str], joints: np.ndarray) -> np.ndarray:
-    """(N, 3) TCP positions that physics reached driving from each demo's first state to `joints[i]`."""
-    world = World(load_catalogue(), (64, 48))
+    """(N, 3) TCP positions that physics reached driving from each demo's first state to `joints[i]`.
+
+    Each scene is reached with its own task's approach (the scene decides what the gripper holds)."""
+    world = World(load_catalogue(), RESOLUTION)
+    ik = PlanarIK(load_arm())
     out = []
     try:
         with open_dataset(dataset) as f:
             for demo, q in zip(demos, joints):
                 g = f["data"][demo]
                 spec = SceneSpec.from_meta(json.loads(g.attrs["ep_meta"]))
-                world.build(spec)
-                world.reset_joints(np.asarray(g["states"][0][:6]))
-                start = np.asarray(spec.home, dtype=float)
-                q = world.arm_spec.clamp(np.asarray(q, dtype=float))
-                n = round(MOVE_S * PHYSICS_HZ)
-                for i in range(1, n + 1):
-                    s = i / n
-                    world.command(start + s * s * (3 - 2 * s) * (q - start))
-                    world.step()
-                world.step(round(SETTLE_S * PHYSICS_HZ))
-                out.append(np.array(world.tcp_pose()[0]))
+                plan = TASKS[spec.task].approach(np.asarray(q, dtype=float), ik)
+                out.append(reach(world, spec, np.asarray(g["states"][0][:6], dtype=float), plan))
     finally:
         world.close()
-    return np.array(out)
+    return np.array(out).reshape(len(out), 3)
+
+
+def _closed_loop_first(row: dict) -> dict:
+    """A scored row whose own TCP, distance and success are the closed-loop ones; the FK ones under "fk"."""
+    cl = row["closed_loop"]
+    fk = {"tcp_xyz": row["pred_tcp_xyz"], "distance_xy": row["distance_xy"], "success": row["success"]}
+    return row | {"pred_tcp_xyz": cl["tcp_xyz"], "distance_xy": cl["distance_xy"], "success": cl["success"], "fk": fk}
+
+
+def label_ceiling(dataset: Path, split: str = "test", scenes: str = "all", radii: list[float] | None = None) -> dict:
+    """The labels driven in closed loop, as results (README: Results): the ceiling row of every table.
+
+    Success is the closed-loop one (what no model can beat through physics); the labels' FK score,
+    1.0 by construction, is kept under "fk". Like the floor, it is told the task: pred_task is None."""
+    radii = check_radii(radii)
+    dataset = Path(dataset)
+    samples = select_demos(dataset, split, scenes)
+    if not samples:
+        raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes}")
+    with open_dataset(dataset) as f:
+        labels = np.array([f["data"][s.demo]["goal_joints"][()] for s in samples], dtype=np.float64)
+    reached = drive_to(dataset, [s.demo for s in samples], labels)
+    rows = [_closed_loop_first(r) for r in scored_rows(samples, labels, [None] * len(samples), radii, reached)]
+    result = assemble(rows, dataset, split, scenes, radii, {"variant": VARIANT, "backbone": None, "task": None}, None)
+    _add_fk_rates(result, rows, radii)
+    return result
+
+
+def _add_fk_rates(result: dict, rows: list[dict], radii: list[float]) -> None:
+    """FK's Pre-rate beside the closed-loop one, overall and per task: it shows the gap is physics'."""
+    fk = [r | {"success": r["fk"]["success"]} for r in rows]
+    result["overall"]["fk"] = aggregate(fk, radii)["pre_rate"]
+    for t, agg in result["per_task"].items():
+        agg["fk"] = aggregate([r for r in fk if r["task"] == t], radii)["pre_rate"]

@@ -4,12 +4,13 @@ Only recorded frames are rendered (rendering is the cost of collection); physics
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from analysis.criteria import success
-from workbench.tasks.base import Plan, SceneSpec
+from workbench.tasks.base import Plan, SceneSpec, Segment
 from workbench.world import PHYSICS_HZ, World
 
 GRASP_RADIUS = 0.0225   # the paper's tighter radius: a demo is kept only if the expert meets it
@@ -35,7 +36,8 @@ class Episode:
         return len(self.actions)
 
 
-def _smooth(s: float) -> float:
+def smoothstep(s: float) -> float:
+    """Zero velocity at both ends of a segment: position control then neither jerks nor overshoots."""
     return s * s * (3 - 2 * s)
 
 
@@ -46,6 +48,25 @@ def _along(path: list[np.ndarray], s: float) -> np.ndarray:
     return path[i] + (x - i) * (path[i + 1] - path[i])
 
 
+def execute(world: World, start: np.ndarray, plan: Plan,
+            before_step: Callable[[np.ndarray], None] | None = None) -> Iterator[tuple[Segment, np.ndarray]]:
+    """Drive `plan` from the command `start`, yielding (segment, last command) as each segment ends.
+
+    The one executor of plans: the expert records and grasps around it, closed-loop scoring reads the
+    TCP at its goal. `before_step` sees the command in force before every physics step."""
+    cmd = np.array(start, dtype=float)
+    for seg in plan.segments:
+        path = [cmd.copy(), *seg.keyframes]
+        n = max(1, round(seg.duration * PHYSICS_HZ))
+        for i in range(1, n + 1):
+            if before_step is not None:
+                before_step(cmd)
+            cmd = _along(path, smoothstep(i / n))
+            world.command(cmd)
+            world.step()
+        yield seg, cmd
+
+
 def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, render: bool = True) -> Episode:
     """Execute `plan` from `spec`'s home pose; keep the episode only if the goal meets the criterion."""
     ep = Episode()
@@ -53,7 +74,7 @@ def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, rend
     step = 0
     cmd = np.array(spec.home, dtype=float)
 
-    def record() -> None:
+    def record(cmd: np.ndarray) -> None:
         if render:
             rgb, depth = world.render()
             ep.images.append(rgb)
@@ -66,16 +87,13 @@ def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, rend
         ep.actions.append(world.arm_spec.normalize(cmd))
         ep.states.append(world.state())
 
-    for seg in plan.segments:
-        path = [cmd.copy(), *seg.keyframes]
-        n = max(1, round(seg.duration * PHYSICS_HZ))
-        for i in range(1, n + 1):
-            if step % every == 0:
-                record()
-            cmd = _along(path, _smooth(i / n))
-            world.command(cmd)
-            world.step()
-            step += 1
+    def tick(cmd: np.ndarray) -> None:
+        nonlocal step
+        if step % every == 0:
+            record(cmd)
+        step += 1
+
+    for seg, cmd in execute(world, cmd, plan, tick):
         if seg.grasp is not None:
             body = world.bodies[[o.role for o in spec.objects].index(seg.grasp)]
             if not world.jaws_touch(body):
@@ -87,7 +105,7 @@ def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, rend
             ep.goal_tcp = np.array(world.tcp_pose()[0])
             commanded = world.arm_spec.fk(seg.keyframes[-1])[:3, 3]
             ep.goal_error = float(np.linalg.norm(ep.goal_tcp - commanded))
-    record()
+    record(cmd)
     if ep.goal_joints is None:
         ep.failure = "plan has no goal segment"
     elif not success(spec.task, ep.goal_tcp, np.array(spec.target_xyz), spec.height_ref, GRASP_RADIUS):

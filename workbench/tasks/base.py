@@ -2,6 +2,8 @@
 
 Ravens-style: one task a file, each a small `Task` that places its objects (`sample`) and scripts its
 expert as joint-space segments solved by closed-form IK (`plan`). The executor is generic (expert.py).
+`approach` builds the same kind of plan to any goal joints (a model's prediction): closed-loop scoring
+then reaches a goal the way the expert did, above it first and then straight down.
 """
 from __future__ import annotations
 
@@ -99,6 +101,29 @@ def pitch_range(first: float, last: float, step_deg: float = 2.5) -> list[float]
     return list(np.linspace(first, last, n))
 
 
+def tool_pitch(q: np.ndarray) -> float:
+    """The tool pitch of joint angles `q` (PlanarIK's convention: 0 forward, pi/2 down)."""
+    return float(q[1] + q[2] + q[3])
+
+
+@dataclass(frozen=True)
+class Descent:
+    """How a task's expert comes onto its goal: from `offset` above it, straight down in `steps` IK keyframes.
+
+    `pitches` are the task's own tool pitches, tried when the goal's pitch does not fit above it; the
+    durations are the expert's, so a goal is reached with the expert's timing."""
+    offset: float
+    pitches: list[float]
+    reach_s: float           # home -> the pre-pose above the goal
+    descend_s: float         # the pre-pose -> the goal's TCP
+    steps: int
+
+
+PRE_POSE_FRACTIONS = (1.0, 0.5, 0.25)   # of the offset: a goal near the top of the workspace gets a lower pre-pose
+DETOUR_LIFT = 0.06      # a goal with no straight descent is reached from this far above the home pose
+DETOUR_S = 0.6          # per stretch of the detour
+
+
 class Task(ABC):
     """One coffee task: its table objects, its initial held object, and its expert."""
 
@@ -107,11 +132,62 @@ class Task(ABC):
     home_tcp: tuple[float, float, float]
     home_pitch: float
     home_gripper: float
+    descent: Descent
 
     def home(self, ik: PlanarIK) -> np.ndarray:
         q = ik.solve_near(self.home_tcp, pitch_range(self.home_pitch, 0.0), 0.0, self.home_gripper)
         assert q is not None, f"{self.name}: home pose out of reach"
         return q
+
+    # --- reaching any goal the expert's way ---------------------------------------------------------
+    def carried(self, goal: np.ndarray) -> tuple[float, float]:
+        """(wrist_roll, gripper) on the way down to `goal`: the goal's own unless the task holds the tool otherwise."""
+        return float(goal[4]), float(goal[5])
+
+    @abstractmethod
+    def finish(self, goal: np.ndarray, last: np.ndarray) -> list[Segment]:
+        """The expert's segments from the end of its descent (`last`) to the goal joints, the goal one last."""
+
+    def approach(self, goal_q: np.ndarray, ik: PlanarIK) -> Plan:
+        """A plan from home that ends exactly at `goal_q` (clamped to the limits), reached as the expert does.
+
+        Above the goal's TCP with its pitch (or the task's), then a straight TCP line down, then `finish`;
+        a goal with no such descent (a prediction can be anywhere) gets a detour instead, never an error."""
+        goal = self._sane(goal_q, ik)
+        down = self._descent(goal, ik)
+        return Plan(down + self.finish(goal, down[-1].keyframes[-1])) if down else self._detour(goal, ik)
+
+    def _sane(self, goal_q: np.ndarray, ik: PlanarIK) -> np.ndarray:
+        """The goal within the joint limits; a non-finite angle takes the home pose's."""
+        q = np.asarray(goal_q, dtype=float).reshape(-1)[:6]
+        return ik.arm.clamp(np.where(np.isfinite(q), q, self.home(ik)))
+
+    def _descent(self, goal: np.ndarray, ik: PlanarIK) -> list[Segment] | None:
+        """Home -> above the goal -> straight down onto its TCP, or None when IK finds no such path."""
+        tcp = ik.arm.fk(goal)[:3, 3]
+        roll, gripper = self.carried(goal)
+        d = self.descent
+        pitches = [tool_pitch(goal), *d.pitches]
+        for f in PRE_POSE_FRACTIONS:
+            above = tcp + [0.0, 0.0, f * d.offset]
+            pre = ik.solve_near(above, pitches, roll, gripper)
+            down = line(ik, above, tcp, pitches, roll, gripper, n=d.steps) if pre is not None else None
+            if down is not None:
+                return [Segment("approach", [pre], d.reach_s), Segment("descend", down, d.descend_s)]
+        return None
+
+    def _detour(self, goal: np.ndarray, ik: PlanarIK) -> Plan:
+        """Rise from home, turn to the goal's pan up there, then go to the goal in joint space.
+
+        Not the expert's way, but it keeps a goal IK cannot come down onto from sweeping across the table."""
+        roll, gripper = self.carried(goal)
+        high = ik.solve_near(np.add(self.home_tcp, [0.0, 0.0, DETOUR_LIFT]), pitch_range(self.home_pitch, 0.0),
+                             0.0, self.home_gripper)
+        high = self.home(ik) if high is None else high
+        over = np.array([goal[0], *high[1:4], roll, gripper])
+        last = np.array([*goal[:4], roll, gripper])
+        return Plan([Segment("lift", [high], DETOUR_S), Segment("over", [over], DETOUR_S),
+                     Segment("descend", [last], 2 * DETOUR_S), *self.finish(goal, last)])
 
     @abstractmethod
     def wants(self, rng: np.random.Generator, cat: Catalogue, ik: PlanarIK, held: Held | None) -> list[Want]:

@@ -7,7 +7,7 @@ from scenes.catalogue import Catalogue
 from scenes.sampler import Placed, Want
 from urdf import cup_urdf
 from workbench.arm import PlanarIK
-from workbench.tasks.base import Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line
+from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line
 
 PITCHES = [0.0, 0.1, -0.1, 0.2, -0.2, 0.3]   # forward-pointing tool keeps the held cup upright
 TILT = -1.9                                  # wrist_roll while pouring: the cup's body swings up, its lip stays at the TCP
@@ -22,6 +22,7 @@ class Pour(Task):
     home_tcp = (0.20, 0.0, 0.26)
     home_pitch = 0.0
     home_gripper = 0.0
+    descent = Descent(APPROACH, PITCHES, reach_s=1.0, descend_s=0.4, steps=4)
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
         variant = choose(rng, [c.name for c in cat.cups])
@@ -48,17 +49,23 @@ class Pour(Task):
         return None if q is None or pre is None else q
 
     def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
+        d = self.descent
         goal = np.array(spec.target_xyz) + [0, 0, _lift(cat, spec.held)]
-        pre = ik.solve_near(goal + [0, 0, APPROACH], PITCHES, 0.0, 0.0)
-        down = line(ik, goal + [0, 0, APPROACH], goal, PITCHES, 0.0, 0.0, n=4)
+        pre = ik.solve_near(goal + [0, 0, d.offset], PITCHES, 0.0, 0.0)
+        down = line(ik, goal + [0, 0, d.offset], goal, PITCHES, 0.0, 0.0, n=d.steps)
         if pre is None or down is None:
             return None
         tilted = down[-1].copy()
         tilted[4] = TILT
-        return (Plan().add(Segment("carry", [pre], 1.0))
-                .add(Segment("lower", down, 0.4))
-                .add(Segment("tilt", [tilted], 0.7))
-                .add(Segment("pour", [tilted], 0.3, goal=True)))
+        return Plan([Segment("carry", [pre], d.reach_s), Segment("lower", down, d.descend_s),
+                     *self.finish(tilted, down[-1])])
+
+    def carried(self, goal: np.ndarray) -> tuple[float, float]:
+        """The held cup stays upright until it is over the target: tilt only at the end."""
+        return 0.0, float(goal[5])
+
+    def finish(self, goal: np.ndarray, last: np.ndarray) -> list[Segment]:
+        return [Segment("tilt", [goal], 0.7), Segment("pour", [goal], 0.3, goal=True)]
 
 
 def _lift(cat: Catalogue, held: Held) -> float:

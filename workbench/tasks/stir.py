@@ -9,7 +9,7 @@ from scenes.catalogue import Catalogue
 from scenes.sampler import Placed, Want
 from urdf import cup_urdf, spoon_urdf
 from workbench.arm import PlanarIK
-from workbench.tasks.base import Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
+from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
 
 GOAL_PITCHES = pitch_range(math.pi / 2, math.radians(65))   # steep enough for the spoon to sit in the cup
 PATH_PITCHES = pitch_range(math.pi / 2, math.radians(25))   # high above the cup the arm cannot point down
@@ -25,6 +25,7 @@ class Stir(Task):
     home_tcp = (0.12, 0.0, 0.20)
     home_pitch = math.pi / 2
     home_gripper = 0.0
+    descent = Descent(APPROACH, PATH_PITCHES, reach_s=0.9, descend_s=0.4, steps=4)
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
         variant = choose(rng, [s.name for s in cat.spoons])
@@ -47,9 +48,10 @@ class Stir(Task):
                 and ik.solve_near(goal + [0, 0, APPROACH], PATH_PITCHES) is not None)
 
     def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
+        d = self.descent
         goal = np.array(spec.target_xyz) + [0, 0, ABOVE_RIM]
-        q_pre = ik.solve_near(goal + [0, 0, APPROACH], PATH_PITCHES)
-        down = line(ik, goal + [0, 0, APPROACH], goal, PATH_PITCHES, 0.0, 0.0, n=4)
+        q_pre = ik.solve_near(goal + [0, 0, d.offset], PATH_PITCHES)
+        down = line(ik, goal + [0, 0, d.offset], goal, PATH_PITCHES, 0.0, 0.0, n=d.steps)
         if down is not None and ik.solve_near(goal, GOAL_PITCHES) is None:
             return None
         angles = np.linspace(0, 2 * math.pi * TURNS, 12 * TURNS + 1)[1:]
@@ -57,8 +59,9 @@ class Stir(Task):
                   for a in angles]
         if q_pre is None or down is None or any(c is None for c in circle):
             return None
-        return (Plan().add(Segment("approach", [q_pre], 0.9))
-                .add(Segment("lower", down, 0.4))
-                .add(Segment("in_cup", [down[-1]], 0.15, goal=True))
-                .add(Segment("stir", circle, 1.0))
-                .add(Segment("centre", [down[-1]], 0.15)))
+        return Plan([Segment("approach", [q_pre], d.reach_s), Segment("lower", down, d.descend_s),
+                     *self.finish(down[-1], down[-1]), Segment("stir", circle, 1.0),
+                     Segment("centre", [down[-1]], 0.15)])
+
+    def finish(self, goal: np.ndarray, last: np.ndarray) -> list[Segment]:
+        return [Segment("in_cup", [goal], 0.15, goal=True)]

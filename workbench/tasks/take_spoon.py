@@ -9,7 +9,8 @@ from scenes.catalogue import Catalogue
 from scenes.sampler import Placed, Want
 from urdf import cup_urdf, spoon_urdf
 from workbench.arm import PlanarIK
-from workbench.tasks.base import Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
+from workbench.tasks.base import (Descent, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range,
+                                  tool_pitch)
 
 PITCHES = pitch_range(math.pi / 2, math.pi / 2 - 0.45)   # from the vertical, tilting back
 OPEN, CLOSED = 0.7, -0.1
@@ -34,6 +35,7 @@ class TakeSpoon(Task):
     home_tcp = (0.15, 0.0, 0.16)
     home_pitch = math.pi / 2
     home_gripper = OPEN
+    descent = Descent(APPROACH, PITCHES, reach_s=0.9, descend_s=0.5, steps=6)
 
     def held(self, rng, cat):
         return None
@@ -56,30 +58,31 @@ class TakeSpoon(Task):
         q = ik.solve_near(point, PITCHES, 0.0, OPEN)
         if q is None or ik.solve_near(np.array(point) + [0, 0, APPROACH], PITCHES, 0.0, OPEN) is None:
             return None
-        return ik.solve(point, _pitch_of(q), roll_across(ik, q, yaw), OPEN)
+        return ik.solve(point, tool_pitch(q), roll_across(ik, q, yaw), OPEN)
 
     def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
+        d = self.descent
         spoon = spec.objects[0]
         grasp = np.array(spec.target_xyz)
         q = self._grasp(ik, grasp, spoon.yaw)
         if q is None:
             return None
         roll = q[4]
-        pre = grasp + [0, 0, APPROACH]
+        pre = grasp + [0, 0, d.offset]
         q_pre = ik.solve_near(pre, PITCHES, roll, OPEN)
-        down = line(ik, pre, grasp, PITCHES, roll, OPEN)
+        down = line(ik, pre, grasp, PITCHES, roll, OPEN, n=d.steps)
         up = line(ik, grasp, pre, PITCHES, roll, CLOSED)
         if q_pre is None or down is None or up is None:
             return None
         closed = down[-1].copy()
         closed[5] = CLOSED
-        return (Plan().add(Segment("approach", [q_pre], 0.9))
-                .add(Segment("descend", down, 0.5))
-                .add(Segment("settle", [down[-1]], 0.15))
-                .add(Segment("close", [closed], 0.3, grasp="spoon"))
-                .add(Segment("grasp", [closed], 0.1, goal=True))
-                .add(Segment("lift", up, 0.5)))
+        return Plan([Segment("approach", [q_pre], d.reach_s), Segment("descend", down, d.descend_s),
+                     *self.finish(closed, down[-1]), Segment("lift", up, 0.5)])
 
+    def carried(self, goal: np.ndarray) -> tuple[float, float]:
+        """Down with the jaws open (the goal's gripper is the closed one), so they pass either side of the handle."""
+        return float(goal[4]), OPEN
 
-def _pitch_of(q: np.ndarray) -> float:
-    return float(q[1] + q[2] + q[3])
+    def finish(self, goal: np.ndarray, last: np.ndarray) -> list[Segment]:
+        return [Segment("settle", [last], 0.15), Segment("close", [goal], 0.3, grasp="spoon"),
+                Segment("grasp", [goal], 0.1, goal=True)]

@@ -10,14 +10,22 @@ Z95 = 1.959963984540054
 
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval for k successes in n trials (0..1); (0, 1) when n is 0."""
+    """Wilson score interval for k successes in n trials (0..1); (0, 1) when n is 0.
+
+    The bounds are exactly 0 at k = 0 and exactly 1 at k = n (the formula gives them only up to
+    rounding, e.g. 5.6e-17), and always contain k / n, so a printed interval never excludes its rate.
+    """
+    if not 0 <= k <= n:
+        raise ValueError(f"wilson: need 0 <= k <= n, got k={k}, n={n}")
     if n == 0:
         return 0.0, 1.0
     p = k / n
     denom = 1 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    lo = 0.0 if k == 0 else min(p, max(0.0, centre - half))
+    hi = 1.0 if k == n else max(p, min(1.0, centre + half))
+    return lo, hi
 
 
 def rate(flags) -> dict:

@@ -22,3 +22,25 @@ def test_rate_and_empty():
     r = rate([True, False, True, True])
     assert r["rate"] == 0.75 and r["k"] == 3 and r["n"] == 4 and r["ci95"][0] < 0.75 < r["ci95"][1]
     assert rate([]) == {"rate": None, "ci95": [0.0, 1.0], "k": 0, "n": 0}
+
+
+@pytest.mark.parametrize("n", range(1, 101))
+def test_wilson_exact_ends(n):
+    """0 and 1 exactly at k = 0 and k = n: the bare formula gives 5.6e-17 or 1 - eps at some n."""
+    assert wilson(0, n)[0] == 0.0
+    assert wilson(n, n)[1] == 1.0
+
+
+def test_wilson_contains_rate_and_is_symmetric():
+    for n in range(1, 61):
+        for k in range(n + 1):
+            lo, hi = wilson(k, n)
+            assert 0.0 <= lo <= k / n <= hi <= 1.0, (k, n)
+            lo2, hi2 = wilson(n - k, n)
+            assert lo == pytest.approx(1 - hi2, abs=1e-12) and hi == pytest.approx(1 - lo2, abs=1e-12)
+
+
+@pytest.mark.parametrize("k, n", [(-1, 5), (6, 5), (1, 0)])
+def test_wilson_refuses_impossible_counts(k, n):
+    with pytest.raises(ValueError):
+        wilson(k, n)

@@ -77,11 +77,11 @@ def main() -> None:
     rows = []
     for name in a.profiles:
         prof = PROFILES[name]
-        batch = prof.batch_size if name != "paper" else 2          # the paper size is slow on a CPU
+        batch = prof.recipe.batch_size if name != "paper" else 2          # the paper size is slow on a CPU
         cfg = ModelConfig(width=prof.width, input_size=prof.input_size, joints=arm.names)
         msr = step_rate(MSRnet(cfg), prof.input_size, batch, a.steps, True)
         bare = step_rate(make_backbone("inception_v3", 3, prof.width), prof.input_size, batch, a.steps, False)
-        cold, warm = loader_rates(a.dataset, prof.input_size, prof.batch_size)
+        cold, warm = loader_rates(a.dataset, prof.input_size, prof.recipe.batch_size)
         rows.append({"profile": name, "input": list(prof.input_size), "width": prof.width, "batch": batch,
                      "msrnet_img_s": msr, "backbone_img_s": bare, "loader_cold_img_s": cold,
                      "loader_cached_img_s": warm, "cold_over_msrnet": cold / msr, "cached_over_msrnet": warm / msr})

@@ -6,13 +6,17 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import pytest
 import torch
 
 from tests.conftest import one_line_error, run_cli
 from workbench.models.inception import Inception3
 from workbench.models.msrnet import MSRnet, ModelConfig
 from workbench.train.checkpoint import FORMAT, load_checkpoint
-from workbench.train.trainer import TrainConfig, train
+from workbench.errors import WorkbenchError
+from workbench.train.optim import make_optimizer
+from workbench.train.profiles import get_profile
+from workbench.train.trainer import TrainConfig, model_config, train
 
 
 def smoke(dataset: Path, out: Path, **kw) -> dict:
@@ -25,7 +29,7 @@ def same_weights(a: dict, b: dict) -> bool:
 
 
 def test_smoke_training_lowers_its_loss(train_dataset, tmp_path):
-    result = smoke(train_dataset, tmp_path / "run", epochs=8, lr=0.05)
+    result = smoke(train_dataset, tmp_path / "run", epochs=8)
     lines = [json.loads(x) for x in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     assert len(lines) == 8
     first, last = lines[0]["train"], lines[-1]["train"]
@@ -62,6 +66,76 @@ def test_resume_gives_the_same_weights_and_same_seed_same_weights(train_dataset,
     assert not same_weights(straight, load_checkpoint(tmp_path / "other" / "last.pt")["model"])
 
 
+def test_recipe_round_trips_through_checkpoint_config_and_resume(train_dataset, tmp_path):
+    kw = dict(epochs=3, optimizer="sgd", schedule="cosine", warmup=0.2, lr=0.003, momentum=0.8,
+              weight_decay=1e-3, batch_size=4, backbone_lr_scale=0.5, init_std=0.02, bn_recalibrate=True)
+    smoke(train_dataset, tmp_path / "run", stop_after=1, **kw)
+    ck = load_checkpoint(tmp_path / "run" / "last.pt")
+    recipe = ck["config"]["recipe"]
+    for k, v in kw.items():
+        assert recipe[k] == v, k
+    assert ck["config"]["model"]["init_std"] == 0.02
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["recipe"] == recipe
+    groups = ck["optimizer"]["param_groups"]
+    assert [g["name"] for g in groups] == ["new_layers", "backbone"]
+    assert groups[0]["momentum"] == 0.8 and groups[0]["weight_decay"] == 1e-3
+    # the second group runs at half the new layers' rate at every step of the schedule
+    assert groups[1]["lr"] == pytest.approx(0.5 * groups[0]["lr"])
+    smoke(train_dataset, tmp_path / "run", resume=True, **kw)
+    assert load_checkpoint(tmp_path / "run" / "last.pt")["epoch"] == 3
+    straight = smoke(train_dataset, tmp_path / "straight", **kw)
+    assert straight["epochs"] == 3
+    assert same_weights(load_checkpoint(tmp_path / "straight" / "last.pt")["model"],
+                        load_checkpoint(tmp_path / "run" / "last.pt")["model"])
+    # a resume that asks for another recipe or model is refused in one line
+    for change in ({"lr": 0.004}, {"optimizer": "adamw"}, {"variant": "msrnet-nossp"}):
+        with pytest.raises(WorkbenchError, match="cannot resume"):
+            smoke(train_dataset, tmp_path / "run", resume=True, **(kw | change))
+    proc = run_cli("train", "--dataset", str(train_dataset), "--profile", "smoke", "--out", str(tmp_path / "run"),
+                   "--resume", "--backbone", "vgg16", "--quiet")
+    assert "cannot resume" in one_line_error(proc)
+
+
+def test_profiles_paper_keeps_the_papers_recipe_and_cpu_the_one_that_learns(train_dataset):
+    paper = get_profile("paper").recipe
+    assert (paper.optimizer, paper.lr, paper.momentum, paper.batch_size, paper.init_std) == ("sgd", 0.01, 0.9, 10, 0.01)
+    model = MSRnet(model_config(TrainConfig(dataset="", out="", profile="paper")))
+    opt = make_optimizer(model, paper)
+    assert type(opt) is torch.optim.SGD and all(g["lr"] == 0.01 and g["momentum"] == 0.9 for g in opt.param_groups)
+    control = model.control[0].weight.detach()
+    assert abs(float(control.std()) - 0.01) < 0.001            # N(0, 0.01) for the new layers
+    cpu = get_profile("cpu").recipe
+    assert (cpu.optimizer, cpu.schedule, cpu.batch_size) == ("adamw", "onecycle", 32)
+    assert type(make_optimizer(MSRnet(model_config(TrainConfig(dataset="", out="", profile="cpu"))), cpu)) \
+        is torch.optim.AdamW
+
+
+def test_a_last_batch_of_one_sample_trains(train_dataset, tmp_path):
+    # 9 training demos at batch 4: 4 + 4 + 1; the single one is dropped, BatchNorm never sees a batch of 1
+    r = smoke(train_dataset, tmp_path / "run", epochs=1, batch_size=4)
+    assert r["train_demos"] == 9 and (tmp_path / "run" / "best.pt").exists()
+
+
+def test_a_run_that_turns_non_finite_stops_and_keeps_the_last_good_checkpoint(train_dataset, tmp_path, monkeypatch):
+    import workbench.train.trainer as trainer
+
+    calls = {"n": 0}
+    real = trainer.combined_loss
+
+    def poisoned(*a, **kw):
+        calls["n"] += 1
+        terms = real(*a, **kw)
+        if calls["n"] > 1:                                   # epoch 1 (one batch) is good, then NaN
+            terms["total"] = terms["total"] * float("nan")
+        return terms
+
+    monkeypatch.setattr(trainer, "combined_loss", poisoned)
+    with pytest.raises(WorkbenchError, match="non-finite.*epoch 2.*keeps epoch 1"):
+        smoke(train_dataset, tmp_path / "run", epochs=3)
+    ck = load_checkpoint(tmp_path / "run" / "last.pt")
+    assert ck["epoch"] == 1 and trainer.weights_finite_state(ck["model"])
+
+
 def test_task_specific_and_fine_tuning(train_dataset, tmp_path):
     r = smoke(train_dataset, tmp_path / "ts", epochs=1, variant="task-specific", task="pour", scenes="simple")
     assert r["train_demos"] == 2 and r["best"]["rea_rate"] is None
@@ -79,7 +153,15 @@ def test_bad_inputs(train_dataset, tmp_path):
     assert "unknown variant" in one_line_error(run_cli(*base, *out, "--variant", "resnet"))
     assert "unknown backbone" in one_line_error(run_cli(*base, *out, "--backbone", "alexnet"))
     assert "--task" in one_line_error(run_cli(*base, *out, "--variant", "task-specific"))
-    assert "unknown profile" in one_line_error(run_cli(*base, *out, "--profile", "gpu9000"))
+    assert "gpu9000" in one_line_error(run_cli(*base, *out, "--profile", "gpu9000"))
+    assert "adam9" in one_line_error(run_cli(*base, *out, "--optimizer", "adam9"))
+    assert "linear9" in one_line_error(run_cli(*base, *out, "--schedule", "linear9"))
+    for flag, value in (("--lr", "nan"), ("--lr", "inf"), ("--warmup", "-0.1"), ("--init-std", "nan"),
+                        ("--l2", "nan"), ("--batch-size", "0")):
+        assert flag in one_line_error(run_cli(*base, *out, flag, value))
+    assert "warmup" in one_line_error(run_cli(*base, *out, "--warmup", "1.5"))
+    assert "batch-size" in one_line_error(run_cli(*base, *out, "--batch-size", "1"))
+    assert "demos-per-task" in one_line_error(run_cli(*base, *out, "--demos-per-task", "50"))
     assert "no such file" in one_line_error(run_cli("train", "--dataset", str(tmp_path / "none.hdf5"), *out))
 
     nokeys = tmp_path / "nokeys.hdf5"

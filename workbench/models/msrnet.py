@@ -91,6 +91,14 @@ class MSRnet(nn.Module):
     def ssp(self) -> bool:
         return self.cfg.variant == "msrnet"
 
+    def head_prefixes(self) -> tuple[str, ...]:
+        """Parameter-name prefixes of the new, task-sized heads (trained at the new layers' rate)."""
+        if not self.reasoning:
+            return ()
+        head = "classifier.6." if self.cfg.backbone == "vgg16" else "fc."
+        aux = ("reasoning_branch.AuxLogits.fc.",) if self.cfg.backbone == "inception_v3" else ()
+        return (f"reasoning_branch.{head}", *aux)
+
     def _reasoning_head(self) -> nn.Module:
         b = self.reasoning_branch
         return b.classifier[6] if self.cfg.backbone == "vgg16" else b.fc

@@ -24,6 +24,8 @@ from workbench.errors import WorkbenchError
 IMAGENET_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
 IMAGENET_STD = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
 REQUIRED = (IMAGE_KEY, "goal_joints")
+ALL = "all"                      # the split that is a whole file: a held-out test set
+SPLITS = ("train", "valid", "test", ALL)
 
 
 @dataclass(frozen=True)
@@ -33,14 +35,25 @@ class Sample:
     scene: str
     target_xyz: tuple[float, float, float]
     height_ref: float
+    slot: int = -1               # the demo's slot within its (task, scene): the first N slots are a smaller dataset
+
+
+def _demo_order(name: str) -> tuple:
+    """demo_2 before demo_10; a name without a number after every numbered one."""
+    tail = name.rsplit("_", 1)[-1]
+    return (0, int(tail), "") if tail.isdigit() else (1, 0, name)
 
 
 def select_demos(path: Path, split: str, scenes: str = "all", task: str | None = None) -> list[Sample]:
-    """Demos of one split (mask/train|valid|test), optionally one scene type and one task."""
+    """Demos of one split (mask/train|valid|test, or "all": a held-out test file used whole), optionally one
+    scene type and one task."""
     with open_dataset(path) as f:
-        if "mask" not in f or f"mask/{split}" not in f:
+        if split == ALL:
+            names = sorted(f["data"], key=_demo_order)
+        elif "mask" not in f or f"mask/{split}" not in f:
             raise WorkbenchError(f"{path}: has no mask/{split} split")
-        names = mask_names(f, split)
+        else:
+            names = mask_names(f, split)
         if scenes != "all":
             names = [n for n in names if n in set(mask_names(f, scenes))]
         out = []
@@ -54,7 +67,21 @@ def select_demos(path: Path, split: str, scenes: str = "all", task: str | None =
                 continue
             meta = json.loads(g.attrs["ep_meta"])
             out.append(Sample(n, str(g.attrs["task_name"]), str(g.attrs["scene"]), tuple(meta["target_xyz"]),
-                              float(meta["height_ref"])))
+                              float(meta["height_ref"]), int(g.attrs.get("slot", -1))))
+    return out
+
+
+def first_slots(samples: list[Sample], demos_per_task: int) -> list[Sample]:
+    """The samples a dataset of `demos_per_task` per (task, scene) would have held: a demo depends only on its
+    (seed, task, scene, slot), so the first N slots of a larger collection are the smaller collection."""
+    return [s for s in samples if 0 <= s.slot < demos_per_task]
+
+
+def slots_per_stratum(path: Path, scenes: str = "all") -> dict[tuple[str, str], int]:
+    """(task, scene) -> how many slots the dataset holds."""
+    out: dict[tuple[str, str], int] = {}
+    for s in select_demos(path, ALL, scenes):
+        out[(s.task, s.scene)] = max(out.get((s.task, s.scene), 0), s.slot + 1)
     return out
 
 

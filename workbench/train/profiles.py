@@ -1,13 +1,68 @@
 """Training profiles: the paper's setting, a reduced one for a 2-core CPU, and a seconds-long smoke test.
 
-A profile scales the input size, the schedule and the channel width, never the architecture's
-structure or its parameter names.
+A profile scales the input size, the channel width and the schedule, and names the training recipe
+(optimiser, learning-rate schedule, batch, init of the new layers), never the architecture's structure or
+its parameter names. The `paper` profile keeps the paper's recipe exactly (SGD, batch 10, N(0, 0.01));
+`cpu` and `smoke` use the recipe that learns from scratch on a CPU (AdamW, one-cycle, batch 32,
+N(0, 0.044)): with the paper's recipe every model stays at its per-task mean joints there.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import asdict, dataclass, fields, replace
 
 from workbench.errors import WorkbenchError
+
+OPTIMIZERS = ("sgd", "adamw")
+SCHEDULES = ("cosine", "onecycle", "constant")
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """How the weights are fitted: every field can be overridden from the command line."""
+    optimizer: str = "sgd"
+    lr: float = 0.01                 # the peak learning rate of the new layers
+    schedule: str = "cosine"         # per batch: cosine to 0, one-cycle (warm-up inside), or constant
+    warmup: float = 0.0              # share of all steps spent warming up (linear; one-cycle's rise)
+    momentum: float = 0.9            # SGD's momentum (AdamW: beta1); one-cycle cycles it down by 0.1
+    weight_decay: float = 1e-4
+    batch_size: int = 10             # the paper's
+    backbone_lr_scale: float = 1.0   # the backbones' learning rate relative to the new layers'
+    init_std: float = 0.01           # new layers N(0, std): the paper's 0.01
+    epochs: int = 40
+    bn_recalibrate: bool = False     # recompute BatchNorm statistics on the training set before validating
+
+    def validate(self) -> None:
+        if self.optimizer not in OPTIMIZERS:
+            raise WorkbenchError(f"unknown optimizer {self.optimizer!r} (choose from {', '.join(OPTIMIZERS)})")
+        if self.schedule not in SCHEDULES:
+            raise WorkbenchError(f"unknown schedule {self.schedule!r} (choose from {', '.join(SCHEDULES)})")
+        for name in ("lr", "init_std", "backbone_lr_scale"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise WorkbenchError(f"--{name.replace('_', '-')} must be a finite positive number, got {v}")
+        for name in ("momentum", "weight_decay", "warmup"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise WorkbenchError(f"--{name.replace('_', '-')} must be a finite number >= 0, got {v}")
+        if self.momentum >= 1:
+            raise WorkbenchError(f"--momentum must be below 1, got {self.momentum}")
+        if self.batch_size < 2:
+            raise WorkbenchError(f"--batch-size must be at least 2 (BatchNorm), got {self.batch_size}")
+        if self.epochs < 1:
+            raise WorkbenchError(f"--epochs must be at least 1, got {self.epochs}")
+        if self.warmup >= 1:
+            raise WorkbenchError(f"--warmup is a share of all steps, below 1; got {self.warmup}")
+        if self.schedule == "onecycle" and self.warmup <= 0:
+            raise WorkbenchError("--schedule onecycle needs --warmup above 0 (the share of steps spent rising)")
+
+    def override(self, **given) -> "Recipe":
+        """This recipe with the options the user gave (None = keep the profile's)."""
+        known = {f.name for f in fields(self)}
+        return replace(self, **{k: v for k, v in given.items() if k in known and v is not None})
+
+    def to_dict(self) -> dict:
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -15,19 +70,32 @@ class Profile:
     name: str
     input_size: tuple[int, int]      # W, H
     width: float
-    epochs: int
-    lr: float
-    momentum: float = 0.9
-    weight_decay: float = 1e-4
-    batch_size: int = 10             # the paper's
+    recipe: Recipe
     cache_images: bool = False       # keep decoded, resized first frames in memory after first use
+    collect_resolution: tuple[int, int] = (640, 480)   # what `reproduce` collects at for this profile
+    why: str = ""
 
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["input_size"] = list(self.input_size)
+        d["collect_resolution"] = list(self.collect_resolution)
+        return d
+
+
+# The recipe that learns on a CPU from scratch (measured in docs/results.md): AdamW with a one-cycle
+# schedule at batch 32, and new layers initialised N(0, 0.044) (He-like for the 1024-wide layers) so that
+# the five-layer control module's gradients are not starved.
+CPU_RECIPE = Recipe(optimizer="adamw", lr=2e-3, schedule="onecycle", warmup=0.3, momentum=0.95,
+                    weight_decay=1e-4, batch_size=32, init_std=0.044, epochs=30)
 
 PROFILES = {
-    "paper": Profile("paper", (640, 480), 1.0, epochs=40, lr=0.01),
-    "cpu": Profile("cpu", (160, 120), 0.25, epochs=20, lr=0.02, cache_images=True),
-    "smoke": Profile("smoke", (96, 80), 0.125, epochs=2, lr=0.02, cache_images=True),
+    "paper": Profile("paper", (640, 480), 1.0, Recipe(), why="the paper's setting (a GPU)"),
+    "cpu": Profile("cpu", (160, 120), 0.25, CPU_RECIPE, cache_images=True, collect_resolution=(160, 120),
+                   why="the whole grid on 2 cores"),
+    "smoke": Profile("smoke", (96, 80), 0.125, replace(CPU_RECIPE, batch_size=16, epochs=2), cache_images=True,
+                     collect_resolution=(160, 120), why="seconds, for tests and the quickstart's grid"),
 }
+PROFILE_NAMES = tuple(PROFILES)
 
 
 def get_profile(name: str) -> Profile:

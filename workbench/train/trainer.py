@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch import nn
 from torch.utils.data import DataLoader
 
 from analysis.criteria import score
@@ -23,15 +24,17 @@ from workbench.errors import WorkbenchError
 from workbench.models.backbones import load_imagenet, transfer
 from workbench.models.msrnet import MSRnet, ModelConfig
 from workbench.train.checkpoint import load_checkpoint, save_checkpoint
-from workbench.train.data import CMDataset, select_demos
+from workbench.train.data import CMDataset, first_slots, select_demos, slots_per_stratum
 from workbench.train.loss import LossConfig, combined_loss, denormalise
-from workbench.train.profiles import get_profile
+from workbench.train.optim import make_optimizer, make_scheduler
+from workbench.train.profiles import Recipe, get_profile
 
 TASKS = ("pour", "take_spoon", "stir")
 
 
 @dataclass
 class TrainConfig:
+    """One training run. Recipe fields left at None take the profile's value (see profiles.py)."""
     dataset: str
     out: str
     variant: str = "msrnet"
@@ -40,17 +43,35 @@ class TrainConfig:
     scenes: str = "all"
     profile: str = "cpu"
     epochs: int | None = None
-    batch_size: int = 10
+    batch_size: int | None = None
     lr: float | None = None
+    optimizer: str | None = None
+    schedule: str | None = None
+    warmup: float | None = None
+    momentum: float | None = None
+    weight_decay: float | None = None
+    backbone_lr_scale: float | None = None
+    init_std: float | None = None
+    bn_recalibrate: bool | None = None
     seed: int = 0
     pretrained: str | None = None
     init_from: str | None = None
     resume: bool = False
     device: str = "auto"
     loader_workers: int = 0
-    init_std: float = 0.01            # std of the new layers' N(0, std) init (the paper's 0.01)
     stop_after: int | None = None     # end this run after N more epochs (time-sliced jobs; --resume goes on)
+    demos_per_task: int | None = None  # train on the first N slots of each (task, scene) only (data scaling)
     loss: LossConfig = field(default_factory=LossConfig)
+
+    def recipe(self) -> Recipe:
+        """The profile's recipe with this run's overrides, checked."""
+        r = get_profile(self.profile).recipe.override(
+            optimizer=self.optimizer, lr=self.lr, schedule=self.schedule, warmup=self.warmup,
+            momentum=self.momentum, weight_decay=self.weight_decay, batch_size=self.batch_size,
+            backbone_lr_scale=self.backbone_lr_scale, init_std=self.init_std, epochs=self.epochs,
+            bn_recalibrate=self.bn_recalibrate)
+        r.validate()
+        return r
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -80,13 +101,14 @@ def pick_device(name: str) -> torch.device:
     return dev
 
 
-def model_config(cfg: TrainConfig) -> ModelConfig:
+def model_config(cfg: TrainConfig, recipe: Recipe | None = None) -> ModelConfig:
     prof = get_profile(cfg.profile)
+    recipe = recipe or cfg.recipe()
     arm = load_arm()
     return ModelConfig(variant=cfg.variant, backbone=cfg.backbone, width=prof.width, input_size=prof.input_size,
                        tasks=TASKS, joints=arm.names, joint_low=tuple(arm.lower.tolist()),
                        joint_high=tuple(arm.upper.tolist()), task=cfg.task if cfg.variant == "task-specific" else None,
-                       init_std=cfg.init_std)
+                       init_std=recipe.init_std)
 
 
 def load_pretrained(model: MSRnet, path: Path) -> int:
@@ -136,25 +158,63 @@ def _better(m: dict, best: dict | None) -> bool:
     return (m["pre_rate_4.5"], -m["prediction_loss"]) > (best["pre_rate_4.5"], -best["prediction_loss"])
 
 
-def train(cfg: TrainConfig, progress: bool = True) -> dict:
-    """Train one model; returns the best validation metrics and timings."""
-    from tqdm import tqdm
+class NonFinite(Exception):
+    """The loss or the weights stopped being finite numbers."""
 
+
+@dataclass
+class Session:
+    """Everything one training run holds between its steps (build, restore, epochs, save)."""
+    cfg: TrainConfig
+    recipe: Recipe
+    mcfg: ModelConfig
+    device: torch.device
+    model: MSRnet
+    opt: torch.optim.Optimizer
+    sched: object
+    train_s: list
+    valid_s: list
+    train_dl: DataLoader
+    valid_dl: DataLoader
+    gen: torch.Generator
+    fingerprint: str
+    out: Path
+    config: dict
+    start_epoch: int = 0
+    best: dict | None = None
+
+
+def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None) -> DataLoader:
+    """Training order from `gen`; a last batch of one sample is dropped in training (BatchNorm needs two)."""
+    drop = gen is not None and len(ds) > batch and len(ds) % batch == 1
+    return DataLoader(ds, batch_size=batch, shuffle=gen is not None, generator=gen, drop_last=drop,
+                      num_workers=workers, persistent_workers=workers > 0)
+
+
+def build(cfg: TrainConfig) -> Session:
+    """Resolve the configuration, select the demos, make the model, optimiser, schedule and loaders."""
     prof = get_profile(cfg.profile)
+    recipe = cfg.recipe()
     cfg.loss.validate()
-    mcfg = model_config(cfg)
+    mcfg = model_config(cfg, recipe)
     mcfg.validate()
-    if cfg.batch_size < 1:
-        raise WorkbenchError("--batch-size must be at least 1")
-    epochs = cfg.epochs or prof.epochs
-    lr = cfg.lr or prof.lr
-    out = Path(cfg.out)
-    dataset = Path(cfg.dataset)
+    if not 0 <= cfg.seed < 2**63:
+        raise WorkbenchError(f"--seed must be in [0, 2**63), got {cfg.seed}")
+    dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
     task_filter = cfg.task if cfg.variant == "task-specific" else None
     train_s = select_demos(dataset, "train", cfg.scenes, task_filter)
     valid_s = select_demos(dataset, "valid", cfg.scenes, task_filter)
-    if not train_s:
-        raise WorkbenchError(f"{dataset}: no training demos for scenes={cfg.scenes} task={task_filter}")
+    if cfg.demos_per_task is not None:
+        held = slots_per_stratum(dataset, cfg.scenes)
+        short = {k: v for k, v in held.items() if v < cfg.demos_per_task and (task_filter in (None, k[0]))}
+        if short:
+            (task, scene), n = next(iter(short.items()))
+            raise WorkbenchError(f"{dataset}: holds {n} {scene} demos of {task}, fewer than --demos-per-task "
+                                 f"{cfg.demos_per_task}")
+        train_s = first_slots(train_s, cfg.demos_per_task)   # validation stays whole: one yardstick for every size
+    if len(train_s) < 2:
+        raise WorkbenchError(f"{dataset}: {len(train_s)} training demos for scenes={cfg.scenes} task={task_filter};"
+                             " at least 2 are needed")
     if not valid_s:
         raise WorkbenchError(f"{dataset}: no validation demos for scenes={cfg.scenes} task={task_filter}")
     device = pick_device(cfg.device)
@@ -165,74 +225,174 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     if cfg.init_from:
         src = load_checkpoint(Path(cfg.init_from))
         if ModelConfig.from_dict(src["config"]["model"]) != mcfg:
-            raise WorkbenchError(f"{cfg.init_from}: its model ({src['config']['model']['variant']}, "
-                                 f"{src['config']['model']['backbone']}) differs from this run's")
+            raise WorkbenchError(f"{cfg.init_from}: its model ({src['config']['model'].get('variant')}, "
+                                 f"{src['config']['model'].get('backbone')}) differs from this run's")
         model.load_state_dict(src["model"])
-    opt = torch.optim.SGD(model.parameters(), lr=lr, momentum=prof.momentum, weight_decay=prof.weight_decay)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs)
-    fingerprint = dataset_fingerprint(dataset)
-    start_epoch, best, history = 0, None, []
     gen = torch.Generator().manual_seed(cfg.seed)         # the shuffle order; saved so a resume sees the same batches
-    out.mkdir(parents=True, exist_ok=True)
-    if cfg.resume and (out / "last.pt").exists():
-        ck = load_checkpoint(out / "last.pt")
-        if ck["dataset"]["fingerprint"] != fingerprint:
-            raise WorkbenchError(f"{out / 'last.pt'}: was trained on other data; cannot resume")
-        model.load_state_dict(ck["model"])
-        opt.load_state_dict(ck["optimizer"])
-        sched.load_state_dict(ck["scheduler"])
-        torch.set_rng_state(ck["rng"])
-        gen.set_state(ck["loader_rng"])
-        start_epoch, best = int(ck["epoch"]), ck.get("best_metrics")
-    elif (out / "last.pt").exists() and not cfg.resume:
-        raise WorkbenchError(f"{out}: holds a training run already; pass --resume to continue it or pick another --out")
-
     train_ds = CMDataset(dataset, train_s, TASKS, mcfg.input_size, cache=prof.cache_images)
     valid_ds = CMDataset(dataset, valid_s, TASKS, mcfg.input_size, cache=prof.cache_images)
-    train_dl = DataLoader(train_ds, batch_size=cfg.batch_size, shuffle=True, generator=gen,
-                          num_workers=cfg.loader_workers, persistent_workers=cfg.loader_workers > 0)
-    valid_dl = DataLoader(valid_ds, batch_size=max(cfg.batch_size, 16), shuffle=False,
-                          num_workers=cfg.loader_workers)
-    log = open(out / "metrics.jsonl", "a")
+    train_dl = _loader(train_ds, recipe.batch_size, cfg.loader_workers, gen)
+    valid_dl = _loader(valid_ds, max(recipe.batch_size, 16), cfg.loader_workers)
+    opt = make_optimizer(model, recipe)
+    sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
+    config = {"model": mcfg.to_dict(), "train": cfg.to_dict() | {"dataset": str(dataset)},
+              "recipe": recipe.to_dict(), "profile": prof.to_dict()}
+    return Session(cfg, recipe, mcfg, device, model, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
+                   dataset_fingerprint(dataset), Path(cfg.out), config)
+
+
+# what a resumed run must share with the run that wrote last.pt
+RESUME_KEYS = {"model": None, "recipe": None, "train": ("variant", "backbone", "task", "scenes", "profile", "seed",
+                                                        "pretrained", "init_from", "loss", "demos_per_task")}
+
+
+def restore(s: Session) -> None:
+    """Continue from `out/last.pt` (--resume), refusing a run made with other data or another configuration."""
+    last = s.out / "last.pt"
+    if not last.exists():
+        return
+    if not s.cfg.resume:
+        raise WorkbenchError(f"{s.out}: holds a training run already; pass --resume to continue it or pick another --out")
+    ck = load_checkpoint(last)
+    if ck.get("dataset", {}).get("fingerprint") != s.fingerprint:
+        raise WorkbenchError(f"{last}: was trained on other data; cannot resume")
+    theirs = ck["config"]
+    for key, sub in RESUME_KEYS.items():
+        mine_v, theirs_v = s.config[key], theirs.get(key, {})
+        names = sub or sorted(set(mine_v) | set(theirs_v))
+        diff = [n for n in names if mine_v.get(n) != theirs_v.get(n)]
+        if diff:
+            n = diff[0]
+            raise WorkbenchError(f"{last}: was made with {key} {n}={theirs_v.get(n)!r}, this run asks "
+                                 f"{mine_v.get(n)!r}; cannot resume (pick another --out)")
+    s.model.load_state_dict(ck["model"])
+    s.opt.load_state_dict(ck["optimizer"])
+    s.sched.load_state_dict(ck["scheduler"])
+    torch.set_rng_state(ck["rng"])
+    s.gen.set_state(ck["loader_rng"])
+    s.start_epoch, s.best = int(ck["epoch"]), ck.get("best_metrics")
+
+
+def train_on_batch(s: Session, x: torch.Tensor, j: torch.Tensor, t: torch.Tensor) -> dict[str, float]:
+    """One optimiser step; the loss terms as numbers. Raises NonFinite before a non-finite step is taken."""
+    x, j, t = x.to(s.device), j.to(s.device), t.to(s.device)
+    terms = combined_loss(s.model(x), j, t, s.cfg.loss)
+    if not torch.isfinite(terms["total"]):
+        raise NonFinite(f"loss {float(terms['total'].detach())}")
+    s.opt.zero_grad(set_to_none=True)
+    terms["total"].backward()
+    s.opt.step()
+    s.sched.step()
+    return {k: float(v.detach()) for k, v in terms.items()}
+
+
+def run_epoch(s: Session, bar=None) -> dict[str, float]:
+    """One pass over the training demos; the sample-weighted mean of every loss term."""
+    s.model.train()
+    sums: dict[str, float] = {}
+    n = 0
+    for x, j, t in s.train_dl:
+        terms = train_on_batch(s, x, j, t)
+        for k, v in terms.items():
+            sums[k] = sums.get(k, 0.0) + v * len(x)
+        n += len(x)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{terms['total']:.3f}")
+    return {k: v / n for k, v in sums.items()}
+
+
+@torch.no_grad()
+def recalibrate_batchnorm(model: nn.Module, loader: DataLoader, device: torch.device) -> None:
+    """Precise BatchNorm: replace the running statistics by their average over the training set, so that
+    eval-mode statistics match the final weights (they lag behind under a fast schedule on small data)."""
+    bns = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    if not bns:
+        return
+    saved = [m.momentum for m in bns]
+    for m in bns:
+        m.reset_running_stats()
+        m.momentum = None                      # cumulative average over the batches below
+    model.train()
+    for x, _, _ in loader:
+        model(x.to(device))
+    for m, mom in zip(bns, saved):
+        m.momentum = mom
+
+
+def validate(s: Session) -> dict:
+    if s.recipe.bn_recalibrate:
+        ds = s.train_dl.dataset
+        batches = DataLoader(ds, batch_size=min(s.recipe.batch_size, len(ds)), shuffle=False,
+                             drop_last=len(ds) > s.recipe.batch_size)   # equal batches: each counts the same
+        recalibrate_batchnorm(s.model, batches, s.device)
+    return validation_metrics(predict(s.model, s.valid_dl, s.device), s.valid_s, s.cfg.loss)
+
+
+def weights_finite_state(state: dict[str, torch.Tensor]) -> bool:
+    return all(bool(torch.isfinite(p).all()) for p in state.values() if p.is_floating_point())
+
+
+def weights_finite(model: nn.Module) -> bool:
+    return weights_finite_state(model.state_dict())
+
+
+def save(s: Session, epoch: int, metrics: dict) -> None:
+    """`best.pt` at a new best validation, `last.pt` every epoch; both atomically."""
+    payload = {"model": s.model.state_dict(), "config": s.config,
+               "dataset": {"path": s.config["train"]["dataset"], "fingerprint": s.fingerprint}, "epoch": epoch,
+               "metrics": metrics, "optimizer": s.opt.state_dict(), "scheduler": s.sched.state_dict(),
+               "rng": torch.get_rng_state(), "loader_rng": s.gen.get_state()}
+    if _better(metrics, s.best):
+        s.best = metrics
+        save_checkpoint(s.out / "best.pt", payload | {"best_metrics": s.best})
+    save_checkpoint(s.out / "last.pt", payload | {"best_metrics": s.best})
+
+
+def write_config(s: Session) -> None:
+    """The resolved configuration beside the run (robomimic's config.json), written atomically."""
+    path = s.out / "config.json"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(s.config, indent=1, allow_nan=False) + "\n")
+    tmp.replace(path)
+
+
+def train(cfg: TrainConfig, progress: bool = True) -> dict:
+    """Train one model; returns the best validation metrics and timings."""
+    from tqdm import tqdm
+
+    s = build(cfg)
+    s.out.mkdir(parents=True, exist_ok=True)
+    restore(s)
+    write_config(s)
+    epochs, steps = s.recipe.epochs, len(s.train_dl)
+    history = []
     t0 = time.perf_counter()
-    payload_config = {"model": mcfg.to_dict(), "train": cfg.to_dict(), "profile": asdict(prof)}
-    bar = tqdm(total=epochs * len(train_dl), initial=start_epoch * len(train_dl), disable=not progress,
-               unit="batch", dynamic_ncols=True)
+    bar = tqdm(total=epochs * steps, initial=s.start_epoch * steps, disable=not progress, unit="batch",
+               dynamic_ncols=True)
+    last = epochs if cfg.stop_after is None else min(epochs, s.start_epoch + cfg.stop_after)
     try:
-        last = epochs if cfg.stop_after is None else min(epochs, start_epoch + cfg.stop_after)
-        for epoch in range(start_epoch, last):
-            model.train()
-            sums: dict[str, float] = {}
-            for x, j, t in train_dl:
-                x, j, t = x.to(device), j.to(device), t.to(device)
-                terms = combined_loss(model(x), j, t, cfg.loss)
-                opt.zero_grad(set_to_none=True)
-                terms["total"].backward()
-                opt.step()
-                for k, v in terms.items():
-                    sums[k] = sums.get(k, 0.0) + float(v.detach()) * len(x)
-                bar.update(1)
-                bar.set_postfix(loss=f"{float(terms['total'].detach()):.3f}")
-            sched.step()
-            train_terms = {k: v / len(train_ds) for k, v in sums.items()}
-            metrics = validation_metrics(predict(model, valid_dl, device), valid_s, cfg.loss)
-            record = {"epoch": epoch + 1, "lr": sched.get_last_lr()[0], "train": train_terms, "valid": metrics,
-                      "elapsed_s": time.perf_counter() - t0}
-            history.append(record)
-            log.write(json.dumps(record) + "\n")
-            log.flush()
-            bar.set_postfix(loss=f"{train_terms['total']:.3f}", pre45=f"{metrics['pre_rate_4.5']:.2f}",
-                            rea="-" if metrics["rea_rate"] is None else f"{metrics['rea_rate']:.2f}")
-            payload = {"model": model.state_dict(), "config": payload_config,
-                       "dataset": {"path": str(dataset), "fingerprint": fingerprint}, "epoch": epoch + 1,
-                       "metrics": metrics, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                       "rng": torch.get_rng_state(), "loader_rng": gen.get_state()}
-            if _better(metrics, best):
-                best = metrics
-                save_checkpoint(out / "best.pt", payload | {"best_metrics": best})
-            save_checkpoint(out / "last.pt", payload | {"best_metrics": best})
+        with open(s.out / "metrics.jsonl", "a") as log:
+            for epoch in range(s.start_epoch, last):
+                try:
+                    train_terms = run_epoch(s, bar)
+                    if not weights_finite(s.model):
+                        raise NonFinite("weights")
+                except NonFinite as exc:
+                    kept = f"{s.out}/last.pt keeps epoch {epoch}" if epoch else "no checkpoint was written"
+                    raise WorkbenchError(f"training turned non-finite ({exc}) in epoch {epoch + 1}; stopped, "
+                                         f"{kept} (try a lower --lr)") from None
+                metrics = validate(s)
+                record = {"epoch": epoch + 1, "lr": s.sched.get_last_lr()[0], "train": train_terms,
+                          "valid": metrics, "elapsed_s": time.perf_counter() - t0}
+                history.append(record)
+                log.write(json.dumps(record) + "\n")
+                log.flush()
+                bar.set_postfix(loss=f"{train_terms['total']:.3f}", pre45=f"{metrics['pre_rate_4.5']:.2f}",
+                                rea="-" if metrics["rea_rate"] is None else f"{metrics['rea_rate']:.2f}")
+                save(s, epoch + 1, metrics)
     finally:
         bar.close()
-        log.close()
-    return {"best": best, "epochs": epochs, "wall_s": time.perf_counter() - t0, "out": str(out),
-            "train_demos": len(train_s), "valid_demos": len(valid_s), "history": history}
+    return {"best": s.best, "epochs": epochs, "wall_s": time.perf_counter() - t0, "out": str(s.out),
+            "train_demos": len(s.train_s), "valid_demos": len(s.valid_s), "history": history,
+            "recipe": s.recipe.to_dict()}

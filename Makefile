@@ -18,12 +18,20 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q termcolor psutil
 	touch $@
 
-# the whole loop on its small default: collect, train the Tables I-III grid, evaluate, tables, heatmap
+# the whole loop on its small default: one MSRnet that learns *where* (reduced resolution, the cpu recipe),
+# scored on a held-out test set beside the per-task-mean floor, its heatmap; then the Tables I-III grid at the
+# smoke profile (seconds a model: the tables' structure, not their numbers)
+QS := out/quickstart
 quickstart: $(STAMP)
-	$(BIN)/workbench reproduce --profile smoke --runs out/quickstart
-	$(BIN)/workbench info out/quickstart/cm.hdf5
-	$(BIN)/workbench show out/quickstart/cm.hdf5 --out out/quickstart/contact_sheet.png --gif out/quickstart/demo.gif
-	@echo "quickstart wrote everything under out/quickstart/: cm.hdf5, tables.md, table_[123].png, heatmap_msrnet.png, contact_sheet.png"
+	$(BIN)/workbench collect --scenes simple --demos-per-task 200 --resolution 160x120 --out $(QS)/cm.hdf5 --quiet
+	$(BIN)/workbench collect --scenes simple --demos-per-task 50 --seed 1000 --resolution 160x120 --out $(QS)/test.hdf5 --quiet
+	$(BIN)/workbench train --dataset $(QS)/cm.hdf5 --scenes simple --profile cpu --epochs 20 --out $(QS)/msrnet --quiet
+	$(BIN)/workbench evaluate --checkpoint $(QS)/msrnet/best.pt --dataset $(QS)/test.hdf5 --split all --floor --out $(QS)/msrnet/eval_heldout
+	$(BIN)/workbench heatmap --results $(QS)/msrnet/eval_heldout/results.json --out $(QS)/heatmap_msrnet.png
+	$(BIN)/workbench show $(QS)/cm.hdf5 --out $(QS)/contact_sheet.png --gif $(QS)/demo.gif
+	$(BIN)/workbench reproduce --profile smoke --runs $(QS)/smoke-grid --quiet > $(QS)/smoke-grid.log
+	@echo "quickstart wrote everything under $(QS)/: the MSRnet run (msrnet/), its heatmap, contact_sheet.png, demo.gif,"
+	@echo "and the smoke grid's tables (smoke-grid/tables.md: untrained-scale models, the tables' structure only)"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
@@ -31,10 +39,9 @@ test: $(STAMP)
 collect: $(STAMP)
 	$(BIN)/workbench collect --out data/cm.hdf5
 
-# the paper's grid at the cpu profile on the CM dataset (about half an hour on 2 cores)
+# the paper's grid at the cpu profile, collection, held-out test set and data-scaling study included
 reproduce-cpu: $(STAMP)
-	$(BIN)/workbench collect --out data/cm.hdf5
-	$(BIN)/workbench reproduce --profile cpu --dataset data/cm.hdf5 --runs runs/reproduce-cpu
+	$(BIN)/workbench reproduce --profile cpu --runs runs/reproduce-cpu
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/collect_throughput.py

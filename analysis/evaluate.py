@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,7 @@ from workbench.models.msrnet import MSRnet, ModelConfig
 from workbench.train.checkpoint import load_checkpoint
 from workbench.train.data import CMDataset, select_demos
 from workbench.train.loss import denormalise
-from workbench.train.trainer import TASKS, pick_device, predict
+from workbench.train.trainer import TASKS, dataset_fingerprint, pick_device, predict
 
 RESULTS_FORMAT = "workbench-results"
 RESULTS_VERSION = 1
@@ -53,11 +54,52 @@ def aggregate(rows: list[dict], radii: list[float]) -> dict:
     return out
 
 
+def scored_rows(samples, q: np.ndarray, pred_tasks: list[str | None], radii: list[float],
+                reached: np.ndarray | None = None) -> list[dict]:
+    """One results row per sample: predicted joints (rad) through FK, scored by the task's criterion."""
+    tcp = tcp_positions(torch.as_tensor(q, dtype=torch.float64)).numpy()
+    rows = []
+    for i, s in enumerate(samples):
+        dist, ok = score(s.task, tcp[i], s.target_xyz, s.height_ref, radii)
+        row = {"demo": s.demo, "task": s.task, "scene": s.scene, "target_xyz": list(s.target_xyz),
+               "height_ref": s.height_ref, "pred_joints": [float(v) for v in q[i]], "pred_tcp_xyz": tcp[i].tolist(),
+               "distance_xy": dist, "pred_task": pred_tasks[i], "success": ok}
+        if reached is not None:
+            dist, ok = score(s.task, reached[i], s.target_xyz, s.height_ref, radii)
+            row["closed_loop"] = {"tcp_xyz": reached[i].tolist(), "distance_xy": dist, "success": ok}
+        rows.append(row)
+    return rows
+
+
+def assemble(rows: list[dict], dataset: Path, split: str, scenes: str, radii: list[float], model: dict,
+             checkpoint: str | None) -> dict:
+    """The results dict (README: Results) with its aggregates, and the test set's provenance."""
+    with open_dataset(dataset) as f:
+        camera = json.loads(f["data"].attrs["env_args"])["env_kwargs"]["camera"]
+    result = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "checkpoint": checkpoint,
+              "dataset": str(dataset), "dataset_fingerprint": dataset_fingerprint(dataset), "split": split,
+              "scenes": scenes, "radii_cm": radii, "model": model, "camera": camera, "samples": rows,
+              "overall": aggregate(rows, radii),
+              "per_task": {t: aggregate([r for r in rows if r["task"] == t], radii)
+                           for t in TASKS if any(r["task"] == t for r in rows)}}
+    if rows and all("closed_loop" in r for r in rows):
+        cl = [r | {"success": r["closed_loop"]["success"]} for r in rows]
+        result["overall"]["closed_loop"] = aggregate(cl, radii)["pre_rate"]
+        for t in result["per_task"]:
+            result["per_task"][t]["closed_loop"] = aggregate([r for r in cl if r["task"] == t], radii)["pre_rate"]
+    return result
+
+
+def check_radii(radii: list[float] | None) -> list[float]:
+    radii = list(radii or DEFAULT_RADII_CM)
+    if any(not math.isfinite(r) or r <= 0 for r in radii):
+        raise WorkbenchError("--radii must be finite positive numbers (centimetres)")
+    return radii
+
+
 def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test", scenes: str = "all",
              radii: list[float] | None = None, closed_loop: bool = False, device: str = "auto") -> dict:
-    radii = list(radii or DEFAULT_RADII_CM)
-    if any(r <= 0 for r in radii):
-        raise WorkbenchError("--radii must be positive (centimetres)")
+    radii = check_radii(radii)
     ck = load_checkpoint(checkpoint)
     model = model_from_checkpoint(ck, checkpoint)
     dataset = Path(dataset or ck["dataset"]["path"])
@@ -70,40 +112,19 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     ds = CMDataset(dataset, samples, TASKS, tuple(model.cfg.input_size))
     torch.manual_seed(0)
     pred = predict(model, DataLoader(ds, batch_size=16, shuffle=False), dev)
-    q = denormalise(torch.from_numpy(pred["joints"]).double())
-    tcp = tcp_positions(q).numpy()
+    q = denormalise(torch.from_numpy(pred["joints"]).double()).numpy()
     reached = None
     if closed_loop:
         from analysis.closed_loop import drive_to
 
-        reached = drive_to(dataset, [s.demo for s in samples], q.numpy())
-    rows = []
-    for i, s in enumerate(samples):
-        dist, ok = score(s.task, tcp[i], s.target_xyz, s.height_ref, radii)
-        row = {"demo": s.demo, "task": s.task, "scene": s.scene, "target_xyz": list(s.target_xyz),
-               "height_ref": s.height_ref, "pred_joints": q[i].tolist(), "pred_tcp_xyz": tcp[i].tolist(),
-               "distance_xy": dist,
-               "pred_task": TASKS[int(pred["logits"][i].argmax())] if pred["logits"] is not None else None,
-               "success": ok}
-        if reached is not None:
-            dist, ok = score(s.task, reached[i], s.target_xyz, s.height_ref, radii)
-            row["closed_loop"] = {"tcp_xyz": reached[i].tolist(), "distance_xy": dist, "success": ok}
-        rows.append(row)
-    with open_dataset(dataset) as f:
-        camera = json.loads(f["data"].attrs["env_args"])["env_kwargs"]["camera"]
-    result = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "checkpoint": str(checkpoint),
-              "dataset": str(dataset), "split": split, "scenes": scenes, "radii_cm": radii,
-              "model": {"variant": model.cfg.variant, "backbone": model.cfg.backbone, "task": model.cfg.task,
-                        "input_size": list(model.cfg.input_size), "width": model.cfg.width},
-              "camera": camera, "samples": rows, "overall": aggregate(rows, radii),
-              "per_task": {t: aggregate([r for r in rows if r["task"] == t], radii)
-                           for t in TASKS if any(r["task"] == t for r in rows)}}
-    if closed_loop:
-        cl = [r | {"success": r["closed_loop"]["success"]} for r in rows]
-        result["overall"]["closed_loop"] = aggregate(cl, radii)["pre_rate"]
-        for t in result["per_task"]:
-            result["per_task"][t]["closed_loop"] = aggregate([r for r in cl if r["task"] == t], radii)["pre_rate"]
-    return result
+        reached = drive_to(dataset, [s.demo for s in samples], q)
+    pred_tasks = ([TASKS[int(i)] for i in pred["logits"].argmax(axis=1)] if pred["logits"] is not None
+                  else [None] * len(samples))
+    rows = scored_rows(samples, q, pred_tasks, radii, reached)
+    info = {"variant": model.cfg.variant, "backbone": model.cfg.backbone, "task": model.cfg.task,
+            "input_size": list(model.cfg.input_size), "width": model.cfg.width,
+            "trained_on": ck["dataset"], "recipe": ck["config"].get("recipe"), "epoch": ck["epoch"]}
+    return assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
 
 
 def write_results(result: dict, out: Path) -> tuple[Path, Path]:
@@ -111,7 +132,7 @@ def write_results(result: dict, out: Path) -> tuple[Path, Path]:
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.json"
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(result, indent=1))
+    tmp.write_text(json.dumps(result, indent=1, allow_nan=False))
     tmp.replace(path)
     csv_path = out / "samples.csv"
     radii = [f"{r:g}" for r in result["radii_cm"]]
@@ -143,11 +164,11 @@ def load_results(path: Path) -> dict:
 
 def summary_table(result: dict) -> str:
     radii = [f"{r:g}" for r in result["radii_cm"]]
-    head = f"{'':12}{'n':>4}" + "".join(f"  {'Pre-rate(' + r + ')':>22}" for r in radii) + f"  {'Rea-rate':>22}"
+    head = f"{'':12}{'n':>4}" + "".join(f"  {'Pre-rate(' + r + ') %':>22}" for r in radii) + f"  {'Rea-rate %':>22}"
     lines = [head]
 
     def fmt(x):
-        return "-" if x is None else f"{x['rate']:.3f} [{x['ci95'][0]:.2f},{x['ci95'][1]:.2f}]"
+        return "-" if x is None else f"{100 * x['rate']:.1f} [{100 * x['ci95'][0]:.1f}, {100 * x['ci95'][1]:.1f}]"
 
     for name, agg in [("overall", result["overall"]), *result["per_task"].items()]:
         lines.append(f"{name:12}{agg['n']:>4}" + "".join(f"  {fmt(agg['pre_rate'][r]):>22}" for r in radii)

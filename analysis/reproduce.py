@@ -5,8 +5,12 @@
     Table III VGG16, Darknet53, Inception V3 without SSP, Inception V3 with SSP        (simple scenes)
 
 VGG16 and Darknet53 are MSRnet without SSP on that backbone (Table III's Inception row without SSP
-is Table I's MSRnet without SSP). A finished run (its `done.json`) and a written evaluation are not
-repeated, so an interrupted reproduce run continues where it stopped.
+is Table I's MSRnet without SSP). Every row is scored twice: on the dataset's own 80/10/10 test split
+(the paper's size: the faithful row) and on a held-out test set collected with another seed, large enough
+for intervals of about +-5 points, on which the paper's claims are tested as paired comparisons. Each
+table also carries its floor (the per-task-mean predictor) and its ceiling (the labels in closed loop).
+A finished run (its `done.json`) and a written evaluation are not repeated, so an interrupted reproduce
+run continues where it stopped; one whose plan differs from what is asked is refused.
 """
 from __future__ import annotations
 
@@ -15,8 +19,13 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from analysis.evaluate import evaluate, write_results
+from analysis.compare import combine, compare
+from analysis.evaluate import evaluate, load_results, write_results
+from analysis.floor import per_task_mean_results
+from analysis.plan import check_plan
 from workbench.errors import WorkbenchError
+
+TEST_SEED_OFFSET = 1000        # the held-out test set's seed: the training collection's seed + this
 
 
 @dataclass(frozen=True)
@@ -56,67 +65,194 @@ ROWS = {
                 "InceptionV3 + SSP": ("msrnet", "simple")},
 }
 
-COLLECT = {"smoke": {"simple": 4, "complex": 3, "resolution": (160, 120)},
-           "cpu": {"simple": 100, "complex": 40, "resolution": (640, 480)},
-           "paper": {"simple": 100, "complex": 40, "resolution": (640, 480)}}
+TASK_SPECIFIC = ("task_specific_pour", "task_specific_take_spoon", "task_specific_stir")
+
+# the paper's claims, tested paired on the held-out set: (label A, runs A, label B, runs B, test scenes)
+CLAIMS = (
+    ("MSRnet", ("msrnet",), "without SSP", ("msrnet_nossp",), "simple"),
+    ("multi-task MSRnet", ("msrnet",), "task-specific 1-3", TASK_SPECIFIC, "simple"),
+    ("InceptionV3", ("msrnet_nossp",), "Vgg16", ("vgg16",), "simple"),
+    ("InceptionV3", ("msrnet_nossp",), "Darknet53", ("darknet53",), "simple"),
+    ("complex + fine-tune", ("msrnet_finetune_complex",), "complex", ("msrnet",), "complex"),
+    ("MSRnet", ("msrnet",), "per-task-mean floor", ("floor",), "simple"),
+)
 
 
-def ensure_dataset(runs: Path, dataset: Path | None, profile: str, workers: int, progress: bool) -> Path:
-    if dataset is not None:
-        if not dataset.exists():
-            raise WorkbenchError(f"{dataset}: no such file")
-        return dataset
+@dataclass(frozen=True)
+class Collection:
+    """What `reproduce` collects for a profile: the training collection and the held-out test set."""
+    simple: int                    # demos per task
+    complex: int
+    resolution: tuple[int, int]
+    grid_simple: int | None        # simple demos per task the grid trains on (the first slots; None: all)
+    test_simple: int
+    test_complex: int
+    scaling: tuple[int, ...] = ()  # demos per task of the data-scaling study (empty: none)
+
+
+COLLECT = {
+    "smoke": Collection(simple=6, complex=3, resolution=(160, 120), grid_simple=None, test_simple=2, test_complex=2,
+                        scaling=()),
+    "cpu": Collection(simple=1000, complex=100, resolution=(160, 120), grid_simple=300, test_simple=100,
+                      test_complex=100, scaling=(100, 300, 1000)),
+    "paper": Collection(simple=100, complex=40, resolution=(640, 480), grid_simple=None, test_simple=100,
+                        test_complex=100, scaling=()),
+}
+
+
+def ensure_datasets(runs: Path, dataset: Path | None, test_dataset: Path | None, profile: str, seed: int,
+                    workers: int, progress: bool) -> tuple[Path, Path]:
+    """The training collection and the held-out test set: the given ones, or collected into `runs/`."""
     from workbench.collect import CollectConfig, collect
 
     c = COLLECT[profile]
-    path = runs / "cm.hdf5"
-    collect(CollectConfig(counts=(("simple", c["simple"]), ("complex", c["complex"])), resolution=c["resolution"]),
-            path, workers, progress=progress)
-    return path
+    for given in (dataset, test_dataset):
+        if given is not None and not given.exists():
+            raise WorkbenchError(f"{given}: no such file")
+    if dataset is None:
+        dataset = runs / "cm.hdf5"
+        collect(CollectConfig(counts=(("simple", c.simple), ("complex", c.complex)), seed=seed,
+                              resolution=c.resolution), dataset, workers, progress=progress)
+    if test_dataset is None:
+        test_dataset = runs / "test.hdf5"
+        collect(CollectConfig(counts=(("simple", c.test_simple), ("complex", c.test_complex)),
+                              seed=seed + TEST_SEED_OFFSET, resolution=c.resolution), test_dataset, workers,
+                progress=progress)
+    return dataset, test_dataset
 
 
-def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: int = 1, seed: int = 0,
-              epochs: int | None = None, closed_loop: bool = False, progress: bool = True,
-              pretrained: dict[str, Path] | None = None, log=print) -> dict:
-    """Train and evaluate the grid into `runs/`; writes `runs/reproduce.json` (the tables' index).
+def grid_size(dataset: Path, profile: str) -> int | None:
+    """Simple demos per task the grid trains on: the profile's, or all of a smaller given collection."""
+    from workbench.train.data import slots_per_stratum
 
-    `pretrained` maps a backbone name to its ImageNet file, used by every run of that backbone that does
-    not start from another run (the paper initialises from ImageNet)."""
-    pretrained = pretrained or {}
+    want = COLLECT[profile].grid_simple
+    held = [n for (_, scene), n in slots_per_stratum(dataset, "simple").items()]
+    return want if want is not None and held and min(held) >= want else None
+
+
+def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int | None,
+                pretrained: dict[str, Path], progress: bool, log) -> dict[str, float]:
     from workbench.train.trainer import TrainConfig, train
 
-    runs.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    dataset = ensure_dataset(runs, dataset, profile, workers, progress)
+    grid_simple = grid_size(dataset, profile)
     timings = {}
     for run in RUNS:
         out = runs / run.name
         done = out / "done.json"
         if done.exists():
             log(f"[reproduce] {run.name}: done already")
-            continue
-        log(f"[reproduce] training {run.name} ({run.variant}, {run.backbone}, scenes={run.scenes}"
-            + (f", task={run.task}" if run.task else "") + ")")
-        cfg = TrainConfig(dataset=str(dataset), out=str(out), variant=run.variant, backbone=run.backbone,
-                          task=run.task, scenes=run.scenes, profile=profile, epochs=epochs, seed=seed,
-                          init_from=str(runs / run.init_from / "best.pt") if run.init_from else None,
-                          pretrained=None if run.init_from or run.backbone not in pretrained
-                          else str(pretrained[run.backbone]),
-                          resume=(out / "last.pt").exists())
-        result = train(cfg, progress=progress)
-        done.write_text(json.dumps({"wall_s": result["wall_s"], "best": result["best"]}))
-    index: dict = {"profile": profile, "dataset": str(dataset), "tables": {}}
-    for table, rows in ROWS.items():
-        index["tables"][table] = {}
-        for label, (run, scenes) in rows.items():
-            out = runs / run / f"eval_test_{scenes}"
-            if not (out / "results.json").exists():
-                log(f"[reproduce] evaluating {run} on test/{scenes}")
-                write_results(evaluate(runs / run / "best.pt", dataset, "test", scenes, closed_loop=closed_loop), out)
-            index["tables"][table][label] = str((out / "results.json").relative_to(runs))
-    for run in RUNS:
-        timings[run.name] = json.loads((runs / run.name / "done.json").read_text())["wall_s"]
-    index["train_wall_s"] = timings
+        else:
+            log(f"[reproduce] training {run.name} ({run.variant}, {run.backbone}, scenes={run.scenes}"
+                + (f", task={run.task}" if run.task else "") + ")")
+            cfg = TrainConfig(dataset=str(dataset), out=str(out), variant=run.variant, backbone=run.backbone,
+                              task=run.task, scenes=run.scenes, profile=profile, epochs=epochs, seed=seed,
+                              init_from=str(runs / run.init_from / "best.pt") if run.init_from else None,
+                              pretrained=None if run.init_from or run.backbone not in pretrained
+                              else str(pretrained[run.backbone]),
+                              demos_per_task=grid_simple if run.scenes == "simple" else None,
+                              resume=(out / "last.pt").exists())
+            result = train(cfg, progress=progress)
+            done.write_text(json.dumps({"wall_s": result["wall_s"], "best": result["best"],
+                                        "train_demos": result["train_demos"]}))
+        timings[run.name] = json.loads(done.read_text())["wall_s"]
+    return timings
+
+
+def _evaluations(runs: Path, dataset: Path, test_dataset: Path, closed_loop: bool, grid_n: int | None, log) -> dict:
+    """Every row on both test sets, the floor and the ceiling; returns test set -> row key -> results path."""
+    from analysis.closed_loop import label_ceiling
+
+    sets = {"heldout": (test_dataset, "all"), "cm": (dataset, "test")}
+    out: dict = {k: {} for k in sets}
+    wanted = sorted({(run, scenes) for rows in ROWS.values() for run, scenes in rows.values()})
+    for key, (path, split) in sets.items():
+        for run, scenes in wanted:
+            folder = runs / run / f"eval_{key}_{scenes}"
+            if not _have(folder, closed_loop):
+                log(f"[reproduce] evaluating {run} on {key} {split}/{scenes}")
+                write_results(evaluate(runs / run / "best.pt", path, split, scenes, closed_loop=closed_loop), folder)
+            out[key][f"{run}/{scenes}"] = str((folder / "results.json").relative_to(runs))
+        for scenes in ("simple", "complex"):
+            folder = runs / "floor" / f"eval_{key}_{scenes}"
+            if not (folder / "results.json").exists():
+                write_results(per_task_mean_results(dataset, "simple", path, split, scenes,
+                                                    demos_per_task=grid_n), folder)
+            out[key][f"floor/{scenes}"] = str((folder / "results.json").relative_to(runs))
+            folder = runs / "ceiling" / f"eval_{key}_{scenes}"
+            if not (folder / "results.json").exists():
+                log(f"[reproduce] ceiling: the labels in closed loop on {key} {split}/{scenes}")
+                write_results(label_ceiling(path, split, scenes), folder)
+            out[key][f"ceiling/{scenes}"] = str((folder / "results.json").relative_to(runs))
+    return out
+
+
+def _have(folder: Path, closed_loop: bool) -> bool:
+    """An evaluation is done when written, and (if asked) scored in closed loop too."""
+    path = folder / "results.json"
+    return path.exists() and (not closed_loop or "closed_loop" in load_results(path)["overall"])
+
+
+def paired_claims(runs: Path, evals: dict, key: str = "heldout") -> list[dict]:
+    """The paper's claims as paired comparisons on one test set, at both radii."""
+    rows = []
+    for label_a, runs_a, label_b, runs_b, scenes in CLAIMS:
+        def results(names):
+            parts = [load_results(runs / evals[key][f"{n}/{scenes}"]) for n in names]
+            return parts[0] if len(parts) == 1 else combine(parts)
+
+        a, b = results(runs_a), results(runs_b)
+        for radius in ("4.5", "2.25"):
+            rows.append(compare(a, b, radius, label_a, label_b))
+    return rows
+
+
+def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: int = 1, seed: int = 0,
+              epochs: int | None = None, closed_loop: bool = False, progress: bool = True,
+              pretrained: dict[str, Path] | None = None, log=print, test_dataset: Path | None = None,
+              scaling: tuple[int, ...] | None = None, force: bool = False) -> dict:
+    """Train and evaluate the grid into `runs/`; writes `runs/reproduce.json` (the tables' index).
+
+    `pretrained` maps a backbone name to its ImageNet file, used by every run of that backbone that does
+    not start from another run (the paper initialises from ImageNet)."""
+    from workbench.train.profiles import get_profile
+    from workbench.train.trainer import dataset_fingerprint
+
+    pretrained = pretrained or {}
+    runs.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    dataset, test_dataset = ensure_datasets(runs, dataset, test_dataset, profile, seed, workers, progress)
+    if scaling is None:                 # the profile's study, as far as the collection reaches
+        from workbench.train.data import slots_per_stratum
+
+        held = min([n for (_, scene), n in slots_per_stratum(dataset, "simple").items()] or [0])
+        scaling = tuple(n for n in COLLECT[profile].scaling if n <= held)
+    scaling = tuple(scaling)
+    if scaling:
+        from analysis.scaling import check_counts
+
+        check_counts(dataset, list(scaling))
+    plan = {"profile": profile, "recipe": get_profile(profile).recipe.to_dict(), "epochs": epochs, "seed": seed,
+            "dataset": dataset_fingerprint(dataset), "test_dataset": dataset_fingerprint(test_dataset),
+            "pretrained": {k: str(v) for k, v in sorted(pretrained.items())},
+            "grid_simple": grid_size(dataset, profile), "scaling": list(scaling)}
+    check_plan(runs, plan, force, [runs / r.name for r in RUNS] + [runs / n for n in ("scaling", "floor", "ceiling")])
+    timings = _train_grid(runs, dataset, profile, seed, epochs, pretrained, progress, log)
+    evals = _evaluations(runs, dataset, test_dataset, closed_loop, grid_size(dataset, profile), log)
+    comparisons = paired_claims(runs, evals)
+    index: dict = {"profile": profile, "dataset": str(dataset), "test_dataset": str(test_dataset),
+                   "tables": {t: {label: {k: evals[k][f"{run}/{scenes}"] for k in evals}
+                                  for label, (run, scenes) in rows.items()} for t, rows in ROWS.items()},
+                   "floor": {k: {s: evals[k][f"floor/{s}"] for s in ("simple", "complex")} for k in evals},
+                   "ceiling": {k: {s: evals[k][f"ceiling/{s}"] for s in ("simple", "complex")} for k in evals},
+                   "comparisons": comparisons, "train_wall_s": timings}
+    if scaling:
+        from analysis.scaling import run_scaling
+
+        grid_n = grid_size(dataset, profile)
+        sc = run_scaling(runs / "scaling", dataset, test_dataset, list(scaling), profile, seed, epochs, progress,
+                         log, reuse={grid_n: runs / "msrnet"} if grid_n else None)
+        index["scaling"] = "scaling/scaling.json"
+        index["train_wall_s"] |= {f"scaling_{r['demos_per_task']}": r["train_wall_s"] for r in sc["rows"]}
     index["wall_s_this_call"] = time.perf_counter() - t0
-    (runs / "reproduce.json").write_text(json.dumps(index, indent=1))
+    (runs / "reproduce.json").write_text(json.dumps(index, indent=1, allow_nan=False))
     return index

@@ -72,25 +72,35 @@ def test_task_specific_is_scored_on_its_own_task(train_dataset, tmp_path):
     assert {s["task"] for s in res["samples"]} == {"stir"} and res["overall"]["rea_rate"] is None
 
 
-def test_reproduce_smoke_writes_three_tables_and_a_heatmap(train_dataset, tmp_path):
+def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dataset, small_dataset, tmp_path):
     runs = tmp_path / "runs"
-    run_cli("reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--runs", str(runs),
-                   "--epochs", "1", "--quiet", check=True)
-    for name in ("tables.md", "table_1.png", "table_2.png", "table_3.png", "heatmap_msrnet.png", "reproduce.json"):
+    base = ["reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--test-dataset", str(small_dataset),
+            "--runs", str(runs), "--epochs", "1", "--quiet"]
+    run_cli(*base, check=True)
+    for name in ("tables.md", "table_1.png", "table_2.png", "table_3.png", "heatmap_msrnet.png", "reproduce.json",
+                 "plan.json"):
         assert (runs / name).exists(), name
     md = (runs / "tables.md").read_text()
     for label in ("task-specific model 2", "MSRnet without SSP", "Complex scenes + fine-tune", "Darknet53",
-                  "InceptionV3 + SSP"):
-        assert label in md
-    assert "0.833" in md                                   # the paper's numbers stand beside ours
-    again = run_cli("reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--runs", str(runs),
-                    "--epochs", "1", "--quiet", check=True)
+                  "InceptionV3 + SSP", "per-task mean (floor)", "labels, closed loop (ceiling)",
+                  "held-out test set", "CM test split", "small.hdf5 all/simple", "train.hdf5 test/simple"):
+        assert label in md, label
+    assert "83.3" in md                                     # the paper's numbers, in percent as the paper prints them
+    assert "McNemar" in md and "multi-task MSRnet vs task-specific 1-3" in md
+    # the ceiling row is 100% at both radii on every test set
+    index = json.loads((runs / "reproduce.json").read_text())
+    for key in ("heldout", "cm"):
+        for scenes in ("simple", "complex"):
+            res = json.loads((runs / index["ceiling"][key][scenes]).read_text())
+            assert all(res["overall"]["pre_rate"][r]["rate"] == 1.0 for r in ("4.5", "2.25")), (key, scenes)
+    again = run_cli(*base, check=True)
     assert again.stdout.count("done already") == 8         # resumable: nothing is trained twice
     csv = run_cli("tables", "--runs", str(runs), "--format", "csv", "--no-figures", check=True).stdout
     tex = run_cli("tables", "--runs", str(runs), "--format", "tex", "--no-figures", check=True).stdout
-    assert csv.count("\n") >= 15 and "\\begin{tabular}" in tex
-
-
+    assert csv.count("\n") >= 30 and "\\begin{tabular}" in tex
+    # the same folder with other settings is refused, never mixed
+    other = [a if a != "1" else "2" for a in base]
+    assert "--force" in one_line_error(run_cli(*other))
 
 
 def test_bad_inputs(checkpoint, train_dataset, tmp_path):

@@ -1,0 +1,37 @@
+"""Provenance of a runs folder: what made it is written once (`plan.json`), and a later call that asks for
+something else is refused in one line instead of reporting the old models under the new settings."""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+from workbench.errors import WorkbenchError
+
+PLAN = "plan.json"
+
+
+def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path]) -> None:
+    """Refuse (or, with `force`, clear `owned`) a runs folder made with another plan, or with none recorded
+    while it already holds runs (made before plans were recorded); then record this plan."""
+    path = runs / PLAN
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise WorkbenchError(f"{path}: not JSON (corrupt?); pass --force to retrain") from None
+        diff = [k for k in sorted(set(plan) | set(old)) if plan.get(k) != old.get(k)]
+        reason = (f"was made with {diff[0]}={old.get(diff[0])!r}, this call asks {plan.get(diff[0])!r}"
+                  if diff else None)
+    else:
+        made = [p for p in owned if p.exists()]
+        reason = f"holds runs ({made[0].name}) made without a recorded plan" if made else None
+    if reason and not force:
+        raise WorkbenchError(f"{runs}: {reason}; pick another --runs or pass --force to retrain")
+    if reason:
+        for p in owned:
+            shutil.rmtree(p, ignore_errors=True)
+    runs.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(PLAN + ".tmp")
+    tmp.write_text(json.dumps(plan, indent=1, allow_nan=False))
+    tmp.replace(path)

@@ -1,0 +1,36 @@
+"""`workbench scaling`: one MSRnet per size, trained on the first N slots, scored on one held-out set."""
+from __future__ import annotations
+
+import json
+
+from tests.conftest import one_line_error, run_cli
+from workbench.train.data import first_slots, select_demos
+
+
+def test_scaling_smoke_study_and_its_refusals(small_dataset, tmp_path):
+    data = tmp_path / "scale.hdf5"
+    run_cli("collect", "--scenes", "simple", "--demos-per-task", "10", "--seed", "5", "--resolution", "64x48",
+            "--workers", "2", "--quiet", "--out", str(data), check=True)
+    # the first N slots are a smaller collection: nested, N per task at most
+    train = select_demos(data, "train", "simple")
+    small, big = first_slots(train, 4), first_slots(train, 8)
+    assert set(s.demo for s in small) < set(s.demo for s in big)
+    assert max(sum(s.task == t for s in small) for t in ("pour", "take_spoon", "stir")) <= 4
+
+    runs = tmp_path / "runs"
+    proc = run_cli("scaling", "--dataset", str(data), "--test-dataset", str(small_dataset), "--counts", "4", "8",
+                   "--profile", "smoke", "--epochs", "1", "--runs", str(runs), "--quiet", check=True)
+    index = json.loads((runs / "scaling.json").read_text())
+    rows = index["rows"]
+    assert [r["demos_per_task"] for r in rows] == [4, 8]
+    assert rows[0]["train_demos"] == len(small) and rows[1]["train_demos"] == len(big)
+    for r in rows:
+        assert r["pre_rate"]["4.5"]["n"] == 6                          # the whole held-out set, simple scenes
+        assert r["floor"]["4.5"]["n"] == 6 and 0 <= r["pre_rate"]["2.25"]["ci95"][0] <= r["pre_rate"]["2.25"]["ci95"][1]
+    assert (runs / "scaling.png").stat().st_size > 1000
+    assert "Data scaling" in (runs / "scaling.md").read_text() and "| 8 |" in proc.stdout
+    # a count the dataset lacks is refused in one line, before anything is trained
+    assert "fewer than the asked 50" in one_line_error(
+        run_cli("scaling", "--dataset", str(data), "--test-dataset", str(small_dataset), "--counts", "4", "50",
+                "--profile", "smoke", "--runs", str(tmp_path / "r2")))
+    assert not (tmp_path / "r2" / "msrnet_4").exists()

@@ -19,10 +19,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from analysis.compare import combine, compare
-from analysis.evaluate import evaluate, load_results, write_results
-from analysis.floor import per_task_mean_results
-from analysis.plan import check_plan
+from workbench.analysis.compare import combine, compare
+from workbench.analysis.evaluate import evaluate, load_results, write_results
+from workbench.analysis.floor import per_task_mean_results
+from workbench.analysis.plan import check_plan
 from workbench.errors import WorkbenchError
 
 TEST_SEED_OFFSET = 1000        # the held-out test set's seed: the training collection's seed + this
@@ -160,7 +160,7 @@ def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int 
 
 def _evaluations(runs: Path, dataset: Path, test_dataset: Path, closed_loop: bool, grid_n: int | None, log) -> dict:
     """Every row on both test sets, the floor and the ceiling; returns test set -> row key -> results path."""
-    from analysis.closed_loop import label_ceiling
+    from workbench.analysis.closed_loop import label_ceiling
 
     sets = {"heldout": (test_dataset, "all"), "cm": (dataset, "test")}
     out: dict = {k: {} for k in sets}
@@ -228,13 +228,13 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
         scaling = tuple(n for n in COLLECT[profile].scaling if n <= held)
     scaling = tuple(scaling)
     if scaling:
-        from analysis.scaling import check_counts
+        from workbench.analysis.scaling import check_counts
 
         check_counts(dataset, list(scaling))
     plan = {"profile": profile, "recipe": get_profile(profile).recipe.to_dict(), "epochs": epochs, "seed": seed,
             "dataset": dataset_fingerprint(dataset), "test_dataset": dataset_fingerprint(test_dataset),
             "pretrained": {k: str(v) for k, v in sorted(pretrained.items())},
-            "grid_simple": grid_size(dataset, profile), "scaling": list(scaling)}
+            "grid_simple": grid_size(dataset, profile)}       # the scaling study checks its own plan
     check_plan(runs, plan, force, [runs / r.name for r in RUNS] + [runs / n for n in ("scaling", "floor", "ceiling")])
     timings = _train_grid(runs, dataset, profile, seed, epochs, pretrained, progress, log)
     evals = _evaluations(runs, dataset, test_dataset, closed_loop, grid_size(dataset, profile), log)
@@ -246,7 +246,7 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
                    "ceiling": {k: {s: evals[k][f"ceiling/{s}"] for s in ("simple", "complex")} for k in evals},
                    "comparisons": comparisons, "train_wall_s": timings}
     if scaling:
-        from analysis.scaling import run_scaling
+        from workbench.analysis.scaling import run_scaling
 
         grid_n = grid_size(dataset, profile)
         sc = run_scaling(runs / "scaling", dataset, test_dataset, list(scaling), profile, seed, epochs, progress,

@@ -8,10 +8,12 @@ STAMP := $(VENV)/.installed
 
 .PHONY: quickstart test collect reproduce-cpu bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -c "import torch" 2>/dev/null || $(BIN)/python -m pip install -q "$(TORCH)"
+	# the distribution was called `workbench` before it had a name of its own: drop a stale editable install
+	$(BIN)/python -m pip uninstall -q -y workbench 2>/dev/null || true
 	$(BIN)/python -m pip install -q -e ".[test]"
 	# robomimic only to prove it reads our files; its declared torchvision does not import beside CPU torch
 	$(BIN)/python -m pip install -q --no-deps robomimic==0.3.0
@@ -23,7 +25,7 @@ $(STAMP): pyproject.toml
 # smoke profile (seconds a model: the tables' structure, not their numbers)
 QS := out/quickstart
 quickstart: $(STAMP)
-	$(BIN)/workbench collect --scenes simple --demos-per-task 200 --resolution 160x120 --out $(QS)/cm.hdf5 --quiet
+	$(BIN)/workbench collect --scenes simple --demos-per-task 300 --resolution 160x120 --out $(QS)/cm.hdf5 --quiet
 	$(BIN)/workbench collect --scenes simple --demos-per-task 50 --seed 1000 --resolution 160x120 --out $(QS)/test.hdf5 --quiet
 	$(BIN)/workbench train --dataset $(QS)/cm.hdf5 --scenes simple --profile cpu --epochs 20 --out $(QS)/msrnet --quiet
 	$(BIN)/workbench evaluate --checkpoint $(QS)/msrnet/best.pt --dataset $(QS)/test.hdf5 --split all --floor --out $(QS)/msrnet/eval_heldout
@@ -34,6 +36,7 @@ quickstart: $(STAMP)
 	@echo "and the smoke grid's tables (smoke-grid/tables.md: untrained-scale models, the tables' structure only)"
 
 test: $(STAMP)
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
 collect: $(STAMP)

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.evaluate import aggregate, assemble, check_radii, scored_rows
-from recorders.hdf5 import open_dataset
-from scenes.catalogue import load_catalogue
+from workbench.analysis.evaluate import aggregate, assemble, check_radii, scored_rows
 from workbench.arm import PlanarIK, load_arm
 from workbench.errors import WorkbenchError
 from workbench.expert import execute
+from workbench.recorders.hdf5 import open_dataset
+from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import TASKS
 from workbench.tasks.base import Plan, SceneSpec
 from workbench.train.data import select_demos

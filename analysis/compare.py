@@ -12,9 +12,8 @@ import math
 import os
 from pathlib import Path
 
-from analysis.rates import Z95, rate, wilson
+from workbench.analysis.rates import Z95, wilson
 from workbench.errors import WorkbenchError
-
 
 # --- statistics ------------------------------------------------------------------------------------
 
@@ -207,7 +206,7 @@ def _label(results: dict, i: int) -> str:
 
 def _pooled(first: dict, parts: list[dict], samples: list[dict]) -> dict:
     """The combined results dict, in the shape evaluate() writes, rates recomputed with rate()."""
-    from analysis.evaluate import aggregate  # lazy: evaluate pulls in torch, compare itself needs none
+    from workbench.analysis.evaluate import aggregate  # lazy: evaluate pulls in torch, compare itself needs none
 
     radii = list(first["radii_cm"])
     tasks = list(dict.fromkeys(s["task"] for s in samples))

@@ -15,16 +15,18 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from analysis.criteria import DEFAULT_RADII_CM, score
-from analysis.rates import rate
-from recorders.hdf5 import open_dataset
+from workbench.analysis.criteria import DEFAULT_RADII_CM, score
+from workbench.analysis.rates import rate
 from workbench.arm import load_arm, tcp_positions
+from workbench.device import pick_device
 from workbench.errors import WorkbenchError
-from workbench.models.msrnet import MSRnet, ModelConfig
+from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.recorders.hdf5 import open_dataset
 from workbench.train.checkpoint import load_checkpoint
 from workbench.train.data import CMDataset, select_demos
 from workbench.train.loss import denormalise
-from workbench.train.trainer import TASKS, dataset_fingerprint, pick_device, predict
+from workbench.train.predict import predict
+from workbench.train.trainer import TASKS, dataset_fingerprint
 
 RESULTS_FORMAT = "workbench-results"
 RESULTS_VERSION = 1
@@ -115,7 +117,7 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     q = denormalise(torch.from_numpy(pred["joints"]).double()).numpy()
     reached = None
     if closed_loop:
-        from analysis.closed_loop import drive_to
+        from workbench.analysis.closed_loop import drive_to
 
         reached = drive_to(dataset, [s.demo for s in samples], q)
     pred_tasks = ([TASKS[int(i)] for i in pred["logits"].argmax(axis=1)] if pred["logits"] is not None

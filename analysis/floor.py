@@ -11,7 +11,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from analysis.evaluate import assemble, check_radii, scored_rows
+from workbench.analysis.evaluate import assemble, check_radii, scored_rows
 from workbench.errors import WorkbenchError
 from workbench.train.data import first_slots, select_demos
 from workbench.train.trainer import TASKS, dataset_fingerprint

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.evaluate import load_results
+from workbench.analysis.evaluate import load_results
 
 X_RANGE, Y_RANGE = (0.05, 0.55), (-0.40, 0.40)     # metres: the reachable table and the camera
 

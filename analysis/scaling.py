@@ -11,9 +11,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from analysis.evaluate import evaluate, load_results, write_results
-from analysis.floor import per_task_mean_results
-from analysis.plan import check_plan
+from workbench.analysis.evaluate import evaluate, load_results, write_results
+from workbench.analysis.floor import per_task_mean_results
+from workbench.analysis.plan import check_plan
 from workbench.errors import WorkbenchError
 
 RADII = ("4.5", "2.25")
@@ -41,10 +41,8 @@ def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int]
 
     `reuse` maps a count to a finished run folder of the same configuration (the grid's MSRnet), so it is
     not trained twice."""
-    from workbench.train.trainer import TrainConfig, train
-
     from workbench.train.profiles import get_profile
-    from workbench.train.trainer import dataset_fingerprint
+    from workbench.train.trainer import TrainConfig, dataset_fingerprint, train
 
     counts = sorted(set(counts))
     check_counts(dataset, counts)

@@ -11,8 +11,8 @@ import json
 from importlib import resources
 from pathlib import Path
 
-from analysis.compare import format_comparisons
-from analysis.evaluate import load_results
+from workbench.analysis.compare import format_comparisons
+from workbench.analysis.evaluate import load_results
 from workbench.errors import WorkbenchError
 
 COLUMNS = {"pre_rate_4.5": ("Pre-rate(4.5)", "4.5"), "pre_rate_2.25": ("Pre-rate(2.25)", "2.25"),
@@ -22,7 +22,7 @@ FLOOR, CEILING = "per-task mean (floor)", "labels, closed loop (ceiling)"
 
 
 def paper_tables() -> dict:
-    return json.loads((Path(str(resources.files("analysis"))) / "paper_tables.json").read_text())
+    return json.loads((Path(str(resources.files("workbench.analysis"))) / "paper_tables.json").read_text())
 
 
 def _load_index(runs: Path) -> dict:
@@ -134,7 +134,7 @@ def format_report(runs: Path, fmt: str = "md") -> str:
                  "the exact McNemar p on the discordant demos (b: only A succeeds, c: only B).\n\n"
                  + format_comparisons(index["comparisons"]) + "\n")
     if index.get("scaling") and (runs / index["scaling"]).exists():
-        from analysis.scaling import format_scaling
+        from workbench.analysis.scaling import format_scaling
 
         text += "\n" + format_scaling(json.loads((runs / index["scaling"]).read_text()))
     return text

@@ -19,8 +19,8 @@ from pathlib import Path
 def _render_loop(args: tuple[int, int, int]) -> float:
     """Frames per second of a bare render loop in this process."""
     frames, w, h = args
-    from scenes.catalogue import load_catalogue
     from workbench.arm import PlanarIK, load_arm
+    from workbench.scenes.catalogue import load_catalogue
     from workbench.tasks import TASKS
     from workbench.world import World
 

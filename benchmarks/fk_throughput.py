@@ -13,9 +13,9 @@ import time
 import numpy as np
 import torch
 
-from urdf import ARM, urdf_path
 from workbench.arm import JOINT_NAMES, load_arm, tcp_positions
 from workbench.bullet import connect
+from workbench.urdf import ARM, urdf_path
 
 
 def main() -> None:

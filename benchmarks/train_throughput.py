@@ -17,12 +17,13 @@ from torch.utils.data import DataLoader
 
 from workbench.arm import load_arm
 from workbench.models.backbones import make_backbone
-from workbench.models.msrnet import MSRnet, ModelConfig
+from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.tasks import TASK_NAMES
 from workbench.train.data import CMDataset, select_demos
 from workbench.train.loss import LossConfig, combined_loss
 from workbench.train.profiles import PROFILES
 
-TASKS = ("pour", "take_spoon", "stir")
+TASKS = TASK_NAMES
 
 
 def step_rate(model: torch.nn.Module, size: tuple[int, int], batch: int, steps: int, msrnet: bool) -> float:

@@ -1,4 +1,4 @@
-"""HDF5 episode files in robomimic's layout (DESIGN.md, fixed), written so that nothing is half-written.
+"""HDF5 episode files in robomimic's layout (README: Formats, fixed), written so that nothing is half-written.
 
 Each demo is first written to its own small file and renamed into place when whole (a killed run loses
 at most the demos in flight); `merge` then assembles the final file under a temporary name and renames
@@ -42,8 +42,19 @@ def open_dataset(path: str | os.PathLike, mode: str = "r") -> Iterator[h5py.File
         f.close()
 
 
+DEMO_PREFIX = "demo_"
+
+
+def demo_name(index: int) -> str:
+    """robomimic's demo naming: `demo_<i>`, i the demo's global index in the job's plan."""
+    return f"{DEMO_PREFIX}{index}"
+
+
 def demo_index(name: str) -> int:
-    return int(name.split("_", 1)[1])
+    """The inverse of `demo_name`; ValueError for a name that is not one."""
+    if not name.startswith(DEMO_PREFIX) or not name[len(DEMO_PREFIX):].isdigit():
+        raise ValueError(f"not a demo name: {name!r}")
+    return int(name[len(DEMO_PREFIX):])
 
 
 def write_demo(group: h5py.Group, ep, attrs: dict, compression: dict) -> None:

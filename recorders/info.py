@@ -5,7 +5,7 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from recorders.hdf5 import IMAGE_KEY, SPLITS, mask_names, open_dataset, read_header
+from workbench.recorders.hdf5 import IMAGE_KEY, SPLITS, mask_names, open_dataset, read_header
 
 
 def dataset_info(path: Path) -> dict:

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
-from recorders.hdf5 import IMAGE_KEY, demo_index, open_dataset
 from workbench.errors import WorkbenchError
+from workbench.recorders.hdf5 import IMAGE_KEY, demo_index, open_dataset
 
 THUMB_W = 256
 

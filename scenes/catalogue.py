@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import hashlib
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+
+import tomllib
 
 CATALOGUE_FILE = "catalogue.toml"
 
@@ -113,7 +114,7 @@ def _tuple(d: dict) -> dict:
 
 
 def catalogue_path() -> Path:
-    return Path(str(resources.files("scenes"))) / CATALOGUE_FILE
+    return Path(str(resources.files(__package__))) / CATALOGUE_FILE
 
 
 def load_catalogue(path: Path | None = None) -> Catalogue:

@@ -7,7 +7,8 @@ from typing import Callable
 
 import numpy as np
 
-from scenes.catalogue import Catalogue, Region
+from workbench.errors import WorkbenchError
+from workbench.scenes.catalogue import Catalogue, Region
 
 
 @dataclass(frozen=True)
@@ -37,8 +38,8 @@ class Want:
     accept: Callable[[float, float, float], bool] | None = field(default=None, compare=False)
 
 
-class PlacementError(RuntimeError):
-    """No non-overlapping, acceptable placement was found within the catalogue's try budget."""
+class PlacementError(WorkbenchError):
+    """No non-overlapping, acceptable placement was found within the catalogue's try budget (a one-line error)."""
 
 
 def sample_in_region(rng: np.random.Generator, region: Region) -> tuple[float, float]:

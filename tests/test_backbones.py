@@ -6,7 +6,7 @@ import json
 import pytest
 import torch
 
-from tests.conftest import REFERENCE
+from tests.helpers import REFERENCE
 from workbench.errors import WorkbenchError
 from workbench.models.backbones import load_imagenet, make_backbone
 from workbench.models.darknet import Darknet53
@@ -17,12 +17,12 @@ SD_FILES = {"inception_v3": "torchvision_inception_v3_state_dict.json", "vgg16":
 def reference(name: str) -> dict:
     path = REFERENCE / SD_FILES[name]
     if not path.exists():
-        pytest.skip(f"reference data not found at {REFERENCE} (shared/ beside the checkout)")
+        pytest.fail(f"reference data missing: {REFERENCE}")
     return json.loads(path.read_text())
 
 
 def fill(model: torch.nn.Module, names) -> None:
-    """The deterministic fill of shared/reference/README.md, in the JSON's order."""
+    """The deterministic fill the reference logits were made with (tests/reference/README.md), in the JSON's order."""
     g = torch.Generator().manual_seed(0)
     sd = model.state_dict()
     with torch.no_grad():

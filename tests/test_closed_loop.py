@@ -8,15 +8,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import run_cli
 
-from analysis.closed_loop import drive_to, label_ceiling
-from analysis.criteria import score
-from analysis.evaluate import load_results, summary_table, write_results
+from workbench.analysis.closed_loop import drive_to, label_ceiling
+from workbench.analysis.criteria import score
+from workbench.analysis.evaluate import load_results, summary_table, write_results
 from workbench.arm import PlanarIK, load_arm
 from workbench.tasks import TASK_NAMES, TASKS
 from workbench.tasks.base import tool_pitch
-
-from conftest import run_cli
 
 RADII = [4.5, 2.25]
 SPLITS = ("train", "valid", "test")

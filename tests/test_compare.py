@@ -6,11 +6,18 @@ import math
 
 import pytest
 
-from analysis.compare import (combine, compare, format_comparisons, format_p, mcnemar_exact, newcombe_paired,
-                              paired_counts, paired_difference_ci)
-from analysis.rates import wilson
+from workbench.analysis.compare import (
+    combine,
+    compare,
+    format_comparisons,
+    format_p,
+    mcnemar_exact,
+    newcombe_paired,
+    paired_counts,
+    paired_difference_ci,
+)
+from workbench.analysis.rates import wilson
 from workbench.errors import WorkbenchError
-
 
 # --- McNemar ---------------------------------------------------------------------------------------------
 
@@ -249,7 +256,7 @@ def test_format_comparisons_markdown():
 def test_compare_cli_pairs_and_refuses_other_test_sets_in_one_line(tmp_path):
     import json
 
-    from tests.conftest import one_line_error, run_cli
+    from tests.helpers import one_line_error, run_cli
 
     (tmp_path / "a.json").write_text(json.dumps(results(A)))
     (tmp_path / "b.json").write_text(json.dumps(results(B)))

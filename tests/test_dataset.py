@@ -13,10 +13,11 @@ import h5py
 import numpy as np
 import pytest
 
-from recorders.hdf5 import IMAGE_KEY, mask_names
-from tests.conftest import one_line_error, ROOT, SMALL, assert_same_contents, run_cli
+from tests.helpers import ROOT, SMALL, assert_same_contents, one_line_error, run_cli
+from workbench.recorders.hdf5 import IMAGE_KEY, mask_names
+from workbench.tasks import TASK_NAMES
 
-TASKS = ("pour", "take_spoon", "stir")
+TASKS = TASK_NAMES
 
 
 def test_schema(small_dataset):

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from analysis.closed_loop import drive_to
-from analysis.evaluate import evaluate
-from recorders.hdf5 import mask_names
-from tests.conftest import one_line_error, pybullet_tcp, run_cli
+from tests.helpers import one_line_error, pybullet_tcp, run_cli
+from workbench.analysis.closed_loop import drive_to
+from workbench.analysis.evaluate import evaluate
+from workbench.recorders.hdf5 import mask_names
 from workbench.train.trainer import TrainConfig, train
 
 

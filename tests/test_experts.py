@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis.criteria import success
-from scenes.catalogue import load_catalogue
+from workbench.analysis.criteria import success
 from workbench.arm import PlanarIK, load_arm
 from workbench.expert import run_expert
+from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import TASKS
 from workbench.world import World
 

@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from scenes.catalogue import load_catalogue
-from scenes.sampler import overlaps
 from workbench.arm import PlanarIK, load_arm
+from workbench.scenes.catalogue import load_catalogue
+from workbench.scenes.sampler import overlaps
 from workbench.tasks import TASKS
 
 CAT = load_catalogue()

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import json
 
-from tests.conftest import one_line_error, run_cli
+from tests.helpers import one_line_error, run_cli
+from workbench.tasks import TASK_NAMES
 from workbench.train.data import first_slots, select_demos
 
 
@@ -15,7 +16,7 @@ def test_scaling_smoke_study_and_its_refusals(small_dataset, tmp_path):
     train = select_demos(data, "train", "simple")
     small, big = first_slots(train, 4), first_slots(train, 8)
     assert set(s.demo for s in small) < set(s.demo for s in big)
-    assert max(sum(s.task == t for s in small) for t in ("pour", "take_spoon", "stir")) <= 4
+    assert max(sum(s.task == t for s in small) for t in TASK_NAMES) <= 4
 
     runs = tmp_path / "runs"
     proc = run_cli("scaling", "--dataset", str(data), "--test-dataset", str(small_dataset), "--counts", "4", "8",

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import torch
 
-from tests.conftest import one_line_error, run_cli
-from workbench.models.inception import Inception3
-from workbench.models.msrnet import MSRnet, ModelConfig
-from workbench.train.checkpoint import FORMAT, load_checkpoint
+from tests.helpers import one_line_error, run_cli
 from workbench.errors import WorkbenchError
+from workbench.models.inception import Inception3
+from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.train.checkpoint import FORMAT, load_checkpoint
 from workbench.train.optim import make_optimizer
 from workbench.train.profiles import get_profile
 from workbench.train.trainer import TrainConfig, model_config, train

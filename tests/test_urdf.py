@@ -8,11 +8,11 @@ import pybullet as p
 import pytest
 import yourdfpy
 
-from scenes.catalogue import load_catalogue
-from urdf import urdf_dir, urdf_path
-from urdf.build import all_urdfs
-from tests.conftest import pybullet_tcp
+from tests.helpers import pybullet_tcp
 from workbench.arm import JOINT_NAMES, PlanarIK, load_arm, tcp_positions
+from workbench.scenes.catalogue import load_catalogue
+from workbench.urdf import urdf_dir, urdf_path
+from workbench.urdf.build import all_urdfs
 
 URDFS = sorted(path.name for path in urdf_dir().glob("*.urdf"))
 DESIGN_LIMITS = {"shoulder_pan": 1.92, "shoulder_lift": 1.745, "elbow_flex": 1.69, "wrist_flex": 1.658,
@@ -23,7 +23,7 @@ def test_shipped_urdfs_match_the_generator():
     expected = all_urdfs(load_catalogue())
     assert sorted(expected) == URDFS
     for name, text in expected.items():
-        assert (urdf_dir() / name).read_text() == text, f"{name} is stale: run python -m urdf.build"
+        assert (urdf_dir() / name).read_text() == text, f"{name} is stale: run python -m workbench.urdf.build"
 
 
 @pytest.mark.parametrize("name", URDFS)

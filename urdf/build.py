@@ -1,6 +1,6 @@
 """Writes every URDF of the workbench from primitive shapes and the scene catalogue.
 
-Run `python -m urdf.build` after editing `scenes/catalogue.toml`; a test checks the shipped files
+Run `python -m workbench.urdf.build` after editing `scenes/catalogue.toml`; a test checks the shipped files
 match what this writes, so the catalogue stays the one place where object sizes live.
 """
 from __future__ import annotations
@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from scenes.catalogue import Catalogue, load_catalogue
-from urdf import ARM, cup_urdf, distractor_urdf, spoon_urdf, urdf_dir
+from workbench.scenes.catalogue import Catalogue, load_catalogue
+from workbench.urdf import ARM, cup_urdf, distractor_urdf, spoon_urdf, urdf_dir
 
 
 def _f(v: float) -> str:
@@ -76,7 +76,7 @@ def _robot(name: str, body: str) -> str:
 
 
 def arm_urdf() -> str:
-    """The SO-101-like arm of DESIGN.md: fixed joint names, origins, axes and limits; a `tcp` link."""
+    """The SO-101-like arm of the design (README: The arm): fixed joint names, origins, axes and limits; a `tcp` link."""
     body = _material("servo", (0.12, 0.12, 0.14, 1)) + _material("shell", (0.95, 0.55, 0.10, 1))
     m = 0.09
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from urdf import ARM, urdf_path
+from workbench.urdf import ARM, urdf_path
 
 JOINT_NAMES = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper")
 TCP_LINK = "tcp"

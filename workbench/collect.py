@@ -17,14 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from recorders.hdf5 import SCHEMA_VERSION, merge, open_dataset, read_header, write_part
-from scenes.catalogue import Catalogue, load_catalogue
-from urdf import urdf_dir
 from workbench import __version__
 from workbench.arm import PlanarIK, load_arm
 from workbench.errors import WorkbenchError
 from workbench.expert import run_expert
+from workbench.recorders.hdf5 import SCHEMA_VERSION, demo_index, demo_name, merge, open_dataset, read_header, write_part
+from workbench.scenes.catalogue import Catalogue, load_catalogue
 from workbench.tasks import SCENE_TYPES, TASK_NAMES, TASKS
+from workbench.urdf import urdf_dir
 
 MAX_ATTEMPTS = 25
 PAPER_COUNTS = {"simple": 100, "complex": 40}   # per task: the CM dataset, 420 demos
@@ -90,7 +90,7 @@ def split_masks(cfg: CollectConfig, slots: list[Slot]) -> dict[str, list[str]]:
     masks: dict[str, list[str]] = {k: [] for k in ("train", "valid", "test", *SCENE_TYPES, *cfg.tasks)}
     for task in cfg.tasks:
         for scene, n in cfg.counts:
-            names = [f"demo_{s.index}" for s in slots if s.task == task and s.scene == scene]
+            names = [demo_name(s.index) for s in slots if s.task == task and s.scene == scene]
             rng = np.random.default_rng(np.random.SeedSequence(cfg.seed, spawn_key=(
                 TASKS[task].index, SCENE_TYPES.index(scene), 99)))
             order = [names[i] for i in rng.permutation(len(names))]
@@ -142,10 +142,10 @@ def make_demo(s: Slot) -> dict:
                               "object_order": [o.role for o in spec.objects] + (["held"] if spec.held else [])}
         attrs = {"task": task.index, "task_name": task.name, "scene": s.scene, "seed": seed,
                  "slot": s.slot, "ep_meta": json.dumps(meta)}
-        name = f"demo_{s.index}"
+        name = demo_name(s.index)
         write_part(_WORKER["parts"] / f"{name}.hdf5", name, ep, attrs, _WORKER["header"])
         return {"index": s.index, "attempts": attempt + 1, "frames": len(ep)}
-    raise WorkbenchError(f"demo_{s.index} ({s.task}, {s.scene}): no expert success in {MAX_ATTEMPTS} attempts; "
+    raise WorkbenchError(f"{demo_name(s.index)} ({s.task}, {s.scene}): no expert success in {MAX_ATTEMPTS} attempts; "
                          "the parts made so far are kept")
 
 
@@ -167,8 +167,8 @@ def _check_parts(parts: Path, head: dict) -> set[int]:
         try:
             with open_dataset(p):
                 pass
-            done.add(int(p.stem.split("_")[1]))
-        except WorkbenchError:
+            done.add(demo_index(p.stem))
+        except (WorkbenchError, ValueError):
             p.unlink()                       # a part is renamed into place only when whole; be safe
     for p in parts.glob("*.tmp"):
         p.unlink()
@@ -262,7 +262,7 @@ def merge_shards(shards: list[Path], out: Path) -> int:
         if {k: v for k, v in h.items() if k != "shard"} != base:
             raise WorkbenchError(f"{path}: belongs to another collection than {shards[0]}")
     cfg = config_from_header(heads[0])
-    expected = {f"demo_{s.index}" for s in plan_slots(cfg)}
+    expected = {demo_name(s.index) for s in plan_slots(cfg)}
     present: set[str] = set()
     for path in shards:
         with open_dataset(path) as f:

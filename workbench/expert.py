@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from analysis.criteria import success
+from workbench.tasks import get_task
 from workbench.tasks.base import Plan, SceneSpec, Segment
 from workbench.world import PHYSICS_HZ, World
 
@@ -108,7 +108,7 @@ def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, rend
     record(cmd)
     if ep.goal_joints is None:
         ep.failure = "plan has no goal segment"
-    elif not success(spec.task, ep.goal_tcp, np.array(spec.target_xyz), spec.height_ref, GRASP_RADIUS):
+    elif not get_task(spec.task).success(ep.goal_tcp, np.array(spec.target_xyz), spec.height_ref, GRASP_RADIUS):
         ep.failure = f"goal missed by {ep.goal_error:.4f} m"
     else:
         ep.kept = True

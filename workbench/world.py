@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from scenes.catalogue import Catalogue
-from urdf import ARM, urdf_path
 from workbench.arm import JOINT_NAMES, TCP_LINK, load_arm
 from workbench.bullet import connect, p
+from workbench.scenes.catalogue import Catalogue
 from workbench.tasks.base import SceneSpec
+from workbench.urdf import ARM, urdf_path
 
 PHYSICS_HZ = 240
 GRIPPER_LINKS = ("gripper", "jaw", TCP_LINK)

@@ -8,7 +8,8 @@ from torch import nn
 
 from workbench.errors import WorkbenchError
 from workbench.models.darknet import Darknet53
-from workbench.models.inception import STEM as INCEPTION_STEM, Inception3
+from workbench.models.inception import STEM as INCEPTION_STEM
+from workbench.models.inception import Inception3
 from workbench.models.vgg import STEM_LAYERS, VGG16
 
 BACKBONES = ("inception_v3", "vgg16", "darknet53")

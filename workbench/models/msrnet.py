@@ -16,6 +16,7 @@ from torch import nn
 
 from workbench.errors import WorkbenchError
 from workbench.models.backbones import BACKBONES, drop_stem, make_backbone
+from workbench.tasks import TASK_NAMES
 
 VARIANTS = ("msrnet", "msrnet-nossp", "task-specific")
 CONTROL_HIDDEN = (1024, 512, 256, 128)          # five fully connected layers with the output
@@ -28,7 +29,7 @@ class ModelConfig:
     backbone: str = "inception_v3"
     width: float = 1.0
     input_size: tuple[int, int] = (640, 480)     # W, H
-    tasks: tuple[str, ...] = ("pour", "take_spoon", "stir")
+    tasks: tuple[str, ...] = TASK_NAMES
     joints: tuple[str, ...] = ()
     joint_low: tuple[float, ...] = ()
     joint_high: tuple[float, ...] = ()

@@ -13,12 +13,13 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from scenes.catalogue import Catalogue
-from scenes.sampler import Placed, Want, place
-from urdf import distractor_urdf
 from workbench.arm import PlanarIK
+from workbench.scenes.catalogue import Catalogue
+from workbench.scenes.sampler import Placed, Want, place
+from workbench.urdf import distractor_urdf
 
 SCENE_TYPES = ("simple", "complex")
+SCENE_CHOICES = (*SCENE_TYPES, "all")          # what --scenes accepts
 
 
 @dataclass(frozen=True)
@@ -124,15 +125,41 @@ DETOUR_LIFT = 0.06      # a goal with no straight descent is reached from this f
 DETOUR_S = 0.6          # per stretch of the detour
 
 
+PAPER_RADII_CM = (4.5, 2.25)    # Pre-rate(4.5) and Pre-rate(2.25)
+
+
+def distance_xy(tcp, target) -> np.ndarray:
+    tcp, target = np.asarray(tcp, dtype=float), np.asarray(target, dtype=float)
+    return np.linalg.norm(tcp[..., :2] - target[..., :2], axis=-1)
+
+
 class Task(ABC):
-    """One coffee task: its table objects, its initial held object, and its expert."""
+    """One coffee task: its table objects, its initial held object, its expert, and its success criterion
+    (ManiSkill-style: the task judges success; the expert's acceptance, validation and evaluation ask it)."""
 
     name: str
     index: int                  # 1..3 as in the paper
+    tcp_above: bool             # the height rule: TCP above the reference (a rim) or not above it (the spoon)
     home_tcp: tuple[float, float, float]
     home_pitch: float
     home_gripper: float
     descent: Descent
+
+    def height_ok(self, tcp_z, height_ref) -> np.ndarray:
+        return np.asarray(tcp_z) > height_ref if self.tcp_above else np.asarray(tcp_z) <= height_ref
+
+    def success(self, tcp, target, height_ref: float, radius: float) -> bool | np.ndarray:
+        """The paper's criterion (section IV): TCP xy within `radius` metres of the target, and the height rule.
+        Works on batches too."""
+        tcp = np.asarray(tcp, dtype=float)
+        ok = (distance_xy(tcp, target) < radius) & self.height_ok(tcp[..., 2], height_ref)
+        return bool(ok) if np.ndim(ok) == 0 else ok
+
+    def score(self, tcp, target, height_ref: float, radii_cm=PAPER_RADII_CM) -> tuple[float, dict[str, bool]]:
+        """One prediction against its target: xy distance (m) and success keyed by radius ("4.5", "2.25")."""
+        target = np.asarray(target, dtype=float)
+        return float(distance_xy(tcp, target)), {f"{r:g}": bool(self.success(tcp, target, height_ref, r / 100))
+                                                 for r in radii_cm}
 
     def home(self, ik: PlanarIK) -> np.ndarray:
         q = ik.solve_near(self.home_tcp, pitch_range(self.home_pitch, 0.0), 0.0, self.home_gripper)

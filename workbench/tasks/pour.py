@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from scenes.catalogue import Catalogue
-from scenes.sampler import Placed, Want
-from urdf import cup_urdf
 from workbench.arm import PlanarIK
+from workbench.scenes.catalogue import Catalogue
+from workbench.scenes.sampler import Placed, Want
 from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line
+from workbench.urdf import cup_urdf
 
 PITCHES = [0.0, 0.1, -0.1, 0.2, -0.2, 0.3]   # forward-pointing tool keeps the held cup upright
 TILT = -1.9                                  # wrist_roll while pouring: the cup's body swings up, its lip stays at the TCP
@@ -19,6 +19,7 @@ APPROACH = 0.04
 class Pour(Task):
     name = "pour"
     index = 1
+    tcp_above = True                # over the rim
     home_tcp = (0.20, 0.0, 0.26)
     home_pitch = 0.0
     home_gripper = 0.0

@@ -5,11 +5,11 @@ import math
 
 import numpy as np
 
-from scenes.catalogue import Catalogue
-from scenes.sampler import Placed, Want
-from urdf import cup_urdf, spoon_urdf
 from workbench.arm import PlanarIK
+from workbench.scenes.catalogue import Catalogue
+from workbench.scenes.sampler import Placed, Want
 from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
+from workbench.urdf import cup_urdf, spoon_urdf
 
 GOAL_PITCHES = pitch_range(math.pi / 2, math.radians(65))   # steep enough for the spoon to sit in the cup
 PATH_PITCHES = pitch_range(math.pi / 2, math.radians(25))   # high above the cup the arm cannot point down
@@ -22,6 +22,7 @@ TURNS = 2
 class Stir(Task):
     name = "stir"
     index = 3
+    tcp_above = True                # over the rim
     home_tcp = (0.12, 0.0, 0.20)
     home_pitch = math.pi / 2
     home_gripper = 0.0

@@ -5,12 +5,22 @@ import math
 
 import numpy as np
 
-from scenes.catalogue import Catalogue
-from scenes.sampler import Placed, Want
-from urdf import cup_urdf, spoon_urdf
 from workbench.arm import PlanarIK
-from workbench.tasks.base import (Descent, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range,
-                                  tool_pitch)
+from workbench.scenes.catalogue import Catalogue
+from workbench.scenes.sampler import Placed, Want
+from workbench.tasks.base import (
+    Descent,
+    Plan,
+    SceneSpec,
+    Segment,
+    Task,
+    choose,
+    cup_dims,
+    line,
+    pitch_range,
+    tool_pitch,
+)
+from workbench.urdf import cup_urdf, spoon_urdf
 
 PITCHES = pitch_range(math.pi / 2, math.pi / 2 - 0.45)   # from the vertical, tilting back
 OPEN, CLOSED = 0.7, -0.1
@@ -32,6 +42,7 @@ def roll_across(ik: PlanarIK, q: np.ndarray, yaw: float) -> float:
 class TakeSpoon(Task):
     name = "take_spoon"
     index = 2
+    tcp_above = False               # not higher than the spoon's top
     home_tcp = (0.15, 0.0, 0.16)
     home_pitch = math.pi / 2
     home_gripper = OPEN

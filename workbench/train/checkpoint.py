@@ -1,4 +1,4 @@
-"""Checkpoints in DESIGN.md's fixed format: plain tensors, numbers and strings, written atomically.
+"""Checkpoints in the fixed format (README: Checkpoint): plain tensors, numbers and strings, written atomically.
 
 `torch.load(path, weights_only=True)` reads them, so a checkpoint from a stranger cannot run code.
 """

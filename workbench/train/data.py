@@ -17,9 +17,9 @@ import torch.nn.functional as F
 from PIL import Image
 from torch.utils.data import Dataset
 
-from recorders.hdf5 import IMAGE_KEY, mask_names, open_dataset
 from workbench.arm import load_arm
 from workbench.errors import WorkbenchError
+from workbench.recorders.hdf5 import IMAGE_KEY, demo_index, mask_names, open_dataset
 
 IMAGENET_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
 IMAGENET_STD = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
@@ -39,9 +39,11 @@ class Sample:
 
 
 def _demo_order(name: str) -> tuple:
-    """demo_2 before demo_10; a name without a number after every numbered one."""
-    tail = name.rsplit("_", 1)[-1]
-    return (0, int(tail), "") if tail.isdigit() else (1, 0, name)
+    """demo_2 before demo_10; a name that is not a demo's after every demo."""
+    try:
+        return (0, demo_index(name), "")
+    except ValueError:
+        return (1, 0, name)
 
 
 def select_demos(path: Path, split: str, scenes: str = "all", task: str | None = None) -> list[Sample]:
@@ -101,7 +103,8 @@ def resize_frame(frame: np.ndarray, size: tuple[int, int]) -> torch.Tensor:
     return x.squeeze(0).round().clamp(0, 255).to(torch.uint8)
 
 
-def normalise(img: torch.Tensor) -> torch.Tensor:
+def normalise_pixels(img: torch.Tensor) -> torch.Tensor:
+    """uint8 RGB -> ImageNet-normalised float (the backbones' input); joints have their own `Arm.normalize`."""
     return (img.float() / 255.0 - IMAGENET_MEAN) / IMAGENET_STD
 
 
@@ -140,7 +143,7 @@ class CMDataset(Dataset):
         s = self.samples[i]
         q = self._h5()["data"][s.demo]["goal_joints"][()].astype(np.float64)
         joints = self.arm.normalize(q).astype(np.float32)
-        return normalise(self.image(i)), torch.from_numpy(joints), self.tasks.index(s.task)
+        return normalise_pixels(self.image(i)), torch.from_numpy(joints), self.tasks.index(s.task)
 
     def __getstate__(self):
         state = self.__dict__.copy()

@@ -17,19 +17,21 @@ import torch
 from torch import nn
 from torch.utils.data import DataLoader
 
-from analysis.criteria import score
-from recorders.hdf5 import open_dataset, read_header
 from workbench.arm import load_arm, tcp_positions
+from workbench.device import pick_device
 from workbench.errors import WorkbenchError
 from workbench.models.backbones import load_imagenet, transfer
-from workbench.models.msrnet import MSRnet, ModelConfig
+from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.recorders.hdf5 import open_dataset, read_header
+from workbench.tasks import PAPER_RADII_CM, TASK_NAMES, get_task
 from workbench.train.checkpoint import load_checkpoint, save_checkpoint
 from workbench.train.data import CMDataset, first_slots, select_demos, slots_per_stratum
 from workbench.train.loss import LossConfig, combined_loss, denormalise
 from workbench.train.optim import make_optimizer, make_scheduler
+from workbench.train.predict import predict
 from workbench.train.profiles import Recipe, get_profile
 
-TASKS = ("pour", "take_spoon", "stir")
+TASKS = TASK_NAMES
 
 
 @dataclass
@@ -89,18 +91,6 @@ def dataset_fingerprint(path: Path) -> str:
     return h.hexdigest()[:16]
 
 
-def pick_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        dev = torch.device(name)
-    except RuntimeError:
-        raise WorkbenchError(f"unknown device {name!r}") from None
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise WorkbenchError("--device cuda asked for, but torch sees no CUDA device")
-    return dev
-
-
 def model_config(cfg: TrainConfig, recipe: Recipe | None = None) -> ModelConfig:
     prof = get_profile(cfg.profile)
     recipe = recipe or cfg.recipe()
@@ -122,26 +112,12 @@ def load_pretrained(model: MSRnet, path: Path) -> int:
     return n
 
 
-@torch.no_grad()
-def predict(model: MSRnet, loader: DataLoader, device: torch.device) -> dict[str, np.ndarray]:
-    model.eval()
-    joints, logits, true_j, true_t = [], [], [], []
-    for x, j, t in loader:
-        out = model(x.to(device))
-        joints.append(out["joints"].cpu())
-        if out["task_logits"] is not None:
-            logits.append(out["task_logits"].cpu())
-        true_j.append(j)
-        true_t.append(t)
-    return {"joints": torch.cat(joints).numpy(), "logits": torch.cat(logits).numpy() if logits else None,
-            "true_joints": torch.cat(true_j).numpy(), "true_task": torch.cat(true_t).numpy()}
-
-
 def validation_metrics(pred: dict, samples, loss_cfg: LossConfig) -> dict:
     """Rea-rate, Pre-rate(4.5) and Pre-rate(2.25) (through FK), and the prediction loss."""
     q = denormalise(torch.from_numpy(pred["joints"]).double())
     tcp = tcp_positions(q).numpy()
-    scored = [score(s.task, tcp[i], s.target_xyz, s.height_ref, (4.5, 2.25))[1] for i, s in enumerate(samples)]
+    scored = [get_task(s.task).score(tcp[i], s.target_xyz, s.height_ref, PAPER_RADII_CM)[1]
+              for i, s in enumerate(samples)]
     ok = {r: [x[r] for x in scored] for r in ("4.5", "2.25")}
     mu = np.asarray(loss_cfg.mu)
     pred_loss = float((((pred["joints"] - pred["true_joints"]) ** 2) * mu).sum(axis=1).mean())

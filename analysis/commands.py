@@ -1,0 +1,177 @@
+"""The analysis subcommands of `workbench`: evaluate, reproduce, scaling, compare, tables, heatmap.
+
+They are registered into the CLI through the `workbench.commands` entry point (pyproject), so that imports
+run one way: analysis uses workbench, and workbench's own CLI never imports analysis.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from workbench.cli_args import nonneg_int, positive
+from workbench.errors import WorkbenchError
+
+
+def register(sub) -> dict:
+    """Add the analysis subparsers to `sub`; returns name -> command function."""
+    from workbench.tasks import SCENE_CHOICES
+    from workbench.train.data import SPLITS
+    from workbench.train.profiles import PROFILE_NAMES
+
+    e = sub.add_parser("evaluate", help="score a checkpoint the paper's way; writes results.json")
+    e.add_argument("--checkpoint", type=Path, required=True)
+    e.add_argument("--dataset", type=Path, help="default: the dataset the checkpoint names")
+    e.add_argument("--split", default="test", choices=SPLITS,
+                   help="a mask of the dataset, or all (a held-out test file, e.g. from `collect --seed 1000`)")
+    e.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
+    e.add_argument("--radii", type=positive(float), nargs="+", default=[4.5, 2.25], metavar="CM")
+    e.add_argument("--out", type=Path, help="folder for results.json and samples.csv (default: beside the checkpoint)")
+    e.add_argument("--closed-loop", action="store_true", help="also drive the arm in PyBullet and score that TCP")
+    e.add_argument("--device", default="auto")
+    e.add_argument("--floor", action="store_true",
+                   help="also score the per-task-mean predictor of the checkpoint's training data on the same demos")
+
+    r = sub.add_parser("reproduce", help="train and evaluate every model of Tables I-III")
+    r.add_argument("--profile", default="smoke", choices=PROFILE_NAMES)
+    r.add_argument("--runs", type=Path, help="default: runs/reproduce-PROFILE")
+    r.add_argument("--dataset", type=Path, help="training collection (default: collect one into the runs folder)")
+    r.add_argument("--test-dataset", type=Path,
+                   help="held-out test set, used whole (default: collect one with seed + 1000 into the runs folder)")
+    r.add_argument("--scaling", type=positive(int), nargs="*", metavar="N",
+                   help="demos per task of the data-scaling study (default: the profile's; none to skip)")
+    r.add_argument("--epochs", type=positive(int), help="override the profile's epochs")
+    r.add_argument("--seed", type=nonneg_int, default=0)
+    r.add_argument("--workers", type=positive(int), help="collection workers (default: all cores)")
+    r.add_argument("--closed-loop", action="store_true")
+    r.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
+    r.add_argument("--pretrained", nargs="+", default=[], metavar="BACKBONE=PATH",
+                   help="ImageNet files, e.g. inception_v3=inception_v3_google-0cc3c7bd.pth vgg16=vgg16-397923af.pth")
+    r.add_argument("--quiet", action="store_true")
+
+    sc = sub.add_parser("scaling", help="MSRnet at several demos per task: Pre-rate against data scale")
+    sc.add_argument("--dataset", type=Path, required=True, help="a collection with at least max(N) simple demos per task")
+    sc.add_argument("--test-dataset", type=Path, required=True, help="held-out test set, used whole")
+    sc.add_argument("--counts", type=positive(int), nargs="+", default=[100, 300, 1000], metavar="N")
+    sc.add_argument("--profile", default="cpu", choices=PROFILE_NAMES)
+    sc.add_argument("--runs", type=Path, default=Path("runs/scaling"))
+    sc.add_argument("--epochs", type=positive(int))
+    sc.add_argument("--seed", type=nonneg_int, default=0)
+    sc.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
+    sc.add_argument("--quiet", action="store_true")
+
+    cp = sub.add_parser("compare", help="paired comparison of two results on the same test demos (McNemar)")
+    cp.add_argument("a", type=Path, help="results.json of model A")
+    cp.add_argument("b", type=Path, help="results.json of model B")
+    cp.add_argument("--labels", nargs=2, metavar=("A", "B"), help="names for the two models")
+    cp.add_argument("--radii", nargs="+", default=["4.5", "2.25"], metavar="CM")
+    cp.add_argument("--json", action="store_true")
+
+    tb = sub.add_parser("tables", help="Tables I-III beside the paper's numbers, and their figures")
+    tb.add_argument("--runs", type=Path, required=True)
+    tb.add_argument("--format", choices=("md", "csv", "tex"), default="md")
+    tb.add_argument("--no-figures", action="store_true")
+
+    h = sub.add_parser("heatmap", help="failure heatmap over the table from a results.json")
+    h.add_argument("--results", type=Path, required=True)
+    h.add_argument("--out", type=Path, help="PNG path (default: beside the results)")
+    h.add_argument("--cells", type=positive(int), default=5)
+    return {"evaluate": cmd_evaluate, "reproduce": cmd_reproduce, "scaling": cmd_scaling, "compare": cmd_compare,
+            "tables": cmd_tables, "heatmap": cmd_heatmap}
+
+
+def cmd_evaluate(args) -> int:
+    from workbench.analysis.evaluate import evaluate, summary_table, write_results
+    from workbench.train.checkpoint import load_checkpoint
+
+    result = evaluate(args.checkpoint, args.dataset, args.split, args.scenes, args.radii, args.closed_loop, args.device)
+    out = args.out or args.checkpoint.parent / f"eval_{args.split}_{args.scenes}"
+    path, csv_path = write_results(result, out)
+    m = result["model"]
+    print(f"{m['variant']}/{m['backbone']} on {args.split} ({args.scenes} scenes) of {result['dataset']}")
+    print(summary_table(result))
+    print(f"wrote {path} and {csv_path}")
+    if args.floor:
+        from workbench.analysis.floor import per_task_mean_results
+
+        trained = load_checkpoint(args.checkpoint)["config"]["train"]
+        floor = per_task_mean_results(Path(trained["dataset"]), trained["scenes"], Path(result["dataset"]),
+                                      args.split, args.scenes, args.radii, m["task"],
+                                      demos_per_task=trained.get("demos_per_task"))
+        fpath, _ = write_results(floor, out / "floor")
+        print(f"the floor: per-task mean joints of {Path(trained['dataset']).name} (train/{trained['scenes']}), "
+              "told the true task")
+        print(summary_table(floor))
+        print(f"wrote {fpath}")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from workbench.analysis.heatmap import heatmap
+    from workbench.analysis.reproduce import reproduce
+    from workbench.analysis.tables import collect_rows, format_report, plot_tables
+    from workbench.collect import default_workers
+    from workbench.models.backbones import BACKBONES
+
+    pretrained = {}
+    for item in args.pretrained:
+        name, sep, path = item.partition("=")
+        if not sep or name not in BACKBONES or not path:
+            raise WorkbenchError(f"--pretrained wants BACKBONE=PATH ({', '.join(BACKBONES)}), got {item!r}")
+        pretrained[name] = Path(path)
+    runs = args.runs or Path("runs") / f"reproduce-{args.profile}"
+    index = reproduce(runs, args.profile, args.dataset, args.workers or default_workers(), args.seed, args.epochs,
+                      args.closed_loop, progress=not args.quiet, pretrained=pretrained,
+                      test_dataset=args.test_dataset, scaling=None if args.scaling is None else tuple(args.scaling),
+                      force=args.force)
+    text = format_report(runs, "md")
+    (runs / "tables.md").write_text(text)
+    figures = plot_tables(collect_rows(runs), runs)
+    hm = heatmap(runs / index["tables"]["table_1"]["MSRnet"]["heldout"], runs / "heatmap_msrnet.png")
+    print(text)
+    print(f"wrote {runs / 'tables.md'}, {', '.join(str(f) for f in figures)} and {hm} "
+          f"({index['wall_s_this_call']:.0f} s this call)")
+    return 0
+
+
+def cmd_scaling(args) -> int:
+    from workbench.analysis.scaling import run_scaling
+
+    for p in (args.dataset, args.test_dataset):
+        if not p.exists():
+            raise WorkbenchError(f"{p}: no such file")
+    index = run_scaling(args.runs, args.dataset, args.test_dataset, args.counts, args.profile, args.seed,
+                        args.epochs, progress=not args.quiet, force=args.force)
+    from workbench.analysis.scaling import format_scaling
+
+    print(format_scaling(index), end="")
+    print(f"wrote {args.runs / 'scaling.json'}, {args.runs / 'scaling.md'} and {args.runs / 'scaling.png'}")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from workbench.analysis.compare import compare, format_comparisons
+    from workbench.analysis.evaluate import load_results
+
+    a, b = load_results(args.a), load_results(args.b)
+    la, lb = args.labels or ((a.get("model") or {}).get("variant") or "A", (b.get("model") or {}).get("variant") or "B")
+    rows = [compare(a, b, r, la, lb) for r in args.radii]
+    print(json.dumps(rows, indent=1) if args.json else format_comparisons(rows))
+    return 0
+
+
+def cmd_tables(args) -> int:
+    from workbench.analysis.tables import collect_rows, format_report, plot_tables
+
+    print(format_report(args.runs, args.format), end="")
+    if not args.no_figures:
+        for f in plot_tables(collect_rows(args.runs), args.runs):
+            print(f"wrote {f}")
+    return 0
+
+
+def cmd_heatmap(args) -> int:
+    from workbench.analysis.heatmap import heatmap
+
+    out = args.out or args.results.with_name("heatmap.png")
+    print(f"wrote {heatmap(args.results, out, args.cells)}")
+    return 0

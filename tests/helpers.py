@@ -1,0 +1,80 @@
+"""Test helpers shared by the test files (imported as `tests.helpers`; conftest.py keeps only fixtures)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "tests" / "reference"          # torchvision names and reference logits, shipped
+SMALL = ["--resolution", "96x72", "--quiet"]
+
+
+def run_cli(*args: str, check: bool = False, timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run the `workbench` CLI in a subprocess, as a user would."""
+    proc = subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"workbench {' '.join(args)} failed ({proc.returncode}):\n{proc.stderr}")
+    return proc
+
+
+def one_line_error(proc: subprocess.CompletedProcess) -> str:
+    """Bad input's promise: exit code 2 and one line on stderr, never a traceback; returns the line."""
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "error" in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+    return lines[0]
+
+
+def pybullet_tcp(qs: np.ndarray) -> np.ndarray:
+    """TCP positions that PyBullet gives for joint vectors, one body, one at a time."""
+    import pybullet as p
+
+    from workbench.arm import JOINT_NAMES
+    from workbench.urdf import ARM, urdf_path
+
+    cid = p.connect(p.DIRECT)
+    try:
+        body = p.loadURDF(str(urdf_path(ARM)), useFixedBase=True, physicsClientId=cid)
+        index = {p.getJointInfo(body, i, physicsClientId=cid)[1].decode(): i
+                 for i in range(p.getNumJoints(body, physicsClientId=cid))}
+        links = {p.getJointInfo(body, i, physicsClientId=cid)[12].decode(): i
+                 for i in range(p.getNumJoints(body, physicsClientId=cid))}
+        out = []
+        for q in qs:
+            for name, v in zip(JOINT_NAMES, q):
+                p.resetJointState(body, index[name], float(v), physicsClientId=cid)
+            out.append(p.getLinkState(body, links["tcp"], computeForwardKinematics=True, physicsClientId=cid)[4])
+        return np.array(out)
+    finally:
+        p.disconnect(cid)
+
+
+def h5_contents(path: Path) -> dict:
+    """Every dataset's value and every attribute of a file, by path, for equality checks."""
+    out: dict = {}
+    with h5py.File(path, "r") as f:
+        def visit(name, obj):
+            for k, v in obj.attrs.items():
+                out[f"{name}@{k}"] = v
+            if isinstance(obj, h5py.Dataset):
+                out[name] = obj[()]
+        f.visititems(visit)
+        for k, v in f["data"].attrs.items():
+            out[f"data@{k}"] = v
+    return out
+
+
+def assert_same_contents(a: Path, b: Path) -> None:
+    ca, cb = h5_contents(a), h5_contents(b)
+    assert sorted(ca) == sorted(cb)
+    for k in ca:
+        va, vb = ca[k], cb[k]
+        if isinstance(va, np.ndarray):
+            assert va.dtype == vb.dtype and va.shape == vb.shape and np.array_equal(va, vb), k
+        else:
+            assert va == vb, k

@@ -1,0 +1,23 @@
+"""Batched prediction over a loader: validation and evaluation share it."""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from workbench.models.msrnet import MSRnet
+
+
+@torch.no_grad()
+def predict(model: MSRnet, loader: DataLoader, device: torch.device) -> dict[str, np.ndarray]:
+    model.eval()
+    joints, logits, true_j, true_t = [], [], [], []
+    for x, j, t in loader:
+        out = model(x.to(device))
+        joints.append(out["joints"].cpu())
+        if out["task_logits"] is not None:
+            logits.append(out["task_logits"].cpu())
+        true_j.append(j)
+        true_t.append(t)
+    return {"joints": torch.cat(joints).numpy(), "logits": torch.cat(logits).numpy() if logits else None,
+            "true_joints": torch.cat(true_j).numpy(), "true_task": torch.cat(true_t).numpy()}

@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from workbench.cli_args import nonneg_int, positive
+from workbench.cli_args import bounded, image_path, positive, seed
 from workbench.errors import WorkbenchError
 
 
@@ -28,6 +28,8 @@ def register(sub) -> dict:
     e.add_argument("--out", type=Path, help="folder for results.json and samples.csv (default: beside the checkpoint)")
     e.add_argument("--closed-loop", action="store_true", help="also drive the arm in PyBullet and score that TCP")
     e.add_argument("--device", default="auto")
+    e.add_argument("--overwrite", action="store_true",
+                   help="replace a results.json in --out that another checkpoint or test set made")
     e.add_argument("--floor", action="store_true",
                    help="also score the per-task-mean predictor of the checkpoint's training data on the same demos")
 
@@ -40,7 +42,7 @@ def register(sub) -> dict:
     r.add_argument("--scaling", type=positive(int), nargs="*", metavar="N",
                    help="demos per task of the data-scaling study (default: the profile's; none to skip)")
     r.add_argument("--epochs", type=positive(int), help="override the profile's epochs")
-    r.add_argument("--seed", type=nonneg_int, default=0)
+    r.add_argument("--seed", type=seed, default=0)
     r.add_argument("--workers", type=positive(int), help="collection workers (default: all cores)")
     r.add_argument("--closed-loop", action="store_true")
     r.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
@@ -55,7 +57,7 @@ def register(sub) -> dict:
     sc.add_argument("--profile", default="cpu", choices=PROFILE_NAMES)
     sc.add_argument("--runs", type=Path, default=Path("runs/scaling"))
     sc.add_argument("--epochs", type=positive(int))
-    sc.add_argument("--seed", type=nonneg_int, default=0)
+    sc.add_argument("--seed", type=seed, default=0)
     sc.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
     sc.add_argument("--quiet", action="store_true")
 
@@ -73,18 +75,19 @@ def register(sub) -> dict:
 
     h = sub.add_parser("heatmap", help="failure heatmap over the table from a results.json")
     h.add_argument("--results", type=Path, required=True)
-    h.add_argument("--out", type=Path, help="PNG path (default: beside the results)")
-    h.add_argument("--cells", type=positive(int), default=5)
+    h.add_argument("--out", type=image_path(".png"), help="PNG path (default: beside the results)")
+    h.add_argument("--cells", type=bounded(int, 1, 100), default=5, help="cells along each side of the table")
     return {"evaluate": cmd_evaluate, "reproduce": cmd_reproduce, "scaling": cmd_scaling, "compare": cmd_compare,
             "tables": cmd_tables, "heatmap": cmd_heatmap}
 
 
 def cmd_evaluate(args) -> int:
-    from workbench.analysis.evaluate import evaluate, summary_table, write_results
+    from workbench.analysis.evaluate import check_overwrite, evaluate, summary_table, write_results
     from workbench.train.checkpoint import load_checkpoint
 
     result = evaluate(args.checkpoint, args.dataset, args.split, args.scenes, args.radii, args.closed_loop, args.device)
     out = args.out or args.checkpoint.parent / f"eval_{args.split}_{args.scenes}"
+    check_overwrite(out / "results.json", result, args.overwrite)
     path, csv_path = write_results(result, out)
     m = result["model"]
     print(f"{m['variant']}/{m['backbone']} on {args.split} ({args.scenes} scenes) of {result['dataset']}")

@@ -129,6 +129,24 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     return assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
 
 
+PROVENANCE = ("checkpoint", "dataset_fingerprint", "split", "scenes", "radii_cm")
+
+
+def check_overwrite(path: Path, result: dict, overwrite: bool) -> None:
+    """Never replace, unasked, a results file that another checkpoint, test set or set of radii made (a
+    reproduce run's tables read it)."""
+    if overwrite or not path.exists():
+        return
+    try:
+        old = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise WorkbenchError(f"{path}: exists and is not JSON; pass --overwrite or another --out") from None
+    diff = [k for k in PROVENANCE if old.get(k) != result.get(k)] if isinstance(old, dict) else ["format"]
+    if diff:
+        raise WorkbenchError(f"{path}: holds results of another {diff[0].replace('_', ' ')} "
+                             f"({old.get(diff[0]) if isinstance(old, dict) else '?'}); pass --overwrite or another --out")
+
+
 def write_results(result: dict, out: Path) -> tuple[Path, Path]:
     """results.json (atomically) and a per-sample CSV beside it."""
     out.mkdir(parents=True, exist_ok=True)
@@ -157,11 +175,42 @@ def load_results(path: Path) -> dict:
         d = json.loads(Path(path).read_text())
     except FileNotFoundError:
         raise WorkbenchError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise WorkbenchError(f"{path}: is a folder; give its results.json") from None
+    except PermissionError:
+        raise WorkbenchError(f"{path}: not readable") from None
     except (json.JSONDecodeError, UnicodeDecodeError):
         raise WorkbenchError(f"{path}: not JSON (corrupt?)") from None
     if not isinstance(d, dict) or d.get("format") != RESULTS_FORMAT or d.get("version") != RESULTS_VERSION:
         raise WorkbenchError(f"{path}: not workbench results (format {d.get('format') if isinstance(d, dict) else None!r})")
+    missing = _missing_keys(d)
+    if missing:
+        raise WorkbenchError(f"{path}: lacks {missing} (hand-edited or truncated?)")
     return d
+
+
+SAMPLE_KEYS = ("demo", "task", "scene", "target_xyz", "pred_tcp_xyz", "distance_xy", "success")
+
+
+def _missing_keys(d: dict) -> str | None:
+    """The first key a reader needs that a results dict lacks, as a path ("overall.pre_rate"), or None."""
+    for key in ("samples", "overall", "radii_cm", "dataset", "split", "scenes", "model"):
+        if key not in d:
+            return key
+    if not isinstance(d["samples"], list) or not isinstance(d["overall"], dict):
+        return "samples/overall of the right types"
+    for key in ("n", "pre_rate", "rea_rate"):
+        if key not in d["overall"]:
+            return f"overall.{key}"
+    radii = [f"{r:g}" for r in d["radii_cm"]] if isinstance(d["radii_cm"], list) else []
+    for r in radii:
+        if r not in d["overall"]["pre_rate"]:
+            return f"overall.pre_rate.{r}"
+    for i, smp in enumerate(d["samples"]):
+        gone = [k for k in SAMPLE_KEYS if not isinstance(smp, dict) or k not in smp]
+        if gone:
+            return f"samples[{i}].{gone[0]}"
+    return None
 
 
 def summary_table(result: dict) -> str:

@@ -258,10 +258,20 @@ def test_compare_cli_pairs_and_refuses_other_test_sets_in_one_line(tmp_path):
 
     from tests.helpers import one_line_error, run_cli
 
-    (tmp_path / "a.json").write_text(json.dumps(results(A)))
-    (tmp_path / "b.json").write_text(json.dumps(results(B)))
-    (tmp_path / "v.json").write_text(json.dumps(results(B, split="valid")))
+    def full(r: dict) -> dict:          # what a results file on disk holds beyond the fields compare() reads
+        for smp in r["samples"]:
+            smp |= {"target_xyz": [0, 0, 0], "pred_tcp_xyz": [0, 0, 0], "distance_xy": 0.0}
+        return r | {"model": {}, "overall": {"n": len(r["samples"]), "rea_rate": None,
+                                             "pre_rate": {"4.5": {}, "2.25": {}}}}
+
+    (tmp_path / "a.json").write_text(json.dumps(full(results(A))))
+    (tmp_path / "b.json").write_text(json.dumps(full(results(B))))
+    (tmp_path / "v.json").write_text(json.dumps(full(results(B, split="valid"))))
+    gone = full(results(B))
+    del gone["samples"][2]["success"]
+    (tmp_path / "gone.json").write_text(json.dumps(gone))
     out = run_cli("compare", str(tmp_path / "a.json"), str(tmp_path / "b.json"), "--labels", "MT", "TS",
                   check=True).stdout
     assert "MT vs TS (r = 4.5 cm)" in out and "+16.7" in out
     assert "split" in one_line_error(run_cli("compare", str(tmp_path / "a.json"), str(tmp_path / "v.json")))
+    assert "samples[2].success" in one_line_error(run_cli("compare", str(tmp_path / "a.json"), str(tmp_path / "gone.json")))

@@ -128,3 +128,27 @@ def test_bad_inputs(checkpoint, train_dataset, tmp_path):
     assert "radii" in one_line_error(run_cli("evaluate", "--checkpoint", str(checkpoint), "--radii", "-1"))
     assert "BACKBONE=PATH" in one_line_error(run_cli("reproduce", "--runs", str(tmp_path / "r"), "--pretrained",
                                                      "resnet50=weights.pth"))
+
+
+def test_evaluate_never_overwrites_results_of_another_test_set_unasked(checkpoint, tmp_path):
+    out = ["--checkpoint", str(checkpoint), "--out", str(tmp_path / "ev")]
+    run_cli("evaluate", *out, check=True)
+    before = (tmp_path / "ev" / "results.json").read_bytes()
+    run_cli("evaluate", *out, check=True)                                  # the same evaluation again: fine
+    assert "another split" in one_line_error(run_cli("evaluate", *out, "--split", "valid"))
+    assert (tmp_path / "ev" / "results.json").read_bytes() == before      # untouched
+    run_cli("evaluate", *out, "--split", "valid", "--overwrite", check=True)
+    assert json.loads((tmp_path / "ev" / "results.json").read_text())["split"] == "valid"
+
+
+def test_a_closed_pipe_is_not_a_traceback(train_dataset):
+    """`workbench info FILE | head`: when the reader has gone, the CLI exits quietly (141), no BrokenPipeError."""
+    import subprocess
+    import sys
+
+    script = ("import sys, workbench.cli as c\n"
+              "def info(args):\n    raise BrokenPipeError(32, 'Broken pipe')\n"
+              "c.cmd_info = info\n"
+              f"sys.exit(c.main(['info', {str(train_dataset)!r}]))\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 141 and proc.stderr == "", proc.stderr

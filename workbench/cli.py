@@ -7,14 +7,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from importlib.metadata import entry_points
 from pathlib import Path
 
-from workbench.cli_args import finite, nonneg_float, nonneg_int, positive, resolution, shard
+from workbench.cli_args import bounded, finite, image_path, nonneg_float, nonneg_int, positive, resolution, seed, shard
 from workbench.errors import WorkbenchError
 
 COMMANDS: dict = {}
+MAX_DEMOS = 100_000            # per task and scene type: a plan far past it would not fit on the disk anyway
 
 
 class _Parser(argparse.ArgumentParser):
@@ -34,14 +36,14 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("collect", help="record IK-scripted demonstrations to HDF5")
     c.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
     c.add_argument("--tasks", nargs="+", choices=TASK_NAMES, default=list(TASK_NAMES))
-    c.add_argument("--demos-per-task", type=nonneg_int, help="demos per task in each chosen scene type")
-    c.add_argument("--simple", type=nonneg_int, help="simple-scene demos per task (default 100)")
-    c.add_argument("--complex", type=nonneg_int, help="complex-scene demos per task (default 40)")
-    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--demos-per-task", type=bounded(int, 0, MAX_DEMOS), help="demos per task in each chosen scene type")
+    c.add_argument("--simple", type=bounded(int, 0, MAX_DEMOS), help="simple-scene demos per task (default 100)")
+    c.add_argument("--complex", type=bounded(int, 0, MAX_DEMOS), help="complex-scene demos per task (default 40)")
+    c.add_argument("--seed", type=seed, default=0)
     c.add_argument("--out", type=Path, default=Path("data/cm.hdf5"))
     c.add_argument("--workers", type=positive(int), help="worker processes (default: all cores)")
     c.add_argument("--resolution", type=resolution, default=(640, 480), metavar="WxH")
-    c.add_argument("--record-hz", type=positive(float), default=10.0)
+    c.add_argument("--record-hz", type=bounded(float, 0.5, 240.0, " (physics runs at 240 Hz)"), default=10.0)
     c.add_argument("--depth", action="store_true", help="also record depth (obs/agentview_depth, metres)")
     c.add_argument("--shard", type=shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
     c.add_argument("--quiet", action="store_true")
@@ -68,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--init-std", type=positive(float), help="std of new layers' N(0, std) init (paper: 0.01)")
     rec.add_argument("--bn-recalibrate", action=argparse.BooleanOptionalAction, default=None,
                      help="recompute BatchNorm statistics on the training set before each validation")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=seed, default=0)
     t.add_argument("--pretrained", type=Path, help="torchvision ImageNet checkpoint file for the backbone")
     t.add_argument("--init-from", type=Path, help="workbench checkpoint to fine-tune from")
     t.add_argument("--out", type=Path, default=Path("runs/msrnet"))
@@ -100,9 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("show", help="contact sheet PNG of initial frames (and a GIF of one demo)")
     s.add_argument("file", type=Path)
-    s.add_argument("--out", type=Path, help="PNG path (default: next to the file)")
+    s.add_argument("--out", type=image_path(".png"), help="PNG path (default: next to the file)")
     s.add_argument("--per-group", type=positive(int), default=6, help="initial frames per (task, scene)")
-    s.add_argument("--gif", type=Path, help="also write this demo's frames as a GIF")
+    s.add_argument("--gif", type=image_path(".gif"), help="also write this demo's frames as a GIF")
     s.add_argument("--demo", default=None, help="demo for --gif (default: the first)")
     COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info, "show": cmd_show})
     for ep in sorted(entry_points(group="workbench.commands"), key=lambda e: e.name):
@@ -205,6 +207,10 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
+    except BrokenPipeError:                  # `workbench info FILE | head`: the reader left; say nothing more
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except WorkbenchError as exc:
         print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
+from pathlib import Path
 
 
 def resolution(text: str) -> tuple[int, int]:
@@ -20,43 +22,50 @@ def shard(text: str) -> tuple[int, int]:
     return int(m[1]), int(m[2])
 
 
-def positive(kind):
+def number(kind, ok, rule: str):
+    """An argparse type: `kind` parsed from the text, finite, and meeting `ok` (else "must be <rule>")."""
     def parse(text: str):
         try:
             v = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-        if not math.isfinite(v) or v <= 0:
-            raise argparse.ArgumentTypeError(f"must be a finite positive number, got {text!r}")
+            raise argparse.ArgumentTypeError(f"not {'an integer' if kind is int else 'a number'}: {text!r}") from None
+        if not math.isfinite(v) or not ok(v):
+            raise argparse.ArgumentTypeError(f"must be {rule}, got {text!r}")
         return v
     return parse
 
 
-def nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(v) or v < 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return v
+def positive(kind):
+    return number(kind, lambda v: v > 0, "a finite positive number")
 
 
-def finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return v
+nonneg_float = number(float, lambda v: v >= 0, "a finite number >= 0")
+finite = number(float, lambda v: True, "a finite number")
+nonneg_int = number(int, lambda v: v >= 0, ">= 0")
 
 
-def nonneg_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return v
+SEED_MAX = 2**63 - 1           # numpy's SeedSequence and torch's manual_seed both take it
+seed = number(int, lambda v: 0 <= v <= SEED_MAX, f"an integer in [0, {SEED_MAX}]")
+
+
+def bounded(kind, low, high, what: str = ""):
+    """A number in [low, high]: bounds that a 2-core, 24 GiB machine (or the simulator) can hold."""
+    return number(kind, lambda v: low <= v <= high, f"in [{low}, {high}]{what}")
+
+
+def image_path(*suffixes: str):
+    """An output image path, checked before any work: a known extension, a parent folder that exists and is
+    writable, and not a folder itself."""
+    def parse(text: str) -> Path:
+        p = Path(text)
+        if p.is_dir():
+            raise argparse.ArgumentTypeError(f"{text!r} is a folder")
+        if p.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{text!r}: the extension must be one of {', '.join(suffixes)}")
+        parent = p.parent if str(p.parent) else Path(".")
+        if not parent.is_dir():
+            raise argparse.ArgumentTypeError(f"{text!r}: its folder {str(parent)!r} does not exist")
+        if not os.access(parent, os.W_OK):
+            raise argparse.ArgumentTypeError(f"{text!r}: its folder {str(parent)!r} is not writable")
+        return p
+    return parse

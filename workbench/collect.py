@@ -21,6 +21,7 @@ from workbench import __version__
 from workbench.arm import PlanarIK, load_arm
 from workbench.errors import WorkbenchError
 from workbench.expert import run_expert
+from workbench.lock import exclusive
 from workbench.recorders.hdf5 import SCHEMA_VERSION, demo_index, demo_name, merge, open_dataset, read_header, write_part
 from workbench.scenes.catalogue import Catalogue, load_catalogue
 from workbench.tasks import SCENE_TYPES, TASK_NAMES, TASKS
@@ -193,9 +194,21 @@ def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] 
     parts = parts_dir(out)
     try:
         parts.mkdir(parents=True, exist_ok=True)
-        done = _check_parts(parts, head)
+        lock = exclusive(parts / ".lock", str(out))
+        lock.__enter__()
     except OSError as exc:
         raise WorkbenchError(f"{out.parent}: cannot write there ({exc.strerror or exc})") from None
+    try:
+        return _collect_locked(cfg, out, workers, progress, head, slots, parts)
+    finally:
+        lock.__exit__(None, None, None)
+
+
+def _collect_locked(cfg: CollectConfig, out: Path, workers: int, progress: bool, head: dict, slots: list,
+                    parts: Path) -> dict:
+    if out.exists():                       # another run finished it while this one waited for nothing
+        return {"out": str(out), "status": "complete already", "demos": 0}
+    done = _check_parts(parts, head)
     todo = [s for s in slots if s.index not in done]
     t0 = time.perf_counter()
     results = _run(cfg, todo, parts, head, workers, progress, len(slots), len(done))

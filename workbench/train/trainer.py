@@ -20,6 +20,7 @@ from torch.utils.data import DataLoader
 from workbench.arm import load_arm, tcp_positions
 from workbench.device import pick_device
 from workbench.errors import WorkbenchError
+from workbench.lock import exclusive
 from workbench.models.backbones import load_imagenet, transfer
 from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.recorders.hdf5 import open_dataset, read_header
@@ -334,11 +335,23 @@ def write_config(s: Session) -> None:
 
 
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
-    """Train one model; returns the best validation metrics and timings."""
+    """Train one model (holding its --out against a second run); returns the best validation metrics and timings."""
+    s = build(cfg)
+    try:
+        s.out.mkdir(parents=True, exist_ok=True)
+        lock = exclusive(s.out / ".lock", str(s.out))
+        lock.__enter__()
+    except OSError as exc:
+        raise WorkbenchError(f"{s.out}: cannot write there ({exc.strerror or exc})") from None
+    try:
+        return _train_locked(s, cfg, progress)
+    finally:
+        lock.__exit__(None, None, None)
+
+
+def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
     from tqdm import tqdm
 
-    s = build(cfg)
-    s.out.mkdir(parents=True, exist_ok=True)
     restore(s)
     write_config(s)
     epochs, steps = s.recipe.epochs, len(s.train_dl)
@@ -362,7 +375,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
                 record = {"epoch": epoch + 1, "lr": s.sched.get_last_lr()[0], "train": train_terms,
                           "valid": metrics, "elapsed_s": time.perf_counter() - t0}
                 history.append(record)
-                log.write(json.dumps(record) + "\n")
+                log.write(json.dumps(record, allow_nan=False) + "\n")
                 log.flush()
                 bar.set_postfix(loss=f"{train_terms['total']:.3f}", pre45=f"{metrics['pre_rate_4.5']:.2f}",
                                 rea="-" if metrics["rea_rate"] is None else f"{metrics['rea_rate']:.2f}")

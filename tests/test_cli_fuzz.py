@@ -1,0 +1,116 @@
+"""Every subcommand against each class of bad input: exit 2, one line, no traceback, and the good files that
+were there before are byte-identical afterwards (a table of cases, so a new one is one more row)."""
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import h5py
+import pytest
+
+from tests.helpers import one_line_error, run_cli
+from workbench.train.trainer import TrainConfig, train
+
+
+@pytest.fixture(scope="module")
+def world(train_dataset, tmp_path_factory) -> dict[str, Path]:
+    """A trained smoke run, its evaluation, a foreign HDF5 and hand-edited JSON, beside the dataset."""
+    root = tmp_path_factory.mktemp("fuzz")
+    run = root / "run"
+    train(TrainConfig(dataset=str(train_dataset), out=str(run), profile="smoke", epochs=1), progress=False)
+    run_cli("evaluate", "--checkpoint", str(run / "best.pt"), "--out", str(root / "ev"), check=True)
+    with h5py.File(root / "foreign.hdf5", "w") as f:
+        f.create_dataset("images", data=[1, 2, 3])
+    res = json.loads((root / "ev" / "results.json").read_text())
+    del res["overall"]["pre_rate"]
+    (root / "edited.json").write_text(json.dumps(res))
+    (root / "runs").mkdir()
+    (root / "runs" / "reproduce.json").write_text(json.dumps({"tables": {"table_1": {}}}))
+    return {"data": train_dataset, "run": run, "ck": run / "best.pt", "ev": root / "ev",
+            "results": root / "ev" / "results.json", "root": root}
+
+
+# (argv with {placeholders}, words the one line must hold)
+CASES = [
+    ("collect --seed -1 --out {root}/c.hdf5", "--seed"),
+    ("collect --record-hz nan --out {root}/c.hdf5", "--record-hz"),
+    ("collect --record-hz inf --out {root}/c.hdf5", "--record-hz"),
+    ("collect --record-hz 1000 --out {root}/c.hdf5", "240"),
+    ("collect --demos-per-task 100000000 --out {root}/c.hdf5", "--demos-per-task"),
+    ("collect --resolution 10x10 --out {root}/c.hdf5", "--resolution"),
+    ("collect --shard 3/2 --out {root}/c.hdf5", "--shard"),
+    ("train --dataset {data} --profile smoke --lr nan --out {root}/t", "--lr"),
+    ("train --dataset {data} --profile smoke --seed 18446744073709551616 --out {root}/t", "--seed"),
+    ("train --dataset {data} --profile smoke --device mps --out {root}/t", "mps"),
+    ("train --dataset {data} --profile smoke --optimizer adam9 --out {root}/t", "adam9"),
+    ("train --dataset {data} --profile smoke --epochs 0 --out {root}/t", "--epochs"),
+    ("train --dataset {data} --profile smoke --resume --backbone vgg16 --out {run}", "cannot resume"),
+    ("train --dataset {data} --profile smoke --resume --profile cpu --out {run}", "cannot resume"),
+    ("train --dataset {root}/foreign.hdf5 --profile smoke --out {root}/t", "foreign.hdf5"),
+    ("train --dataset {data} --profile smoke --init-from {data} --out {root}/t", "checkpoint"),
+    ("evaluate --checkpoint {ck} --radii nan", "--radii"),
+    ("evaluate --checkpoint {data}", "checkpoint"),
+    ("evaluate --checkpoint {ck} --device mps", "mps"),
+    ("evaluate --checkpoint {ck} --split valid --out {ev}", "another split"),
+    ("heatmap --results {ev}", "folder"),
+    ("heatmap --results {results} --cells 100000", "--cells"),
+    ("heatmap --results {results} --out {root}/missing/h.png", "does not exist"),
+    ("heatmap --results {results} --out {root}", "folder"),
+    ("heatmap --results {results} --out {root}/h.jpg", "extension"),
+    ("heatmap --results {root}/edited.json", "overall.pre_rate"),
+    ("show {data} --out {root}/missing/s.png", "does not exist"),
+    ("show {data} --out {root}/s.jpg", "extension"),
+    ("show {data} --gif {root}/g.png", "extension"),
+    ("info {root}/foreign.hdf5", "foreign.hdf5"),
+    ("tables --runs {root}/runs", "reproduce"),
+    ("compare {results} {root}/edited.json", "overall.pre_rate"),
+    ("scaling --dataset {data} --test-dataset {data} --counts 50 --profile smoke --runs {root}/s", "fewer than"),
+    ("reproduce --profile gpu9000 --runs {root}/r", "gpu9000"),
+]
+
+
+def _digest(paths: list[Path]) -> dict[str, str]:
+    return {str(p): hashlib.sha256(p.read_bytes()).hexdigest() for p in paths}
+
+
+def test_every_bad_input_is_one_line_and_exit_2_and_touches_no_good_file(world):
+    good = [world["data"], world["ck"], world["run"] / "last.pt", world["results"]]
+    before = _digest(good)
+    failures = []
+    for argv, words in CASES:
+        args = argv.format(**{k: str(v) for k, v in world.items()}).split()
+        try:
+            line = one_line_error(run_cli(*args))
+            if words not in line:
+                failures.append(f"{argv}: {line!r} lacks {words!r}")
+        except AssertionError as exc:
+            failures.append(f"{argv}: {str(exc)[:300]}")
+    assert not failures, "\n".join(failures)
+    assert _digest(good) == before
+    assert len(CASES) >= 30
+
+
+def test_two_concurrent_collects_on_one_out_one_proceeds_the_other_says_so(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    from tests.helpers import ROOT
+
+    out = tmp_path / "cm.hdf5"
+    args = ["collect", "--simple", "30", "--complex", "0", "--resolution", "64x48", "--workers", "1", "--quiet",
+            "--out", str(out)]
+    first = subprocess.Popen([sys.executable, "-m", "workbench.cli", *args], cwd=ROOT, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    lock = tmp_path / "cm.hdf5.parts" / ".lock"
+    for _ in range(600):
+        if lock.exists() or first.poll() is not None:
+            break
+        time.sleep(0.05)
+    second = run_cli(*args)
+    stdout, stderr = first.communicate(timeout=600)
+    assert first.returncode == 0, stderr
+    assert "another run holds it" in one_line_error(second)
+    info = run_cli("info", str(out), "--json", check=True)
+    assert json.loads(info.stdout)["demos"] == 90

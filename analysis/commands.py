@@ -109,9 +109,7 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from workbench.analysis.heatmap import heatmap
     from workbench.analysis.reproduce import reproduce
-    from workbench.analysis.tables import collect_rows, format_report, plot_tables
     from workbench.collect import default_workers
     from workbench.models.backbones import BACKBONES
 
@@ -126,13 +124,8 @@ def cmd_reproduce(args) -> int:
                       args.closed_loop, progress=not args.quiet, pretrained=pretrained,
                       test_dataset=args.test_dataset, scaling=None if args.scaling is None else tuple(args.scaling),
                       force=args.force)
-    text = format_report(runs, "md")
-    (runs / "tables.md").write_text(text)
-    figures = plot_tables(collect_rows(runs), runs)
-    hm = heatmap(runs / index["tables"]["table_1"]["MSRnet"]["heldout"], runs / "heatmap_msrnet.png")
-    print(text)
-    print(f"wrote {runs / 'tables.md'}, {', '.join(str(f) for f in figures)} and {hm} "
-          f"({index['wall_s_this_call']:.0f} s this call)")
+    print((runs / "tables.md").read_text())
+    print(f"wrote {', '.join(index['wrote'])} ({index['wall_s_this_call']:.0f} s this call)")
     return 0
 
 

@@ -255,4 +255,17 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
         index["train_wall_s"] |= {f"scaling_{r['demos_per_task']}": r["train_wall_s"] for r in sc["rows"]}
     index["wall_s_this_call"] = time.perf_counter() - t0
     (runs / "reproduce.json").write_text(json.dumps(index, indent=1, allow_nan=False))
+    index["wrote"] = write_report(runs, index)
     return index
+
+
+def write_report(runs: Path, index: dict) -> list[str]:
+    """tables.md (tables, paired claims, scaling), a figure per table and MSRnet's heatmap on the held-out set."""
+    from workbench.analysis.heatmap import heatmap
+    from workbench.analysis.tables import collect_rows, format_report, plot_tables
+
+    (runs / "tables.md").write_text(format_report(runs, "md"))
+    figures = plot_tables(collect_rows(runs), runs)
+    hm = heatmap(runs / index["tables"]["table_1"]["MSRnet"]["heldout"], runs / "heatmap_msrnet.png")
+    out = [runs / "tables.md", *figures, hm] + ([runs / "scaling" / "scaling.png"] if index.get("scaling") else [])
+    return [str(p) for p in out]

@@ -3,14 +3,21 @@
 Each demo is first written to its own small file and renamed into place when whole (a killed run loses
 at most the demos in flight); `merge` then assembles the final file under a temporary name and renames
 it, so the dataset path only ever holds a complete, readable file.
+
+What survives a rename can still be damaged later (a copy cut short, a bad disk): the final file records how
+many demos its job planned (`/data` attr `num_demos`; the names follow from the header's job) and every demo
+its own `sha256`, so `check_dataset` can name what is missing or damaged instead of a reader meeting a KeyError.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import re
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
+from typing import Iterable, Iterator
 
 import h5py
 import numpy as np
@@ -24,6 +31,16 @@ DEPTH_KEY = "obs/agentview_depth"
 # rendering (~60 ms a frame) is the cost of collection, so the cheaper level keeps it render-bound.
 IMAGE_COMPRESSION = {"compression": "gzip", "compression_opts": 1}
 SPLITS = ("train", "valid", "test")
+CHECKSUM_ATTR = "sha256"                 # per demo: over its datasets' paths, dtypes, shapes and bytes
+PLANNED_ATTR = "num_demos"               # in /data: how many demos the job's plan puts in this file
+FILE_ATTRS = ("total", PLANNED_ATTR)     # written at assembly: not part of the header runs and shards compare
+PER_FRAME = (IMAGE_KEY, "obs/joint_pos", "obs/tcp_pos", "obs/tcp_quat", "actions", "states", "rewards", "dones")
+DEMO_ATTRS = ("num_samples", "task", "task_name", "scene", "ep_meta")
+# what h5py raises on damaged bytes: OSError (a chunk that will not inflate), KeyError (an object header
+# that does not parse), RuntimeError / ValueError (other metadata)
+READ_ERRORS = (OSError, KeyError, RuntimeError, ValueError)
+HASH_FRAMES = 16                         # frames read at a time when hashing: bounded memory at 640x480
+MAX_NAMED = 8                            # demos named in a one-line report before "and N more"
 
 
 @contextmanager
@@ -35,11 +52,23 @@ def open_dataset(path: str | os.PathLike, mode: str = "r") -> Iterator[h5py.File
     try:
         f = h5py.File(path, mode)
     except OSError as exc:
-        raise WorkbenchError(f"{path}: corrupt or not an HDF5 file ({exc.__class__.__name__})") from None
+        raise WorkbenchError(f"{path}: corrupt or not an HDF5 file ({_open_why(exc)})") from None
     try:
         yield f
     finally:
         f.close()
+
+
+def _why(exc: BaseException) -> str:
+    """h5py's innermost reason ("... (unable to determine object type)"), else the exception's class."""
+    found = re.findall(r"\(([^()]+)\)", str(exc))
+    return found[-1] if found else exc.__class__.__name__
+
+
+def _open_why(exc: OSError) -> str:
+    """Why a file does not open; a truncated one says how much of it is left."""
+    m = re.search(r"truncated file: eof = (\d+).*stored_eof = (\d+)", str(exc))
+    return f"truncated: {m[1]} of {m[2]} bytes" if m else _why(exc)
 
 
 DEMO_PREFIX = "demo_"
@@ -57,29 +86,37 @@ def demo_index(name: str) -> int:
     return int(name[len(DEMO_PREFIX):])
 
 
-def write_demo(group: h5py.Group, ep, attrs: dict, compression: dict) -> None:
-    """Write one episode's datasets and attributes into `group` (`data/demo_<i>`)."""
+def demo_arrays(ep) -> dict[str, np.ndarray]:
+    """One episode's datasets by path in the demo group, in the order they are written."""
     images = np.stack(ep.images)
-    t, h, w, _ = images.shape
-    group.create_dataset(IMAGE_KEY, data=images, chunks=(1, h, w, 3), **compression)
-    if ep.depths:
-        depth = np.stack(ep.depths)
-        group.create_dataset(DEPTH_KEY, data=depth, chunks=(1, h, w, 1), **compression)
-    group.create_dataset("obs/joint_pos", data=np.stack(ep.joint_pos).astype(np.float32))
-    group.create_dataset("obs/tcp_pos", data=np.stack(ep.tcp_pos).astype(np.float32))
-    group.create_dataset("obs/tcp_quat", data=np.stack(ep.tcp_quat).astype(np.float32))
-    group.create_dataset("actions", data=np.stack(ep.actions).astype(np.float32))
-    group.create_dataset("states", data=np.stack(ep.states).astype(np.float64))
+    t = images.shape[0]
     rewards = np.zeros(t, dtype=np.float32)
     rewards[-1] = 1.0
     dones = np.zeros(t, dtype=np.int64)
     dones[-1] = 1
-    group.create_dataset("rewards", data=rewards)
-    group.create_dataset("dones", data=dones)
-    group.create_dataset("goal_joints", data=np.asarray(ep.goal_joints, dtype=np.float32))
-    group.attrs["num_samples"] = t
+    arrays = {IMAGE_KEY: images}
+    if ep.depths:
+        arrays[DEPTH_KEY] = np.stack(ep.depths)
+    arrays |= {"obs/joint_pos": np.stack(ep.joint_pos).astype(np.float32),
+               "obs/tcp_pos": np.stack(ep.tcp_pos).astype(np.float32),
+               "obs/tcp_quat": np.stack(ep.tcp_quat).astype(np.float32),
+               "actions": np.stack(ep.actions).astype(np.float32), "states": np.stack(ep.states).astype(np.float64),
+               "rewards": rewards, "dones": dones, "goal_joints": np.asarray(ep.goal_joints, dtype=np.float32)}
+    return arrays
+
+
+def write_demo(group: h5py.Group, ep, attrs: dict, compression: dict) -> None:
+    """Write one episode's datasets and attributes into `group` (`data/demo_<i>`), with its checksum."""
+    arrays = demo_arrays(ep)
+    for key, a in arrays.items():
+        if key in (IMAGE_KEY, DEPTH_KEY):
+            group.create_dataset(key, data=a, chunks=(1, *a.shape[1:]), **compression)
+        else:
+            group.create_dataset(key, data=a)
+    group.attrs["num_samples"] = arrays[IMAGE_KEY].shape[0]
     for k, v in attrs.items():
         group.attrs[k] = json.dumps(v) if isinstance(v, (dict, list)) else v
+    group.attrs[CHECKSUM_ATTR] = digest((k, a.dtype, a.shape, [a]) for k, a in arrays.items())
 
 
 def write_part(path: Path, name: str, ep, attrs: dict, header: dict, compression: dict | None = None) -> None:
@@ -95,14 +132,18 @@ def write_part(path: Path, name: str, ep, attrs: dict, header: dict, compression
 
 def read_header(f: h5py.File) -> dict:
     """The file-level attributes that must agree between parts, shards and resumed runs."""
-    if "data" not in f:
-        raise WorkbenchError(f"{f.filename}: not a workbench dataset (no /data group)")
-    a = f["data"].attrs
-    return {k: (a[k].decode() if isinstance(a[k], bytes) else a[k]) for k in a if k != "total"}
+    try:
+        if "data" not in f:
+            raise WorkbenchError(f"{f.filename}: not a workbench dataset (no /data group)")
+        a = f["data"].attrs
+        return {k: (a[k].decode() if isinstance(a[k], bytes) else a[k]) for k in a if k not in FILE_ATTRS}
+    except READ_ERRORS as exc:
+        raise WorkbenchError(f"{f.filename}: damaged: its header is unreadable ({_why(exc)})") from None
 
 
-def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: dict) -> int:
-    """Copy every demo of `sources` (in demo order) into a new file at `out`, with masks; atomic."""
+def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: dict, planned: list[str]) -> int:
+    """Copy every demo of `sources` (in demo order) into a new file at `out`, with masks; atomic. Refuses unless
+    the sources hold exactly the `planned` demos; records their count and keeps (or adds) each one's checksum."""
     tmp = out.with_name(out.name + ".tmp")
     names: list[tuple[int, str, Path]] = []
     for src in sources:
@@ -112,20 +153,14 @@ def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: d
     dup = [n for (i, n, _), (j, _, _) in zip(names, names[1:]) if i == j]
     if dup:
         raise WorkbenchError(f"demo {dup[0]} appears in more than one source")
+    _require_planned([n for _, n, _ in names], planned)
     with h5py.File(tmp, "w") as dst:
         data = dst.create_group("data")
         for k, v in header.items():
             data.attrs[k] = v
-        open_files: dict[Path, h5py.File] = {}
-        try:
-            for _, name, src in names:
-                if src not in open_files:
-                    open_files[src] = h5py.File(src, "r")
-                open_files[src].copy(open_files[src]["data"][name], data, name=name)
-        finally:
-            for f in open_files.values():
-                f.close()
+        _copy_demos(names, data)
         data.attrs["total"] = int(sum(int(data[n].attrs["num_samples"]) for _, n, _ in names))
+        data.attrs[PLANNED_ATTR] = len(planned)
         present = {n for _, n, _ in names}
         for key, demos in masks.items():
             kept = [d for d in demos if d in present]
@@ -134,7 +169,191 @@ def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: d
     return len(names)
 
 
+def _require_planned(names: list[str], planned: list[str]) -> None:
+    """The final file must hold the whole plan: a missing part is an error here, not a KeyError in a reader."""
+    missing, extra = sorted(set(planned) - set(names), key=demo_index), sorted(set(names) - set(planned), key=demo_index)
+    if missing:
+        raise WorkbenchError(f"{len(missing)} planned demos missing (e.g. {missing[0]}); nothing was assembled")
+    if extra:
+        raise WorkbenchError(f"{extra[0]} is not in the job's plan; nothing was assembled")
+
+
+def _copy_demos(names: list[tuple[int, str, Path]], data: h5py.Group) -> None:
+    """Copy the demo groups as stored; a demo from before checksums (an old part or shard) gets its checksum now."""
+    open_files: dict[Path, h5py.File] = {}
+    try:
+        for _, name, src in names:
+            if src not in open_files:
+                open_files[src] = h5py.File(src, "r")
+            try:
+                open_files[src].copy(open_files[src]["data"][name], data, name=name)
+                if CHECKSUM_ATTR not in data[name].attrs:
+                    data[name].attrs[CHECKSUM_ATTR] = stored_digest(data[name])
+            except READ_ERRORS as exc:
+                raise WorkbenchError(f"{src}: {name} is unreadable ({_why(exc)}); run `workbench verify {src}`") from None
+    finally:
+        for f in open_files.values():
+            f.close()
+
+
 def mask_names(f: h5py.File, key: str) -> list[str]:
     if f"mask/{key}" not in f:
         return []
     return [n.decode() for n in f[f"mask/{key}"][()]]
+
+
+# --- integrity: what a file must hold, and whether it does ------------------------------------------
+def digest(arrays: Iterable[tuple[str, np.dtype, tuple, Iterable[np.ndarray]]]) -> str:
+    """sha256 over each dataset's path, dtype, shape and C-order bytes, in path order: the same content gives
+    the same digest however it is chunked, compressed or read (whole when written, in blocks when checked)."""
+    h = hashlib.sha256()
+    for key, dtype, shape, blocks in sorted(arrays, key=lambda a: a[0]):
+        h.update(f"{key}\0{np.dtype(dtype).str}\0{tuple(int(n) for n in shape)}\0".encode())
+        for block in blocks:
+            h.update(np.ascontiguousarray(block).reshape(-1).view(np.uint8))     # the bytes, not a copy
+    return h.hexdigest()
+
+
+def _blocks(ds: h5py.Dataset) -> Iterator[np.ndarray]:
+    if ds.ndim == 0:
+        yield ds[()]
+        return
+    for i in range(0, ds.shape[0], HASH_FRAMES):
+        yield ds[i:i + HASH_FRAMES]
+
+
+def stored_digest(group: h5py.Group) -> str:
+    """The checksum of a demo as stored: every dataset under the group read back (and so inflated)."""
+    found: dict[str, h5py.Dataset] = {}
+    group.visititems(lambda k, obj: found.__setitem__(k, obj) if isinstance(obj, h5py.Dataset) else None)
+    return digest((k, ds.dtype, ds.shape, _blocks(ds)) for k, ds in found.items())
+
+
+def planned_demos(head: dict) -> list[str] | None:
+    """The demos a file must hold, from its header alone: the job's plan (`collect.plan_slots`: every task times
+    every scene count, indexed from 0), only its shard's; None for a file without a job (not made by collect)."""
+    if "job" not in head:
+        return None
+    job = json.loads(head["job"])
+    total = len(job["tasks"]) * sum(int(n) for _, n in job["counts"])
+    shard = json.loads(head.get("shard", "null"))
+    return [demo_name(i) for i in range(total) if not shard or i % int(shard[1]) == int(shard[0])]
+
+
+def _demo_order(name: str) -> tuple:
+    try:
+        return (0, demo_index(name), "")
+    except ValueError:
+        return (1, 0, name)
+
+
+@dataclass
+class Integrity:
+    """What a check of one file found; `ok` when every planned demo is present and whole."""
+    planned: int
+    head: dict
+    checksums: bool                  # every demo's data were read back and hashed
+    legacy: bool                     # made before checksums existed: structure only
+    frames: int = 0
+    bad: dict[str, str] = field(default_factory=dict)        # demo -> "missing", "unreadable (...)", ...
+    problems: list[str] = field(default_factory=list)        # file-level: masks, totals, demos off the plan
+
+    @property
+    def ok(self) -> bool:
+        return not (self.bad or self.problems)
+
+    def line(self, path: str | os.PathLike) -> str:
+        """The one line a user reads: a summary when whole, else which demos are damaged or missing."""
+        if self.ok:
+            how = ("checksums match" if self.checksums else
+                   "made before checksums existed, structure checked only" if self.legacy else "structure checked")
+            return f"{path}: OK, {self.planned} demos, {self.frames} frames; {how}"
+        items = [f"{d} {why}" for d, why in sorted(self.bad.items(), key=lambda kv: _demo_order(kv[0]))] + self.problems
+        named = "; ".join(items[:MAX_NAMED]) + (f"; and {len(items) - MAX_NAMED} more" if len(items) > MAX_NAMED else "")
+        count = f"{len(self.bad)} of {self.planned} demos missing or damaged: " if self.bad else ""
+        return f"{path}: damaged: {count}{named}"
+
+
+def check_dataset(f: h5py.File, checksums: bool = True) -> Integrity:
+    """Every planned demo present with its datasets and attributes, lengths agreeing with `num_samples`, masks
+    naming only present demos; with `checksums`, every demo's data read back and hashed. Reads, never writes."""
+    try:
+        head = read_header(f)
+        data = f["data"]
+        present = set(data)
+        planned = planned_demos(head)
+        depth = bool(json.loads(head.get("env_args", "{}")).get("env_kwargs", {}).get("depth", False))
+        legacy = PLANNED_ATTR not in data.attrs
+        recorded = None if legacy else int(data.attrs[PLANNED_ATTR])
+        total = int(data.attrs["total"]) if "total" in data.attrs else None
+    except READ_ERRORS as exc:
+        raise WorkbenchError(f"{f.filename}: damaged: its header or demo index is unreadable ({_why(exc)})") from None
+    expected = sorted(present if planned is None else planned, key=_demo_order)
+    rep = Integrity(len(expected), head, checksums=checksums and not legacy, legacy=legacy)
+    for name in expected:
+        why, frames = _demo_problem(data, name, depth, rep.checksums) if name in present else ("missing", 0)
+        rep.frames += frames
+        if why:
+            rep.bad[name] = why
+    rep.problems += [f"{n} is not in the job's plan" for n in sorted(present - set(expected), key=_demo_order)]
+    rep.problems += _mask_problems(f, present | set(rep.bad))
+    if recorded is not None and recorded != len(expected):
+        rep.problems.append(f"num_demos {recorded} but the job plans {len(expected)}")
+    if not rep.bad and total is not None and total != rep.frames:
+        rep.problems.append(f"total {total} but the demos hold {rep.frames} frames")
+    return rep
+
+
+def _demo_problem(data: h5py.Group, name: str, depth: bool, checksums: bool) -> tuple[str | None, int]:
+    """(what is wrong with one demo or None, its frames): structure first, then its checksum if asked."""
+    try:
+        g = data[name]
+        per_frame = PER_FRAME + ((DEPTH_KEY,) if depth else ())
+        lacking = [k for k in (*per_frame, "goal_joints") if k not in g] + [a for a in DEMO_ATTRS if a not in g.attrs]
+        if lacking:
+            return f"lacks {', '.join(lacking)}", 0
+        n = int(g.attrs["num_samples"])
+        wrong = [k for k in per_frame if g[k].shape[:1] != (n,)]
+        if wrong:
+            return f"{wrong[0]} does not hold num_samples = {n} frames", 0
+        if checksums:
+            want = g.attrs.get(CHECKSUM_ATTR)
+            if want is None:
+                return "has no checksum", n
+            if stored_digest(g) != (want.decode() if isinstance(want, bytes) else str(want)):
+                return "fails its checksum", n
+        return None, n
+    except READ_ERRORS as exc:
+        return f"unreadable ({_why(exc)})", 0
+
+
+def _mask_problems(f: h5py.File, known: set[str]) -> list[str]:
+    """Masks may name only demos the file holds (a demo reported missing is not named twice)."""
+    out = []
+    try:
+        keys = sorted(f["mask"]) if "mask" in f else []
+        for key in keys:
+            stray = [n for n in mask_names(f, key) if n not in known]
+            if stray:
+                out.append(f"mask/{key} names {stray[0]}, which the file lacks")
+    except READ_ERRORS as exc:
+        out.append(f"masks unreadable ({_why(exc)})")
+    return out
+
+
+def verify_dataset(path: str | os.PathLike, checksums: bool = True) -> Integrity:
+    """Open and check one file (`workbench verify`, and `collect` before it says "complete already")."""
+    with open_dataset(path) as f:
+        return check_dataset(f, checksums)
+
+
+def require_structure(f: h5py.File, path: str | os.PathLike) -> None:
+    """Readers' guard (info, show): a missing or damaged demo is named in one line, before any KeyError."""
+    rep = check_dataset(f, checksums=False)
+    if not rep.ok:
+        raise WorkbenchError(f"{rep.line(path)}; run `workbench verify {path}`")
+
+
+def unreadable(path: str | os.PathLike, demo: str, exc: BaseException) -> WorkbenchError:
+    """The one line for a demo whose bytes do not read back (a damaged chunk met while reading)."""
+    return WorkbenchError(f"{path}: {demo} is unreadable ({_why(exc)}): the file is damaged; run `workbench verify {path}`")

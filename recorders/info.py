@@ -5,12 +5,23 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from workbench.recorders.hdf5 import IMAGE_KEY, SPLITS, mask_names, open_dataset, read_header
+from workbench.recorders.hdf5 import (
+    CHECKSUM_ATTR,
+    IMAGE_KEY,
+    PLANNED_ATTR,
+    SPLITS,
+    mask_names,
+    open_dataset,
+    read_header,
+    require_structure,
+)
 
 
 def dataset_info(path: Path) -> dict:
+    """The summary; a file missing a planned demo or with a damaged one is named in one line instead."""
     with open_dataset(path) as f:
         head = read_header(f)
+        require_structure(f, path)
         data = f["data"]
         demos = list(data)
         by = Counter((data[d].attrs["task_name"], data[d].attrs["scene"]) for d in demos)
@@ -35,6 +46,7 @@ def dataset_info(path: Path) -> dict:
             "job": json.loads(head["job"]),
             "demo_schema": schema,
             "image_compression": first[IMAGE_KEY].compression if first is not None else None,
+            "checksums": PLANNED_ATTR in data.attrs and all(CHECKSUM_ATTR in data[d].attrs for d in demos),
         }
 
 
@@ -43,7 +55,8 @@ def format_info(info: dict) -> str:
              f"(mean {info['mean_length']:.1f}/demo), {info['size_bytes'] / 2**20:.1f} MiB",
              f"  images {info['resolution'][0]}x{info['resolution'][1]} at {info['record_hz']:g} Hz, "
              f"depth {'yes' if info['depth'] else 'no'}, compression {info['image_compression']}, "
-             f"schema v{info['schema_version']}" + (f", shard {info['shard'][0]}/{info['shard'][1]}" if info['shard'] else ""),
+             f"schema v{info['schema_version']}" + (f", shard {info['shard'][0]}/{info['shard'][1]}" if info['shard'] else "")
+             + (", per-demo checksums (`workbench verify`)" if info.get("checksums") else ", no checksums (made before them)"),
              "  demos per task/scene: " + ", ".join(f"{k} {v}" for k, v in info["per_task_scene"].items()),
              "  splits: " + ", ".join(f"{k} {v}" for k, v in info["splits"].items()),
              "  masks: " + " ".join(info["masks"]),

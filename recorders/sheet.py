@@ -4,11 +4,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import h5py
 import numpy as np
 from PIL import Image, ImageDraw
 
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import IMAGE_KEY, demo_index, open_dataset
+from workbench.recorders.hdf5 import IMAGE_KEY, READ_ERRORS, demo_index, open_dataset, require_structure, unreadable
 
 THUMB_W = 256
 
@@ -18,9 +19,18 @@ def _thumb(frame: np.ndarray) -> Image.Image:
     return img.resize((THUMB_W, round(THUMB_W * img.height / img.width)), Image.BILINEAR)
 
 
+def _frames(path: Path, data: h5py.Group, name: str, index: int | tuple) -> np.ndarray:
+    """Image data of one demo; damaged bytes are named (the demo, `workbench verify`) instead of h5py's OSError."""
+    try:
+        return data[name][IMAGE_KEY][index]
+    except READ_ERRORS as exc:
+        raise unreadable(path, name, exc) from None
+
+
 def contact_sheet(path: Path, out: Path, per_group: int = 6) -> None:
     """Rows: (task, scene) groups; columns: the first `per_group` demos' initial frames, labelled."""
     with open_dataset(path) as f:
+        require_structure(f, path)
         data = f["data"]
         groups: dict[tuple[int, str], list[str]] = {}
         for name in sorted(data, key=demo_index):
@@ -32,7 +42,7 @@ def contact_sheet(path: Path, out: Path, per_group: int = 6) -> None:
         for (task, scene), names in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1] != "simple")):
             thumbs = []
             for name in names[:per_group]:
-                t = _thumb(data[name][IMAGE_KEY][0])
+                t = _thumb(_frames(path, data, name, 0))
                 ImageDraw.Draw(t).text((4, 4), f"{name} {data[name].attrs['task_name']} {scene}", fill=(0, 0, 0))
                 thumbs.append(t)
             rows.append(thumbs)
@@ -51,6 +61,6 @@ def demo_gif(path: Path, out: Path, demo: str | None = None, fps: float | None =
         name = demo or min(data, key=demo_index)
         if name not in data:
             raise WorkbenchError(f"{path}: no demo named {name!r}")
-        frames = [Image.fromarray(fr) for fr in data[name][IMAGE_KEY][()]]
+        frames = [Image.fromarray(fr) for fr in _frames(path, data, name, ())]
         hz = fps or json.loads(data.attrs["env_args"])["env_kwargs"]["record_hz"]
     frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 / hz), loop=0)

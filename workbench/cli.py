@@ -1,6 +1,6 @@
 """The `workbench` console script: one subcommand per job.
 
-collect, merge, info, show (data); train (models); evaluate, reproduce, scaling, compare, tables, heatmap
+collect, merge, info, verify, show (data); train (models); evaluate, reproduce, scaling, compare, tables, heatmap
 (analysis, registered through the `workbench.commands` entry point: the CLI itself never imports analysis).
 """
 from __future__ import annotations
@@ -100,13 +100,17 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("file", type=Path)
     i.add_argument("--json", action="store_true")
 
+    v = sub.add_parser("verify", help="check that every planned demo is present, whole and matches its checksum")
+    v.add_argument("file", type=Path)
+
     s = sub.add_parser("show", help="contact sheet PNG of initial frames (and a GIF of one demo)")
     s.add_argument("file", type=Path)
     s.add_argument("--out", type=image_path(".png"), help="PNG path (default: next to the file)")
     s.add_argument("--per-group", type=positive(int), default=6, help="initial frames per (task, scene)")
     s.add_argument("--gif", type=image_path(".gif"), help="also write this demo's frames as a GIF")
     s.add_argument("--demo", default=None, help="demo for --gif (default: the first)")
-    COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info, "show": cmd_show})
+    COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info,
+                     "verify": cmd_verify, "show": cmd_show})
     for ep in sorted(entry_points(group="workbench.commands"), key=lambda e: e.name):
         COMMANDS.update(ep.load()(sub))                      # the analysis commands, and any plug-in's
     return top
@@ -188,6 +192,17 @@ def cmd_info(args) -> int:
 
     info = dataset_info(args.file)
     print(json.dumps(info, indent=2) if args.json else format_info(info))
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from workbench.collect import recovery_hint
+    from workbench.recorders.hdf5 import verify_dataset
+
+    report = verify_dataset(args.file)
+    if not report.ok:
+        raise WorkbenchError(f"{report.line(args.file)}; {recovery_hint(report.head, args.file)}")
+    print(report.line(args.file))
     return 0
 
 

@@ -10,6 +10,7 @@ import hashlib
 import json
 import multiprocessing as mp
 import os
+import shlex
 import shutil
 import time
 from dataclasses import dataclass
@@ -22,7 +23,17 @@ from workbench.arm import PlanarIK, load_arm
 from workbench.errors import WorkbenchError
 from workbench.expert import run_expert
 from workbench.lock import exclusive
-from workbench.recorders.hdf5 import SCHEMA_VERSION, demo_index, demo_name, merge, open_dataset, read_header, write_part
+from workbench.recorders.hdf5 import (
+    SCHEMA_VERSION,
+    check_dataset,
+    demo_index,
+    demo_name,
+    merge,
+    open_dataset,
+    read_header,
+    require_structure,
+    write_part,
+)
 from workbench.scenes.catalogue import Catalogue, load_catalogue
 from workbench.tasks import SCENE_TYPES, TASK_NAMES, TASKS
 from workbench.urdf import urdf_dir
@@ -182,11 +193,7 @@ def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] 
     cat = load_catalogue()
     head = header(cfg, cat, shard)
     if out.exists():
-        with open_dataset(out) as f:
-            existing = read_header(f)
-        if existing != head:
-            raise WorkbenchError(f"{out}: exists with another configuration; choose another --out or remove it")
-        return {"out": str(out), "status": "complete already", "demos": 0}
+        return _finished(out, head)
     slots = plan_slots(cfg)
     if shard:
         k, n = shard
@@ -204,17 +211,58 @@ def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] 
         lock.__exit__(None, None, None)
 
 
+REMAKE = "collection is deterministic, so it remakes identical data"
+
+
+def _finished(out: Path, head: dict) -> dict:
+    """An existing file of this job is "complete" only once every planned demo is there and matches its
+    checksum; a damaged one is named in one line and left exactly as it is (the good data are the user's)."""
+    hint = f"move it away (e.g. mv {out} {out}.damaged) and run the same command: {REMAKE}"
+    try:
+        with open_dataset(out) as f:
+            same = read_header(f) == head
+            report = check_dataset(f, checksums=True) if same else None
+    except WorkbenchError as exc:
+        raise WorkbenchError(f"{exc}; if this command made it, {hint}") from None
+    if report is None:
+        raise WorkbenchError(f"{out}: exists with another configuration; choose another --out or remove it")
+    if not report.ok:
+        raise WorkbenchError(f"{report.line(out)}; nothing was changed; {hint}")
+    return {"out": str(out), "status": "complete already", "demos": 0, "checked": report.planned}
+
+
+def remake_command(head: dict, out: Path) -> str:
+    """The `workbench collect` command that makes this file's content again (from its header's job)."""
+    cfg = config_from_header(head)
+    counts = dict(cfg.counts)
+    shard = json.loads(head.get("shard", "null"))
+    return " ".join(["workbench collect --tasks", *cfg.tasks, f"--simple {counts.get('simple', 0)}",
+                     f"--complex {counts.get('complex', 0)}", f"--seed {cfg.seed}",
+                     f"--resolution {cfg.resolution[0]}x{cfg.resolution[1]}", f"--record-hz {cfg.record_hz:g}",
+                     *(["--depth"] if cfg.depth else []), *([f"--shard {shard[0]}/{shard[1]}"] if shard else []),
+                     f"--out {shlex.quote(str(out))}"])
+
+
+def recovery_hint(head: dict, out: Path) -> str:
+    """How to get a whole file back without touching the damaged one: move it away, make it again."""
+    try:
+        command = remake_command(head, out)
+    except (KeyError, TypeError, ValueError):
+        return f"move {out} away and run the command that made it again: {REMAKE}"
+    return f"move it away (e.g. mv {out} {out}.damaged) and run `{command}`: {REMAKE}"
+
+
 def _collect_locked(cfg: CollectConfig, out: Path, workers: int, progress: bool, head: dict, slots: list,
                     parts: Path) -> dict:
-    if out.exists():                       # another run finished it while this one waited for nothing
-        return {"out": str(out), "status": "complete already", "demos": 0}
+    if out.exists():                       # another run finished it while this one waited for the lock
+        return _finished(out, head)
     done = _check_parts(parts, head)
     todo = [s for s in slots if s.index not in done]
     t0 = time.perf_counter()
     results = _run(cfg, todo, parts, head, workers, progress, len(slots), len(done))
     collect_s = time.perf_counter() - t0
     masks = split_masks(cfg, plan_slots(cfg))
-    n = merge(sorted(parts.glob("demo_*.hdf5")), out, masks, head)
+    n = merge(sorted(parts.glob("demo_*.hdf5")), out, masks, head, [demo_name(s.index) for s in slots])
     shutil.rmtree(parts)
     attempts = sum(r["attempts"] for r in results)
     return {"out": str(out), "status": "written", "demos": n, "made_now": len(results),
@@ -270,6 +318,7 @@ def merge_shards(shards: list[Path], out: Path) -> int:
     for path in shards:
         with open_dataset(path) as f:
             heads.append(read_header(f))
+            require_structure(f, path)
     base = {k: v for k, v in heads[0].items() if k != "shard"}
     for path, h in zip(shards, heads):
         if {k: v for k, v in h.items() if k != "shard"} != base:
@@ -284,4 +333,4 @@ def merge_shards(shards: list[Path], out: Path) -> int:
         raise WorkbenchError(f"{len(expected - present)} demos missing (e.g. {sorted(expected - present)[0]}): "
                              "are all shards given and finished?")
     head = base | {"shard": json.dumps(None)}
-    return merge(list(shards), out, split_masks(cfg, plan_slots(cfg)), head)
+    return merge(list(shards), out, split_masks(cfg, plan_slots(cfg)), head, [demo_name(s.index) for s in plan_slots(cfg)])

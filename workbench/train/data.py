@@ -19,7 +19,7 @@ from torch.utils.data import Dataset
 
 from workbench.arm import load_arm
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import IMAGE_KEY, demo_index, mask_names, open_dataset
+from workbench.recorders.hdf5 import IMAGE_KEY, READ_ERRORS, demo_index, mask_names, open_dataset, unreadable
 
 IMAGENET_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
 IMAGENET_STD = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
@@ -50,27 +50,56 @@ def select_demos(path: Path, split: str, scenes: str = "all", task: str | None =
     """Demos of one split (mask/train|valid|test, or "all": a held-out test file used whole), optionally one
     scene type and one task."""
     with open_dataset(path) as f:
+        present = _demo_names(f, path)
         if split == ALL:
-            names = sorted(f["data"], key=_demo_order)
+            names = sorted(present, key=_demo_order)
         elif "mask" not in f or f"mask/{split}" not in f:
             raise WorkbenchError(f"{path}: has no mask/{split} split")
         else:
-            names = mask_names(f, split)
+            names = _mask(f, path, split)
         if scenes != "all":
-            names = [n for n in names if n in set(mask_names(f, scenes))]
+            names = [n for n in names if n in set(_mask(f, path, scenes))]
+        absent = [n for n in names if n not in present]
+        if absent:
+            more = f" and {len(absent) - 1} more" if len(absent) > 1 else ""
+            raise WorkbenchError(f"{path}: mask/{split} names {absent[0]}{more}, which the file lacks (damaged or "
+                                 f"incomplete); run `workbench verify {path}`")
         out = []
         for n in names:
-            g = f["data"][n]
-            missing = [k for k in REQUIRED if k not in g] + [a for a in ("task_name", "scene", "ep_meta")
-                                                             if a not in g.attrs]
-            if missing:
-                raise WorkbenchError(f"{path}: {n} lacks {', '.join(missing)}; not a workbench CM dataset")
-            if task is not None and g.attrs["task_name"] != task:
-                continue
-            meta = json.loads(g.attrs["ep_meta"])
-            out.append(Sample(n, str(g.attrs["task_name"]), str(g.attrs["scene"]), tuple(meta["target_xyz"]),
-                              float(meta["height_ref"]), int(g.attrs.get("slot", -1))))
+            try:
+                sample = _sample(f["data"][n], n, path, task)
+            except READ_ERRORS as exc:
+                raise unreadable(path, n, exc) from None
+            if sample is not None:
+                out.append(sample)
     return out
+
+
+def _demo_names(f: h5py.File, path: Path) -> set[str]:
+    """The names under /data; an index that does not read back is a damaged file, said in one line."""
+    try:
+        return set(f["data"])
+    except READ_ERRORS as exc:
+        raise unreadable(path, "its demo index", exc) from None
+
+
+def _mask(f: h5py.File, path: Path, key: str) -> list[str]:
+    try:
+        return mask_names(f, key)
+    except READ_ERRORS as exc:
+        raise unreadable(path, f"mask/{key}", exc) from None
+
+
+def _sample(g: h5py.Group, name: str, path: Path, task: str | None) -> Sample | None:
+    """One demo's sample, or None when it is another task's."""
+    missing = [k for k in REQUIRED if k not in g] + [a for a in ("task_name", "scene", "ep_meta") if a not in g.attrs]
+    if missing:
+        raise WorkbenchError(f"{path}: {name} lacks {', '.join(missing)}; not a workbench CM dataset")
+    if task is not None and g.attrs["task_name"] != task:
+        return None
+    meta = json.loads(g.attrs["ep_meta"])
+    return Sample(name, str(g.attrs["task_name"]), str(g.attrs["scene"]), tuple(meta["target_xyz"]),
+                  float(meta["height_ref"]), int(g.attrs.get("slot", -1)))
 
 
 def first_slots(samples: list[Sample], demos_per_task: int) -> list[Sample]:
@@ -131,17 +160,24 @@ class CMDataset(Dataset):
             self._pid = os.getpid()
         return self._file
 
+    def _read(self, demo: str, key: str, index: int | tuple) -> np.ndarray:
+        """One dataset's values; a damaged chunk (h5py OSError) is named, demo and all, in one line."""
+        try:
+            return self._h5()["data"][demo][key][index]
+        except READ_ERRORS as exc:
+            raise unreadable(self.path, demo, exc) from None
+
     def image(self, i: int) -> torch.Tensor:
         if self.cache is not None and i in self.cache:
             return self.cache[i]
-        img = resize_frame(self._h5()["data"][self.samples[i].demo][IMAGE_KEY][0], self.input_size)
+        img = resize_frame(self._read(self.samples[i].demo, IMAGE_KEY, 0), self.input_size)
         if self.cache is not None:
             self.cache[i] = img
         return img
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, int]:
         s = self.samples[i]
-        q = self._h5()["data"][s.demo]["goal_joints"][()].astype(np.float64)
+        q = self._read(s.demo, "goal_joints", ()).astype(np.float64)
         joints = self.arm.normalize(q).astype(np.float32)
         return normalise_pixels(self.image(i)), torch.from_numpy(joints), self.tasks.index(s.task)
 

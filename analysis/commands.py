@@ -92,6 +92,8 @@ def cmd_evaluate(args) -> int:
     m = result["model"]
     print(f"{m['variant']}/{m['backbone']} on {args.split} ({args.scenes} scenes) of {result['dataset']}")
     print(summary_table(result))
+    for note in result.get("notes", []):
+        print(f"note: {note}")
     print(f"wrote {path} and {csv_path}")
     if args.floor:
         from workbench.analysis.floor import per_task_mean_results

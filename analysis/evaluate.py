@@ -26,7 +26,7 @@ from workbench.train.checkpoint import load_checkpoint
 from workbench.train.data import CMDataset, select_demos
 from workbench.train.loss import denormalise
 from workbench.train.predict import predict
-from workbench.train.trainer import TASKS, dataset_fingerprint
+from workbench.train.trainer import TASKS, data_resolution, dataset_fingerprint
 
 RESULTS_FORMAT = "workbench-results"
 RESULTS_VERSION = 1
@@ -126,7 +126,12 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     info = {"variant": model.cfg.variant, "backbone": model.cfg.backbone, "task": model.cfg.task,
             "input_size": list(model.cfg.input_size), "width": model.cfg.width,
             "trained_on": ck["dataset"], "recipe": ck["config"].get("recipe"), "epoch": ck["epoch"]}
-    return assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
+    result = assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
+    trained_at, tested_at = ck["config"].get("train", {}).get("data_resolution"), data_resolution(dataset)
+    if trained_at and tested_at and list(trained_at) != list(tested_at):
+        result["notes"] = [f"trained on frames of {trained_at[0]}x{trained_at[1]}, tested on {tested_at[0]}x"
+                           f"{tested_at[1]}: both resized to the model's {info['input_size'][0]}x{info['input_size'][1]}"]
+    return result
 
 
 PROVENANCE = ("checkpoint", "dataset_fingerprint", "split", "scenes", "radii_cm")

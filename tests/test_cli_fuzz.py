@@ -114,3 +114,15 @@ def test_two_concurrent_collects_on_one_out_one_proceeds_the_other_says_so(tmp_p
     assert "another run holds it" in one_line_error(second)
     info = run_cli("info", str(out), "--json", check=True)
     assert json.loads(info.stdout)["demos"] == 90
+
+
+def test_a_checkpoint_tested_on_frames_of_another_resolution_says_so(world, tmp_path):
+    other = tmp_path / "small64.hdf5"
+    run_cli("collect", "--simple", "1", "--complex", "0", "--resolution", "64x48", "--workers", "1", "--quiet",
+            "--out", str(other), check=True)
+    out = run_cli("evaluate", "--checkpoint", str(world["ck"]), "--dataset", str(other), "--split", "all",
+                  "--out", str(tmp_path / "ev"), check=True).stdout
+    assert "note: trained on frames of 96x72, tested on 64x48" in out
+    assert json.loads((tmp_path / "ev" / "results.json").read_text())["notes"]
+    same = run_cli("evaluate", "--checkpoint", str(world["ck"]), "--out", str(tmp_path / "ev2"), check=True).stdout
+    assert "note:" not in same

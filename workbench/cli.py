@@ -6,6 +6,7 @@ collect, merge, info, verify, show (data); train (models); evaluate, reproduce, 
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -16,6 +17,8 @@ from workbench.cli_args import bounded, finite, image_path, nonneg_float, nonneg
 from workbench.errors import WorkbenchError
 
 COMMANDS: dict = {}
+# the machine refused a write (read-only folder, full disk, quota): the user's to fix, said in one line
+WRITE_ERRORS = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT}
 MAX_DEMOS = 100_000            # per task and scene type: a plan far past it would not fit on the disk anyway
 
 
@@ -228,6 +231,13 @@ def main(argv: list[str] | None = None) -> int:
         return 141
     except WorkbenchError as exc:
         print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.errno not in WRITE_ERRORS:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"workbench {args.command}: error: {where}cannot write ({exc.strerror}); what was already written "
+              "is kept", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"workbench {args.command}: interrupted; run the same command again to resume", file=sys.stderr)

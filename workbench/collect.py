@@ -170,7 +170,12 @@ def _check_parts(parts: Path, head: dict) -> set[int]:
     """Demos already made by an earlier, interrupted run of the same job; stale temp files removed."""
     job_file = parts / "job.json"
     if job_file.exists():
-        if json.loads(job_file.read_text()) != head:
+        try:
+            theirs = json.loads(job_file.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise WorkbenchError(f"{job_file}: corrupt (not JSON); the parts beside it cannot be trusted to belong to "
+                                 "this job: remove the folder to start afresh") from None
+        if theirs != head:
             raise WorkbenchError(f"{parts}: holds parts of a different collection; remove it or change --out")
     else:
         job_file.write_text(json.dumps(head, sort_keys=True))
@@ -285,6 +290,7 @@ def _run(cfg, todo, parts, head, workers, progress, total, done) -> list[dict]:
         bar.set_postfix(expert_success=f"{len(results) / att:.0%}", frames=sum(x["frames"] for x in results))
 
     try:
+        workers = min(workers, len(todo))       # never more processes than demos to make
         if workers <= 1 or len(todo) <= 1:
             _init_worker(cfg, str(parts), head)
             for s in todo:

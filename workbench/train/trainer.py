@@ -82,6 +82,16 @@ class TrainConfig:
         return d
 
 
+def data_resolution(path: Path) -> list[int] | None:
+    """The (W, H) a dataset's frames were recorded at (the loader resizes them to the profile's input)."""
+    with open_dataset(path) as f:
+        res = read_header(f).get("env_args", {})
+    try:
+        return list(json.loads(res)["env_kwargs"]["resolution"]) if isinstance(res, str) else None
+    except (json.JSONDecodeError, KeyError, TypeError):
+        return None
+
+
 def dataset_fingerprint(path: Path) -> str:
     """Changes when the data change: the header and every mask's demo list."""
     with open_dataset(path) as f:
@@ -212,7 +222,8 @@ def build(cfg: TrainConfig) -> Session:
     valid_dl = _loader(valid_ds, max(recipe.batch_size, 16), cfg.loader_workers)
     opt = make_optimizer(model, recipe)
     sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
-    config = {"model": mcfg.to_dict(), "train": cfg.to_dict() | {"dataset": str(dataset)},
+    config = {"model": mcfg.to_dict(),
+              "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset)},
               "recipe": recipe.to_dict(), "profile": prof.to_dict()}
     return Session(cfg, recipe, mcfg, device, model, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
                    dataset_fingerprint(dataset), Path(cfg.out), config)

@@ -103,6 +103,7 @@ def plot_scaling(index: dict, path: Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
     import numpy as np
 
     x = np.array([r["demos_per_task"] for r in index["rows"]], dtype=float)
@@ -119,6 +120,7 @@ def plot_scaling(index: dict, path: Path) -> Path:
     ax.text(100, 2, " paper's size", fontsize=8, color="#666")
     ax.set_xscale("log")
     ax.set_xticks(x, [str(int(v)) for v in x])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("demos per task (simple scenes; 80% of them train)")
     ax.set_ylabel("rate on the held-out test set (%)")
     ax.set_ylim(0, 100)

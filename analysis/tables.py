@@ -17,7 +17,7 @@ from workbench.errors import WorkbenchError
 
 COLUMNS = {"pre_rate_4.5": ("Pre-rate(4.5)", "4.5"), "pre_rate_2.25": ("Pre-rate(2.25)", "2.25"),
            "rea_rate": ("Rea-rate", None)}
-TEST_SETS = {"heldout": "held-out test set", "cm": "CM test split (the paper's 80/10/10)"}
+TEST_SETS = {"heldout": "held-out test set", "cm": "the collection's own test split (80/10/10, as the paper's CM)"}
 FLOOR, CEILING = "per-task mean (floor)", "labels, closed loop (ceiling)"
 
 

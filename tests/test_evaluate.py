@@ -83,7 +83,7 @@ def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dat
     md = (runs / "tables.md").read_text()
     for label in ("task-specific model 2", "MSRnet without SSP", "Complex scenes + fine-tune", "Darknet53",
                   "InceptionV3 + SSP", "per-task mean (floor)", "labels, closed loop (ceiling)",
-                  "held-out test set", "CM test split", "small.hdf5 all/simple", "train.hdf5 test/simple"):
+                  "held-out test set", "own test split", "small.hdf5 all/simple", "train.hdf5 test/simple"):
         assert label in md, label
     assert "83.3" in md                                     # the paper's numbers, in percent as the paper prints them
     assert "McNemar" in md and "multi-task MSRnet vs task-specific 1-3" in md

@@ -20,6 +20,7 @@ from workbench.analysis.rates import rate
 from workbench.arm import load_arm, tcp_positions
 from workbench.device import pick_device
 from workbench.errors import WorkbenchError
+from workbench.jsonio import write_json
 from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.recorders.hdf5 import open_dataset
 from workbench.train.checkpoint import load_checkpoint
@@ -156,9 +157,7 @@ def write_results(result: dict, out: Path) -> tuple[Path, Path]:
     """results.json (atomically) and a per-sample CSV beside it."""
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.json"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(result, indent=1, allow_nan=False))
-    tmp.replace(path)
+    write_json(path, result)
     csv_path = out / "samples.csv"
     radii = [f"{r:g}" for r in result["radii_cm"]]
     with open(csv_path, "w", newline="") as f:

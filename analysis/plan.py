@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 
 from workbench.errors import WorkbenchError
+from workbench.jsonio import write_json
 
 PLAN = "plan.json"
 
@@ -32,6 +33,26 @@ def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path]) -> None:
         for p in owned:
             shutil.rmtree(p, ignore_errors=True)
     runs.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(PLAN + ".tmp")
-    tmp.write_text(json.dumps(plan, indent=1, allow_nan=False))
-    tmp.replace(path)
+    write_json(path, plan)
+
+
+DONE = "done.json"
+
+
+def train_once(cfg, progress: bool, log=print, starting: str = "", skipping: str = "") -> dict:
+    """Train `cfg` (a TrainConfig) unless its folder holds a finished run, resuming a killed one from its
+    last.pt; returns the finished run's record (`done.json`: wall time, best validation, training demos)."""
+    from workbench.train.trainer import train
+
+    done = Path(cfg.out) / DONE
+    if done.exists():
+        if skipping:
+            log(skipping)
+    else:
+        if starting:
+            log(starting)
+        cfg.resume = (Path(cfg.out) / "last.pt").exists()
+        result = train(cfg, progress=progress)
+        write_json(done, {"wall_s": result["wall_s"], "best": result["best"], "train_demos": result["train_demos"]},
+                   indent=None)
+    return json.loads(done.read_text())

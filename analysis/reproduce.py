@@ -14,7 +14,6 @@ run continues where it stopped; one whose plan differs from what is asked is ref
 """
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,8 +21,9 @@ from pathlib import Path
 from workbench.analysis.compare import combine, compare
 from workbench.analysis.evaluate import evaluate, load_results, write_results
 from workbench.analysis.floor import per_task_mean_results
-from workbench.analysis.plan import check_plan
+from workbench.analysis.plan import check_plan, train_once
 from workbench.errors import WorkbenchError
+from workbench.jsonio import write_json
 
 TEST_SEED_OFFSET = 1000        # the held-out test set's seed: the training collection's seed + this
 
@@ -132,29 +132,20 @@ def grid_size(dataset: Path, profile: str) -> int | None:
 
 def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int | None,
                 pretrained: dict[str, Path], progress: bool, log) -> dict[str, float]:
-    from workbench.train.trainer import TrainConfig, train
+    from workbench.train.trainer import TrainConfig
 
     grid_simple = grid_size(dataset, profile)
     timings = {}
     for run in RUNS:
-        out = runs / run.name
-        done = out / "done.json"
-        if done.exists():
-            log(f"[reproduce] {run.name}: done already")
-        else:
-            log(f"[reproduce] training {run.name} ({run.variant}, {run.backbone}, scenes={run.scenes}"
-                + (f", task={run.task}" if run.task else "") + ")")
-            cfg = TrainConfig(dataset=str(dataset), out=str(out), variant=run.variant, backbone=run.backbone,
-                              task=run.task, scenes=run.scenes, profile=profile, epochs=epochs, seed=seed,
-                              init_from=str(runs / run.init_from / "best.pt") if run.init_from else None,
-                              pretrained=None if run.init_from or run.backbone not in pretrained
-                              else str(pretrained[run.backbone]),
-                              demos_per_task=grid_simple if run.scenes == "simple" else None,
-                              resume=(out / "last.pt").exists())
-            result = train(cfg, progress=progress)
-            done.write_text(json.dumps({"wall_s": result["wall_s"], "best": result["best"],
-                                        "train_demos": result["train_demos"]}))
-        timings[run.name] = json.loads(done.read_text())["wall_s"]
+        cfg = TrainConfig(dataset=str(dataset), out=str(runs / run.name), variant=run.variant, backbone=run.backbone,
+                          task=run.task, scenes=run.scenes, profile=profile, epochs=epochs, seed=seed,
+                          init_from=str(runs / run.init_from / "best.pt") if run.init_from else None,
+                          pretrained=None if run.init_from or run.backbone not in pretrained
+                          else str(pretrained[run.backbone]),
+                          demos_per_task=grid_simple if run.scenes == "simple" else None)
+        what = f"{run.name} ({run.variant}, {run.backbone}, scenes={run.scenes}" + (f", task={run.task}" if run.task else "")
+        timings[run.name] = train_once(cfg, progress, log, starting=f"[reproduce] training {what})",
+                                       skipping=f"[reproduce] {run.name}: done already")["wall_s"]
     return timings
 
 
@@ -254,7 +245,7 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
         index["scaling"] = "scaling/scaling.json"
         index["train_wall_s"] |= {f"scaling_{r['demos_per_task']}": r["train_wall_s"] for r in sc["rows"]}
     index["wall_s_this_call"] = time.perf_counter() - t0
-    (runs / "reproduce.json").write_text(json.dumps(index, indent=1, allow_nan=False))
+    write_json(runs / "reproduce.json", index)
     index["wrote"] = write_report(runs, index)
     return index
 

@@ -8,13 +8,13 @@ held-out test set, beside the per-task-mean floor, with 95% Wilson intervals.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from workbench.analysis.evaluate import evaluate, load_results, write_results
 from workbench.analysis.floor import per_task_mean_results
-from workbench.analysis.plan import check_plan
+from workbench.analysis.plan import check_plan, train_once
 from workbench.errors import WorkbenchError
+from workbench.jsonio import write_json
 
 RADII = ("4.5", "2.25")
 
@@ -42,7 +42,7 @@ def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int]
     `reuse` maps a count to a finished run folder of the same configuration (the grid's MSRnet), so it is
     not trained twice."""
     from workbench.train.profiles import get_profile
-    from workbench.train.trainer import TrainConfig, dataset_fingerprint, train
+    from workbench.train.trainer import TrainConfig, dataset_fingerprint
 
     counts = sorted(set(counts))
     check_counts(dataset, counts)
@@ -53,18 +53,12 @@ def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int]
     rows = []
     for n in counts:
         out = (reuse or {}).get(n) or runs / f"msrnet_{n}"
-        done = out / "done.json"
-        if not done.exists():
-            log(f"[scaling] training MSRnet on {n} simple demos per task")
-            cfg = TrainConfig(dataset=str(dataset), out=str(out), scenes="simple", profile=profile, seed=seed,
-                              epochs=epochs, demos_per_task=n, resume=(out / "last.pt").exists())
-            result = train(cfg, progress=progress)
-            done.write_text(json.dumps({"wall_s": result["wall_s"], "best": result["best"],
-                                        "train_demos": result["train_demos"]}))
+        cfg = TrainConfig(dataset=str(dataset), out=str(out), scenes="simple", profile=profile, seed=seed,
+                          epochs=epochs, demos_per_task=n)
+        info = train_once(cfg, progress, log, starting=f"[scaling] training MSRnet on {n} simple demos per task")
         ev = out / "eval_heldout_simple" / "results.json"
         if not ev.exists():
             write_results(evaluate(out / "best.pt", test_dataset, test_split, "simple"), ev.parent)
-        info = json.loads(done.read_text())
         res = load_results(ev)
         floor = per_task_mean_results(dataset, "simple", test_dataset, test_split, "simple", demos_per_task=n)
         rows.append({"demos_per_task": n, "train_demos": info.get("train_demos"), "train_wall_s": info["wall_s"],
@@ -73,7 +67,7 @@ def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int]
                      "floor": {r: floor["overall"]["pre_rate"][r] for r in RADII}, "results": str(ev)})
     index = {"profile": profile, "dataset": str(dataset), "test_dataset": str(test_dataset),
              "test_split": test_split, "rows": rows}
-    (runs / "scaling.json").write_text(json.dumps(index, indent=1, allow_nan=False))
+    write_json(runs / "scaling.json", index)
     (runs / "scaling.md").write_text(format_scaling(index))
     plot_scaling(index, runs / "scaling.png")
     return index

@@ -22,7 +22,7 @@ from workbench import __version__
 from workbench.arm import PlanarIK, load_arm
 from workbench.errors import WorkbenchError
 from workbench.expert import run_expert
-from workbench.lock import exclusive
+from workbench.lock import hold_folder
 from workbench.recorders.hdf5 import (
     SCHEMA_VERSION,
     check_dataset,
@@ -204,16 +204,8 @@ def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] 
         k, n = shard
         slots = [s for s in slots if s.index % n == k]
     parts = parts_dir(out)
-    try:
-        parts.mkdir(parents=True, exist_ok=True)
-        lock = exclusive(parts / ".lock", str(out))
-        lock.__enter__()
-    except OSError as exc:
-        raise WorkbenchError(f"{out.parent}: cannot write there ({exc.strerror or exc})") from None
-    try:
+    with hold_folder(parts, str(out), where=out.parent):
         return _collect_locked(cfg, out, workers, progress, head, slots, parts)
-    finally:
-        lock.__exit__(None, None, None)
 
 
 REMAKE = "collection is deterministic, so it remakes identical data"

@@ -10,11 +10,18 @@ from typing import Iterator
 
 from workbench.errors import WorkbenchError
 
+LOCK_NAME = ".lock"
+
 
 @contextmanager
-def exclusive(lock_file: Path, what: str) -> Iterator[None]:
-    """Hold `lock_file` for the block; WorkbenchError at once if another process holds it."""
-    fd = os.open(lock_file, os.O_RDWR | os.O_CREAT, 0o644)
+def hold_folder(folder: Path, what: str, where: Path | None = None) -> Iterator[None]:
+    """Make `folder` and hold its lock for the block. A folder that cannot be made is one line naming `where`
+    (default: the folder); a lock another process holds is one line naming `what`."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise WorkbenchError(f"{where or folder}: cannot write there ({exc.strerror or exc})") from None
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

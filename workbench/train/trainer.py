@@ -20,7 +20,8 @@ from torch.utils.data import DataLoader
 from workbench.arm import load_arm, tcp_positions
 from workbench.device import pick_device
 from workbench.errors import WorkbenchError
-from workbench.lock import exclusive
+from workbench.jsonio import write_json
+from workbench.lock import hold_folder
 from workbench.models.backbones import load_imagenet, transfer
 from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.recorders.hdf5 import open_dataset, read_header
@@ -339,25 +340,14 @@ def save(s: Session, epoch: int, metrics: dict) -> None:
 
 def write_config(s: Session) -> None:
     """The resolved configuration beside the run (robomimic's config.json), written atomically."""
-    path = s.out / "config.json"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(s.config, indent=1, allow_nan=False) + "\n")
-    tmp.replace(path)
+    write_json(s.out / "config.json", s.config)
 
 
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
     """Train one model (holding its --out against a second run); returns the best validation metrics and timings."""
     s = build(cfg)
-    try:
-        s.out.mkdir(parents=True, exist_ok=True)
-        lock = exclusive(s.out / ".lock", str(s.out))
-        lock.__enter__()
-    except OSError as exc:
-        raise WorkbenchError(f"{s.out}: cannot write there ({exc.strerror or exc})") from None
-    try:
+    with hold_folder(s.out, str(s.out)):
         return _train_locked(s, cfg, progress)
-    finally:
-        lock.__exit__(None, None, None)
 
 
 def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:

@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml setup.py
 	$(BIN)/python -c "import torch" 2>/dev/null || $(BIN)/python -m pip install -q "$(TORCH)"
 	# the distribution was called `workbench` before it had a name of its own: drop a stale editable install
 	$(BIN)/python -m pip uninstall -q -y workbench 2>/dev/null || true
-	$(BIN)/python -m pip install -q -e ".[test]"
+	$(BIN)/python -m pip install -q -e ".[test,ray]"
 	# robomimic only to prove it reads our files; its declared torchvision does not import beside CPU torch
 	$(BIN)/python -m pip install -q --no-deps robomimic==0.3.0
 	$(BIN)/python -m pip install -q termcolor psutil

@@ -44,7 +44,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--complex", type=bounded(int, 0, MAX_DEMOS), help="complex-scene demos per task (default 40)")
     c.add_argument("--seed", type=seed, default=0)
     c.add_argument("--out", type=Path, default=Path("data/cm.hdf5"))
-    c.add_argument("--workers", type=positive(int), help="worker processes (default: all cores)")
+    c.add_argument("--workers", type=positive(int),
+                   help="worker processes, or CPUs of a local Ray (default: all cores)")
+    c.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local: a process pool; ray: each demo a Ray task (pip install 'msrnet-workbench[ray]')")
+    c.add_argument("--address", metavar="ADDR",
+                   help="the Ray cluster to run on (host:port, or auto); default: a local Ray of --workers CPUs")
     c.add_argument("--resolution", type=resolution, default=(640, 480), metavar="WxH")
     c.add_argument("--record-hz", type=bounded(float, 0.5, 240.0, " (physics runs at 240 Hz)"), default=10.0)
     c.add_argument("--depth", action="store_true", help="also record depth (obs/agentview_depth, metres)")
@@ -144,7 +149,8 @@ def cmd_collect(args) -> int:
     cfg = CollectConfig(tasks=tuple(t for t in TASK_NAMES if t in args.tasks), counts=_counts(args),
                         seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth)
     workers = args.workers or default_workers()
-    summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet)
+    summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet, backend=args.backend,
+                      address=args.address)
     if summary["status"] != "written":
         print(f"{args.out}: {summary['status']} (same configuration); nothing to do")
         return 0

@@ -192,9 +192,20 @@ def _check_parts(parts: Path, head: dict) -> set[int]:
     return done
 
 
+BACKENDS = ("local", "ray")
+
+
 def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] | None = None,
-            progress: bool = True) -> dict:
-    """Make (or finish making) the dataset at `out`; returns a summary with timings."""
+            progress: bool = True, backend: str = "local", address: str | None = None) -> dict:
+    """Make (or finish making) the dataset at `out` with a local process pool of `workers` or as Ray tasks (on
+    the cluster at `address`, or a local Ray of `workers` CPUs); returns a summary with timings."""
+    if backend not in BACKENDS:
+        raise WorkbenchError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
+    if address and backend != "ray":
+        raise WorkbenchError("--address names a Ray cluster; it needs --backend ray")
+    if backend == "ray":
+        from workbench.ray_backend import import_ray
+        import_ray()                         # a missing extra is said before any work is done
     cat = load_catalogue()
     head = header(cfg, cat, shard)
     if out.exists():
@@ -205,7 +216,7 @@ def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] 
         slots = [s for s in slots if s.index % n == k]
     parts = parts_dir(out)
     with hold_folder(parts, str(out), where=out.parent):
-        return _collect_locked(cfg, out, workers, progress, head, slots, parts)
+        return _collect_locked(cfg, out, workers, progress, head, slots, parts, backend, address)
 
 
 REMAKE = "collection is deterministic, so it remakes identical data"
@@ -250,13 +261,13 @@ def recovery_hint(head: dict, out: Path) -> str:
 
 
 def _collect_locked(cfg: CollectConfig, out: Path, workers: int, progress: bool, head: dict, slots: list,
-                    parts: Path) -> dict:
+                    parts: Path, backend: str = "local", address: str | None = None) -> dict:
     if out.exists():                       # another run finished it while this one waited for the lock
         return _finished(out, head)
     done = _check_parts(parts, head)
     todo = [s for s in slots if s.index not in done]
     t0 = time.perf_counter()
-    results = _run(cfg, todo, parts, head, workers, progress, len(slots), len(done))
+    results = _run(cfg, todo, parts, head, workers, progress, len(slots), len(done), backend, address)
     collect_s = time.perf_counter() - t0
     masks = split_masks(cfg, plan_slots(cfg))
     n = merge(sorted(parts.glob("demo_*.hdf5")), out, masks, head, [demo_name(s.index) for s in slots])
@@ -269,7 +280,7 @@ def _collect_locked(cfg: CollectConfig, out: Path, workers: int, progress: bool,
             "total_s": time.perf_counter() - t0, "size_bytes": out.stat().st_size}
 
 
-def _run(cfg, todo, parts, head, workers, progress, total, done) -> list[dict]:
+def _run(cfg, todo, parts, head, workers, progress, total, done, backend="local", address=None) -> list[dict]:
     from tqdm import tqdm
 
     results: list[dict] = []
@@ -283,7 +294,10 @@ def _run(cfg, todo, parts, head, workers, progress, total, done) -> list[dict]:
 
     try:
         workers = min(workers, len(todo))       # never more processes than demos to make
-        if workers <= 1 or len(todo) <= 1:
+        if backend == "ray" and todo:
+            from workbench.ray_backend import make_demos
+            make_demos(cfg, head, todo, parts, tick, address, max(1, workers))
+        elif workers <= 1 or len(todo) <= 1:
             _init_worker(cfg, str(parts), head)
             for s in todo:
                 tick(make_demo(s))

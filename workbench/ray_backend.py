@@ -1,0 +1,133 @@
+"""Ray as a backend: connecting to a cluster (or starting a local one) and making demos as Ray tasks.
+
+Why the demos travel as bytes: on a cluster the workers do not share the driver's disk, so a task makes its
+demo's part file in a temporary folder on its own node and returns it whole; the driver renames it into
+OUT.parts exactly as the local pool's workers do, so resuming, the integrity checks and the final merge are
+the same code for both backends, and a demo's content still depends only on (seed, task, scene, slot).
+"""
+from __future__ import annotations
+
+import os
+import socket
+import tempfile
+from itertools import islice
+from pathlib import Path
+from typing import Callable
+
+from workbench.errors import WorkbenchError
+
+RAY_MISSING = "Ray is not installed: pip install 'msrnet-workbench[ray]' (or pip install ray)"
+IN_FLIGHT_PER_CPU = 2          # tasks queued per cluster CPU: enough to keep every worker busy, few bytes waiting
+
+
+def import_ray():
+    try:
+        import ray
+    except ImportError:
+        raise WorkbenchError(RAY_MISSING) from None
+    return ray
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+PROBE_TIMEOUT_S = 5.0          # Ray itself waits minutes for a head that is not there
+
+
+def probe(address: str) -> None:
+    """Refuse at once a host:port (or ray://host:port) where nothing listens; "auto" is Ray's to resolve."""
+    hostport = address.split("://", 1)[-1]
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=PROBE_TIMEOUT_S).close()
+    except OSError as exc:
+        raise WorkbenchError(f"no Ray cluster answered at {address}: {exc.strerror or exc}") from None
+
+
+class RayCluster:
+    """`with RayCluster(address, cpus) as ray:` a connection to the cluster at `address` ("auto": the one this
+    node belongs to), or a local instance of `cpus` CPUs started for this job and shut down after it."""
+
+    def __init__(self, address: str | None, cpus: int | None = None):
+        self.address, self.cpus, self.started = address, cpus, False
+
+    def __enter__(self):
+        ray = import_ray()
+        if ray.is_initialized():
+            return ray
+        try:
+            if self.address:
+                probe(self.address)
+                ray.init(address=self.address, logging_level="ERROR", log_to_driver=False)
+            else:
+                ray.init(num_cpus=self.cpus, include_dashboard=False, logging_level="ERROR", log_to_driver=False)
+        except (ConnectionError, RuntimeError, ValueError, TimeoutError, OSError) as exc:
+            where = f"no Ray cluster answered at {self.address}" if self.address else "could not start a local Ray"
+            raise WorkbenchError(f"{where}: {_first_line(exc)}") from None
+        self.started = True
+        return ray
+
+    def __exit__(self, *exc) -> None:
+        if self.started:
+            import_ray().shutdown()
+
+
+def task_error(ray, exc: BaseException) -> WorkbenchError:
+    """A failed Ray task as the one-line error its own code would have raised."""
+    cause = getattr(exc, "cause", None)
+    if isinstance(cause, WorkbenchError):
+        return WorkbenchError(str(cause))
+    if isinstance(exc, ray.exceptions.RayTaskError) and cause is not None:
+        return WorkbenchError(f"a Ray task failed: {type(cause).__name__}: {_first_line(cause)}")
+    return WorkbenchError(f"a Ray task failed: {type(exc).__name__}: {_first_line(exc)}")
+
+
+def _demo_task(cfg, head: dict, slot) -> tuple[dict, bytes]:
+    """On a Ray worker: make one demo (the local pool's code) and return its part file's bytes."""
+    from workbench import collect as c
+    from workbench.recorders.hdf5 import demo_name
+
+    if c._WORKER.get("cfg") != cfg or c._WORKER.get("header") != head:
+        c._init_worker(cfg, tempfile.mkdtemp(prefix="workbench-ray-"), head)
+    result = c.make_demo(slot)
+    part = Path(c._WORKER["parts"]) / f"{demo_name(slot.index)}.hdf5"
+    data = part.read_bytes()
+    part.unlink()
+    return result, data
+
+
+def make_demos(cfg, head: dict, todo: list, parts: Path, tick: Callable[[dict], None], address: str | None,
+               cpus: int) -> None:
+    """Every slot of `todo` as a Ray task of one CPU, results written into `parts` as they arrive."""
+    from workbench.recorders.hdf5 import demo_name
+
+    with RayCluster(address, cpus) as ray:
+        task = ray.remote(num_cpus=1, max_retries=1)(_demo_task)
+        window = max(2, IN_FLIGHT_PER_CPU * int(ray.cluster_resources().get("CPU", 1)))
+        slots = iter(todo)
+        pending = [task.remote(cfg, head, s) for s in islice(slots, window)]
+        error: WorkbenchError | None = None
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                try:
+                    result, data = ray.get(ready[0])
+                except ray.exceptions.RayError as exc:
+                    error = error or task_error(ray, exc)     # launch no more; keep what the others finish
+                    continue
+                name = demo_name(result["index"])
+                tmp = parts / f"{name}.hdf5.tmp"
+                tmp.write_bytes(data)
+                os.replace(tmp, parts / f"{name}.hdf5")
+                tick(result)
+                if error is None:
+                    pending += [task.remote(cfg, head, s) for s in islice(slots, 1)]
+        finally:
+            for ref in pending:                               # interrupted: nothing left running on the cluster
+                ray.cancel(ref, force=True)
+        if error is not None:
+            raise error

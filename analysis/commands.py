@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from workbench.cli_args import bounded, image_path, positive, seed
+from workbench.cli_args import bounded, image_path, nonneg_float, positive, seed
 from workbench.errors import WorkbenchError
 
 
@@ -48,6 +48,16 @@ def register(sub) -> dict:
     r.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
     r.add_argument("--pretrained", nargs="+", default=[], metavar="BACKBONE=PATH",
                    help="ImageNet files, e.g. inception_v3=inception_v3_google-0cc3c7bd.pth vgg16=vgg16-397923af.pth")
+    g = r.add_argument_group("where the grid's trainings run (README: cluster)")
+    g.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local: this machine; ray: each training a Ray task")
+    g.add_argument("--parallel", type=positive(int),
+                   help="trainings side by side, each in its own process (local default 1: one after another; "
+                        "a local Ray's default: all cores / --cpus-per-run)")
+    g.add_argument("--cpus-per-run", type=positive(int), help="torch threads of each training run side by side "
+                   "(and its Ray CPU request; default 1)")
+    g.add_argument("--gpus-per-run", type=nonneg_float, default=0.0, help="Ray GPU request of each training")
+    g.add_argument("--address", metavar="ADDR", help="the Ray cluster (host:port or auto; default: a local Ray)")
     r.add_argument("--quiet", action="store_true")
 
     sc = sub.add_parser("scaling", help="MSRnet at several demos per task: Pre-rate against data scale")
@@ -121,11 +131,16 @@ def cmd_reproduce(args) -> int:
         if not sep or name not in BACKBONES or not path:
             raise WorkbenchError(f"--pretrained wants BACKBONE=PATH ({', '.join(BACKBONES)}), got {item!r}")
         pretrained[name] = Path(path)
+    from workbench.analysis.scheduler import Resources
+
+    cpus = args.cpus_per_run or 1
+    parallel = args.parallel or (1 if args.backend == "local" else max(1, default_workers() // cpus))
+    resources = Resources(args.backend, parallel, cpus, args.gpus_per_run, args.address)
     runs = args.runs or Path("runs") / f"reproduce-{args.profile}"
     index = reproduce(runs, args.profile, args.dataset, args.workers or default_workers(), args.seed, args.epochs,
                       args.closed_loop, progress=not args.quiet, pretrained=pretrained,
                       test_dataset=args.test_dataset, scaling=None if args.scaling is None else tuple(args.scaling),
-                      force=args.force)
+                      force=args.force, resources=resources)
     print((runs / "tables.md").read_text())
     print(f"wrote {', '.join(index['wrote'])} ({index['wall_s_this_call']:.0f} s this call)")
     return 0

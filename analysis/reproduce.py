@@ -21,7 +21,8 @@ from pathlib import Path
 from workbench.analysis.compare import combine, compare
 from workbench.analysis.evaluate import evaluate, load_results, write_results
 from workbench.analysis.floor import per_task_mean_results
-from workbench.analysis.plan import check_plan, train_once
+from workbench.analysis.plan import check_plan
+from workbench.analysis.scheduler import Job, Resources, run_jobs
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 
@@ -131,22 +132,24 @@ def grid_size(dataset: Path, profile: str) -> int | None:
 
 
 def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int | None,
-                pretrained: dict[str, Path], progress: bool, log) -> dict[str, float]:
+                pretrained: dict[str, Path], progress: bool, log, resources: Resources) -> dict[str, float]:
+    from workbench.train.profiles import finetune_overrides, get_profile
     from workbench.train.trainer import TrainConfig
 
     grid_simple = grid_size(dataset, profile)
-    timings = {}
+    tune = finetune_overrides(get_profile(profile).recipe)
+    jobs = []
     for run in RUNS:
         cfg = TrainConfig(dataset=str(dataset), out=str(runs / run.name), variant=run.variant, backbone=run.backbone,
-                          task=run.task, scenes=run.scenes, profile=profile, epochs=epochs, seed=seed,
+                          **(tune if run.init_from else {}), task=run.task, scenes=run.scenes, profile=profile,
+                          epochs=epochs, seed=seed,
                           init_from=str(runs / run.init_from / "best.pt") if run.init_from else None,
                           pretrained=None if run.init_from or run.backbone not in pretrained
                           else str(pretrained[run.backbone]),
                           demos_per_task=grid_simple if run.scenes == "simple" else None)
         what = f"{run.name} ({run.variant}, {run.backbone}, scenes={run.scenes}" + (f", task={run.task}" if run.task else "")
-        timings[run.name] = train_once(cfg, progress, log, starting=f"[reproduce] training {what})",
-                                       skipping=f"[reproduce] {run.name}: done already")["wall_s"]
-    return timings
+        jobs.append(Job(run.name, cfg, after=run.init_from, what=what + ")"))
+    return run_jobs(jobs, resources, progress, log)
 
 
 def _evaluations(runs: Path, dataset: Path, test_dataset: Path, closed_loop: bool, grid_n: int | None, log) -> dict:
@@ -200,15 +203,21 @@ def paired_claims(runs: Path, evals: dict, key: str = "heldout") -> list[dict]:
 def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: int = 1, seed: int = 0,
               epochs: int | None = None, closed_loop: bool = False, progress: bool = True,
               pretrained: dict[str, Path] | None = None, log=print, test_dataset: Path | None = None,
-              scaling: tuple[int, ...] | None = None, force: bool = False) -> dict:
+              scaling: tuple[int, ...] | None = None, force: bool = False,
+              resources: Resources | None = None) -> dict:
     """Train and evaluate the grid into `runs/`; writes `runs/reproduce.json` (the tables' index).
 
     `pretrained` maps a backbone name to its ImageNet file, used by every run of that backbone that does
     not start from another run (the paper initialises from ImageNet)."""
-    from workbench.train.profiles import get_profile
+    from workbench.train.profiles import finetune_overrides, get_profile
     from workbench.train.trainer import dataset_fingerprint
 
     pretrained = pretrained or {}
+    resources = resources or Resources()
+    resources.validate()
+    if resources.backend == "ray":
+        from workbench.ray_backend import import_ray
+        import_ray()                    # a missing extra is said before any work is done
     runs.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     dataset, test_dataset = ensure_datasets(runs, dataset, test_dataset, profile, seed, workers, progress)
@@ -225,9 +234,10 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
     plan = {"profile": profile, "recipe": get_profile(profile).recipe.to_dict(), "epochs": epochs, "seed": seed,
             "dataset": dataset_fingerprint(dataset), "test_dataset": dataset_fingerprint(test_dataset),
             "pretrained": {k: str(v) for k, v in sorted(pretrained.items())},
-            "grid_simple": grid_size(dataset, profile)}       # the scaling study checks its own plan
+            "grid_simple": grid_size(dataset, profile),       # the scaling study checks its own plan
+            "finetune": finetune_overrides(get_profile(profile).recipe)}
     check_plan(runs, plan, force, [runs / r.name for r in RUNS] + [runs / n for n in ("scaling", "floor", "ceiling")])
-    timings = _train_grid(runs, dataset, profile, seed, epochs, pretrained, progress, log)
+    timings = _train_grid(runs, dataset, profile, seed, epochs, pretrained, progress, log, resources)
     evals = _evaluations(runs, dataset, test_dataset, closed_loop, grid_size(dataset, profile), log)
     comparisons = paired_claims(runs, evals)
     index: dict = {"profile": profile, "dataset": str(dataset), "test_dataset": str(test_dataset),

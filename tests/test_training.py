@@ -68,7 +68,8 @@ def test_resume_gives_the_same_weights_and_same_seed_same_weights(train_dataset,
 
 def test_recipe_round_trips_through_checkpoint_config_and_resume(train_dataset, tmp_path):
     kw = dict(epochs=3, optimizer="sgd", schedule="cosine", warmup=0.2, lr=0.003, momentum=0.8,
-              weight_decay=1e-3, batch_size=4, backbone_lr_scale=0.5, init_std=0.02, bn_recalibrate=True)
+              weight_decay=1e-3, batch_size=4, backbone_lr_scale=0.5, init_std=0.02, bn_recalibrate=True,
+              clutter=0.5)
     smoke(train_dataset, tmp_path / "run", stop_after=1, **kw)
     ck = load_checkpoint(tmp_path / "run" / "last.pt")
     recipe = ck["config"]["recipe"]
@@ -88,7 +89,7 @@ def test_recipe_round_trips_through_checkpoint_config_and_resume(train_dataset, 
     assert same_weights(load_checkpoint(tmp_path / "straight" / "last.pt")["model"],
                         load_checkpoint(tmp_path / "run" / "last.pt")["model"])
     # a resume that asks for another recipe or model is refused in one line
-    for change in ({"lr": 0.004}, {"optimizer": "adamw"}, {"variant": "msrnet-nossp"}):
+    for change in ({"lr": 0.004}, {"optimizer": "adamw"}, {"variant": "msrnet-nossp"}, {"clutter": 0.0}):
         with pytest.raises(WorkbenchError, match="cannot resume"):
             smoke(train_dataset, tmp_path / "run", resume=True, **(kw | change))
     proc = run_cli("train", "--dataset", str(train_dataset), "--profile", "smoke", "--out", str(tmp_path / "run"),

@@ -78,6 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--init-std", type=positive(float), help="std of new layers' N(0, std) init (paper: 0.01)")
     rec.add_argument("--bn-recalibrate", action=argparse.BooleanOptionalAction, default=None,
                      help="recompute BatchNorm statistics on the training set before each validation")
+    rec.add_argument("--clutter", type=nonneg_float, metavar="SHARE",
+                     help="share of training images given painted distractor boxes (0 = none; README: profiles)")
     t.add_argument("--seed", type=seed, default=0)
     t.add_argument("--pretrained", type=Path, help="torchvision ImageNet checkpoint file for the backbone")
     t.add_argument("--init-from", type=Path, help="workbench checkpoint to fine-tune from")
@@ -85,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     t.add_argument("--device", default="auto")
     t.add_argument("--loader-workers", type=nonneg_int, default=0)
+    t.add_argument("--nproc", type=bounded(int, 1, 64), default=1, metavar="N",
+                   help="data-parallel processes on this machine (gloo on CPU, NCCL on GPU); torchrun works too")
     t.add_argument("--demos-per-task", type=positive(int), metavar="N",
                    help="train on the first N demos of each (task, scene) only (data scaling; validation stays whole)")
     t.add_argument("--stop-after", type=positive(int), metavar="N",
@@ -174,12 +178,21 @@ def cmd_train(args) -> int:
                       batch_size=args.batch_size, lr=args.lr, optimizer=args.optimizer, schedule=args.schedule,
                       warmup=args.warmup, momentum=args.momentum, weight_decay=args.weight_decay,
                       backbone_lr_scale=args.backbone_lr_scale, init_std=args.init_std,
-                      bn_recalibrate=args.bn_recalibrate, seed=args.seed,
+                      bn_recalibrate=args.bn_recalibrate, clutter=args.clutter, seed=args.seed,
                       pretrained=str(args.pretrained) if args.pretrained else None,
                       init_from=str(args.init_from) if args.init_from else None, resume=args.resume,
                       device=args.device, loader_workers=args.loader_workers,
                       stop_after=args.stop_after, demos_per_task=args.demos_per_task, loss=loss)
-    result = train(cfg, progress=not args.quiet)
+    if args.nproc > 1:
+        from workbench.train.distributed import spawn
+
+        result = spawn(args.nproc, train, cfg, not args.quiet)
+    else:
+        from workbench.train.distributed import from_environment
+
+        result = train(cfg, progress=not args.quiet and from_environment().main)
+        if not from_environment().main:      # under torchrun: rank 0 speaks for the job
+            return 0
     b = result["best"]
     rea = "n/a" if b["rea_rate"] is None else f"{b['rea_rate']:.3f}"
     print(f"trained {cfg.variant}/{cfg.backbone} in {result['wall_s']:.1f} s ({result['epochs']} epochs, "

@@ -31,6 +31,7 @@ class Recipe:
     init_std: float = 0.01           # new layers N(0, std): the paper's 0.01
     epochs: int = 40
     bn_recalibrate: bool = False     # recompute BatchNorm statistics on the training set before validating
+    clutter: float = 0.0             # share of training images given synthetic clutter (augment.py); 0 = none
 
     def validate(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -41,6 +42,8 @@ class Recipe:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise WorkbenchError(f"--{name.replace('_', '-')} must be a finite positive number, got {v}")
+        if not (math.isfinite(self.clutter) and 0 <= self.clutter <= 1):
+            raise WorkbenchError(f"--clutter is a share of the training images, in [0, 1]; got {self.clutter}")
         for name in ("momentum", "weight_decay", "warmup"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -85,8 +88,20 @@ class Profile:
 # The recipe that learns on a CPU from scratch (measured in docs/results.md): AdamW with a one-cycle
 # schedule at batch 32, and new layers initialised N(0, 0.044) (He-like for the 1024-wide layers) so that
 # the five-layer control module's gradients are not starved.
+# Synthetic clutter on half the training images (augment.py) lifts unseen complex scenes from 24% to 44%
+# Pre-rate(4.5) at no cost on simple ones (docs/results.md).
 CPU_RECIPE = Recipe(optimizer="adamw", lr=2e-3, schedule="onecycle", warmup=0.3, momentum=0.95,
-                    weight_decay=1e-4, batch_size=32, init_std=0.044, epochs=30)
+                    weight_decay=1e-4, batch_size=32, init_std=0.044, epochs=30, clutter=0.5)
+
+# Fine-tuning a trained model (Table II's last row): the profile's recipe at a twentieth of its learning rate,
+# decaying from the first step. At the full one-cycle peak (2e-3) the cpu fine-tune wrecks the model it starts
+# from (validation prediction loss 0.02 -> 145 by epoch 8); at 5e-4 it still loses what it knew.
+FINETUNE_LR_SCALE = 0.05
+
+
+def finetune_overrides(recipe: Recipe) -> dict:
+    """The recipe options a fine-tune run changes (passed as TrainConfig fields)."""
+    return {"lr": recipe.lr * FINETUNE_LR_SCALE, "schedule": "cosine", "warmup": 0.0}
 
 PROFILES = {
     "paper": Profile("paper", (640, 480), 1.0, Recipe(), why="the paper's setting (a GPU)"),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -26,6 +27,8 @@ from workbench.models.backbones import load_imagenet, transfer
 from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.recorders.hdf5 import open_dataset, read_header
 from workbench.tasks import PAPER_RADII_CM, TASK_NAMES, get_task
+from workbench.train import distributed
+from workbench.train.augment import epoch_generator, paste_clutter
 from workbench.train.checkpoint import load_checkpoint, save_checkpoint
 from workbench.train.data import CMDataset, first_slots, select_demos, slots_per_stratum
 from workbench.train.loss import LossConfig, combined_loss, denormalise
@@ -57,6 +60,7 @@ class TrainConfig:
     backbone_lr_scale: float | None = None
     init_std: float | None = None
     bn_recalibrate: bool | None = None
+    clutter: float | None = None
     seed: int = 0
     pretrained: str | None = None
     init_from: str | None = None
@@ -73,7 +77,7 @@ class TrainConfig:
             optimizer=self.optimizer, lr=self.lr, schedule=self.schedule, warmup=self.warmup,
             momentum=self.momentum, weight_decay=self.weight_decay, batch_size=self.batch_size,
             backbone_lr_scale=self.backbone_lr_scale, init_std=self.init_std, epochs=self.epochs,
-            bn_recalibrate=self.bn_recalibrate)
+            bn_recalibrate=self.bn_recalibrate, clutter=self.clutter)
         r.validate()
         return r
 
@@ -170,12 +174,22 @@ class Session:
     config: dict
     start_epoch: int = 0
     best: dict | None = None
+    ranks: distributed.Ranks = field(default_factory=distributed.Ranks)
+    net: nn.Module | None = None        # what the batches go through: the model, or its DDP wrapper
+    sampler: distributed.RankShare | None = None
+
+    def __post_init__(self) -> None:
+        self.net = self.net or self.model
 
 
-def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None) -> DataLoader:
-    """Training order from `gen`; a last batch of one sample is dropped in training (BatchNorm needs two)."""
-    drop = gen is not None and len(ds) > batch and len(ds) % batch == 1
-    return DataLoader(ds, batch_size=batch, shuffle=gen is not None, generator=gen, drop_last=drop,
+def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None,
+            sampler: distributed.RankShare | None = None) -> DataLoader:
+    """Training order from `gen` (or a rank's share from `sampler`); a last batch of one sample is dropped in
+    training (BatchNorm needs two)."""
+    training = gen is not None or sampler is not None
+    drop = sampler is None and training and len(ds) > batch and len(ds) % batch == 1   # RankShare sees to its own
+    return DataLoader(ds, batch_size=batch, shuffle=gen is not None and sampler is None,
+                      generator=gen if sampler is None else None, sampler=sampler, drop_last=drop,
                       num_workers=workers, persistent_workers=workers > 0)
 
 
@@ -205,7 +219,11 @@ def build(cfg: TrainConfig) -> Session:
                              " at least 2 are needed")
     if not valid_s:
         raise WorkbenchError(f"{dataset}: no validation demos for scenes={cfg.scenes} task={task_filter}")
-    device = pick_device(cfg.device)
+    ranks = distributed.from_environment()
+    if recipe.batch_size % ranks.world or recipe.batch_size // ranks.world < 2:
+        raise WorkbenchError(f"--batch-size {recipe.batch_size} does not share out among {ranks.world} processes "
+                             "(a multiple of the process count, at least 2 each)")
+    device = distributed.start(ranks, pick_device(cfg.device))
     torch.manual_seed(cfg.seed)
     model = MSRnet(mcfg).to(device)
     if cfg.pretrained:
@@ -219,15 +237,27 @@ def build(cfg: TrainConfig) -> Session:
     gen = torch.Generator().manual_seed(cfg.seed)         # the shuffle order; saved so a resume sees the same batches
     train_ds = CMDataset(dataset, train_s, TASKS, mcfg.input_size, cache=prof.cache_images)
     valid_ds = CMDataset(dataset, valid_s, TASKS, mcfg.input_size, cache=prof.cache_images)
-    train_dl = _loader(train_ds, recipe.batch_size, cfg.loader_workers, gen)
+    sampler = None
+    if ranks.active:
+        sampler = distributed.RankShare(len(train_ds), gen, recipe.batch_size, ranks)
+        valid_ds = CMDataset(dataset, valid_s[ranks.rank::ranks.world], TASKS, mcfg.input_size,
+                             cache=prof.cache_images)
+    train_dl = _loader(train_ds, recipe.batch_size // ranks.world, cfg.loader_workers, gen, sampler)
     valid_dl = _loader(valid_ds, max(recipe.batch_size, 16), cfg.loader_workers)
+    net = model
+    if ranks.active:
+        if device.type == "cuda":
+            model = nn.SyncBatchNorm.convert_sync_batchnorm(model)     # the same parameter names
+        # the feature branch's classifier head is never used (MSRnet's design): DDP must be told
+        net = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None,
+                                                  find_unused_parameters=True)
     opt = make_optimizer(model, recipe)
     sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
     config = {"model": mcfg.to_dict(),
               "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset)},
-              "recipe": recipe.to_dict(), "profile": prof.to_dict()}
+              "recipe": recipe.to_dict(), "profile": prof.to_dict(), "processes": ranks.world}
     return Session(cfg, recipe, mcfg, device, model, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
-                   dataset_fingerprint(dataset), Path(cfg.out), config)
+                   dataset_fingerprint(dataset), Path(cfg.out), config, ranks=ranks, net=net, sampler=sampler)
 
 
 # what a resumed run must share with the run that wrote last.pt
@@ -265,8 +295,8 @@ def restore(s: Session) -> None:
 def train_on_batch(s: Session, x: torch.Tensor, j: torch.Tensor, t: torch.Tensor) -> dict[str, float]:
     """One optimiser step; the loss terms as numbers. Raises NonFinite before a non-finite step is taken."""
     x, j, t = x.to(s.device), j.to(s.device), t.to(s.device)
-    terms = combined_loss(s.model(x), j, t, s.cfg.loss)
-    if not torch.isfinite(terms["total"]):
+    terms = combined_loss(s.net(x), j, t, s.cfg.loss)
+    if not distributed.all_finite(terms["total"], s.ranks):
         raise NonFinite(f"loss {float(terms['total'].detach())}")
     s.opt.zero_grad(set_to_none=True)
     terms["total"].backward()
@@ -275,12 +305,15 @@ def train_on_batch(s: Session, x: torch.Tensor, j: torch.Tensor, t: torch.Tensor
     return {k: float(v.detach()) for k, v in terms.items()}
 
 
-def run_epoch(s: Session, bar=None) -> dict[str, float]:
-    """One pass over the training demos; the sample-weighted mean of every loss term."""
-    s.model.train()
+def run_epoch(s: Session, bar=None, epoch: int = 0) -> dict[str, float]:
+    """One pass over the training demos (with the recipe's clutter); the sample-weighted mean of every loss term."""
+    s.net.train()
     sums: dict[str, float] = {}
     n = 0
+    clutter = epoch_generator(s.cfg.seed, epoch, s.ranks.rank) if s.recipe.clutter > 0 else None
     for x, j, t in s.train_dl:
+        if clutter is not None:
+            x = paste_clutter(x, s.recipe.clutter, clutter)
         terms = train_on_batch(s, x, j, t)
         for k, v in terms.items():
             sums[k] = sums.get(k, 0.0) + v * len(x)
@@ -288,7 +321,7 @@ def run_epoch(s: Session, bar=None) -> dict[str, float]:
         if bar is not None:
             bar.update(1)
             bar.set_postfix(loss=f"{terms['total']:.3f}")
-    return {k: v / n for k, v in sums.items()}
+    return distributed.mean_over_ranks(sums, n, s.ranks)
 
 
 @torch.no_grad()
@@ -315,7 +348,8 @@ def validate(s: Session) -> dict:
         batches = DataLoader(ds, batch_size=min(s.recipe.batch_size, len(ds)), shuffle=False,
                              drop_last=len(ds) > s.recipe.batch_size)   # equal batches: each counts the same
         recalibrate_batchnorm(s.model, batches, s.device)
-    return validation_metrics(predict(s.model, s.valid_dl, s.device), s.valid_s, s.cfg.loss)
+    pred = distributed.gather_predictions(predict(s.model, s.valid_dl, s.device), s.ranks)
+    return validation_metrics(pred, s.valid_s, s.cfg.loss)
 
 
 def weights_finite_state(state: dict[str, torch.Tensor]) -> bool:
@@ -327,7 +361,11 @@ def weights_finite(model: nn.Module) -> bool:
 
 
 def save(s: Session, epoch: int, metrics: dict) -> None:
-    """`best.pt` at a new best validation, `last.pt` every epoch; both atomically."""
+    """`best.pt` at a new best validation, `last.pt` every epoch; both atomically, by rank 0 alone (every rank
+    keeps the same `best`, since all see the same gathered validation)."""
+    if not s.ranks.main:
+        s.best = metrics if _better(metrics, s.best) else s.best
+        return
     payload = {"model": s.model.state_dict(), "config": s.config,
                "dataset": {"path": s.config["train"]["dataset"], "fingerprint": s.fingerprint}, "epoch": epoch,
                "metrics": metrics, "optimizer": s.opt.state_dict(), "scheduler": s.sched.state_dict(),
@@ -344,17 +382,24 @@ def write_config(s: Session) -> None:
 
 
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
-    """Train one model (holding its --out against a second run); returns the best validation metrics and timings."""
+    """Train one model (holding its --out against a second run); returns the best validation metrics and timings.
+    Under torchrun (or `--nproc`) every rank calls this; rank 0 holds the folder and writes."""
     s = build(cfg)
-    with hold_folder(s.out, str(s.out)):
-        return _train_locked(s, cfg, progress)
+    try:
+        if not s.ranks.main:
+            return _train_locked(s, cfg, False)
+        with hold_folder(s.out, str(s.out)):
+            return _train_locked(s, cfg, progress)
+    finally:
+        distributed.stop(s.ranks)
 
 
 def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
     from tqdm import tqdm
 
     restore(s)
-    write_config(s)
+    if s.ranks.main:
+        write_config(s)
     epochs, steps = s.recipe.epochs, len(s.train_dl)
     history = []
     t0 = time.perf_counter()
@@ -362,10 +407,10 @@ def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
                dynamic_ncols=True)
     last = epochs if cfg.stop_after is None else min(epochs, s.start_epoch + cfg.stop_after)
     try:
-        with open(s.out / "metrics.jsonl", "a") as log:
+        with (open(s.out / "metrics.jsonl", "a") if s.ranks.main else open(os.devnull, "w")) as log:
             for epoch in range(s.start_epoch, last):
                 try:
-                    train_terms = run_epoch(s, bar)
+                    train_terms = run_epoch(s, bar, epoch)
                     if not weights_finite(s.model):
                         raise NonFinite("weights")
                 except NonFinite as exc:

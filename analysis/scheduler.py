@@ -1,0 +1,160 @@
+"""The reproduce grid's trainings as jobs: one after another, side by side in a local process pool, or as Ray tasks.
+
+Why: the grid's runs are independent except a fine-tune, which starts from the run it names. On a 2-core
+machine small convolutions scale poorly over two threads, so two runs of one thread each finish sooner than
+the same runs one after another; on a cluster each run is a Ray task that declares its CPUs and GPUs.
+A finished run (its done.json) is skipped in every mode; a run that fails is reported with its log, the runs
+that do not depend on it carry on, and the call then ends in one line naming it (exit 2).
+"""
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import traceback
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+from workbench.analysis.plan import DONE, train_once
+from workbench.errors import WorkbenchError
+
+BACKENDS = ("local", "ray")
+LOG = "train.log"
+
+
+@dataclass(frozen=True)
+class Job:
+    name: str
+    cfg: object                    # a TrainConfig
+    after: str | None = None       # the job whose best.pt this one starts from
+    what: str = ""                 # how the log names it
+
+
+@dataclass(frozen=True)
+class Resources:
+    backend: str = "local"
+    parallel: int = 1              # runs side by side (local); Ray: as many as the cluster's resources allow
+    cpus_per_run: int = 1          # torch threads of each run (and its Ray CPU request)
+    gpus_per_run: float = 0.0
+    address: str | None = None
+
+    def validate(self) -> None:
+        if self.backend not in BACKENDS:
+            raise WorkbenchError(f"unknown backend {self.backend!r} (choose from {', '.join(BACKENDS)})")
+        if self.address and self.backend != "ray":
+            raise WorkbenchError("--address names a Ray cluster; it needs --backend ray")
+        if self.backend == "local" and self.gpus_per_run:
+            raise WorkbenchError("--gpus-per-run is a Ray resource request; it needs --backend ray")
+
+    @property
+    def sequential(self) -> bool:
+        return self.backend == "local" and self.parallel == 1
+
+
+def _job_in_worker(job: Job, threads: int) -> dict:
+    """In a pool process or a Ray worker: train one job with its own thread count, its output in its log."""
+    import torch
+
+    torch.set_num_threads(max(1, threads))
+    out = Path(job.cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / LOG, "a") as log, contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+        try:
+            record = train_once(job.cfg, progress=False, log=print, starting=f"training {job.what}",
+                                skipping="done already")
+            return {"ok": True, "record": record}
+        except WorkbenchError as exc:
+            print(f"error: {exc}")
+            return {"ok": False, "error": str(exc)}
+        except Exception as exc:           # noqa: BLE001 - a run's crash is reported, the others carry on
+            traceback.print_exc()
+            return {"ok": False, "error": f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"}
+
+
+def _ready(jobs: list[Job], finished: set[str], started: set[str], failed: set[str]) -> list[Job]:
+    return [j for j in jobs if j.name not in started and (j.after is None or j.after in finished)
+            and j.after not in failed]
+
+
+def run_jobs(jobs: list[Job], res: Resources, progress: bool = True, log=print) -> dict[str, float]:
+    """Every job, dependencies first; returns name -> training wall time (s) of each finished run."""
+    res.validate()
+    if res.sequential:
+        return {j.name: train_once(j.cfg, progress, log, starting=f"[reproduce] training {j.what}",
+                                   skipping=f"[reproduce] {j.name}: done already")["wall_s"] for j in jobs}
+    records: dict[str, dict] = {}
+    failures: dict[str, str] = {}
+    for j in jobs:                         # finished runs need no worker
+        done = Path(j.cfg.out) / DONE
+        if done.exists():
+            log(f"[reproduce] {j.name}: done already")
+            records[j.name] = train_once(j.cfg, False, lambda *_: None)
+    todo = [j for j in jobs if j.name not in records]
+    if todo:
+        runner = _run_ray if res.backend == "ray" else _run_pool
+        runner(todo, res, set(records), records, failures, log)
+    if failures:
+        first = next(iter(failures))
+        more = f" (and {len(failures) - 1} more: {', '.join(list(failures)[1:])})" if len(failures) > 1 else ""
+        skipped = [j.name for j in todo if j.name not in records and j.name not in failures]
+        rest = f"; not started: {', '.join(skipped)}" if skipped else ""
+        raise WorkbenchError(f"run {first} failed: {failures[first]}{more}; its log: "
+                             f"{Path(next(j for j in jobs if j.name == first).cfg.out) / LOG}{rest}; the finished "
+                             "runs are kept, the same command carries on")
+    return {name: r["wall_s"] for name, r in records.items()}
+
+
+def _settle(job: Job, outcome: dict, records: dict, failures: dict, log) -> None:
+    if outcome["ok"]:
+        records[job.name] = outcome["record"]
+        log(f"[reproduce] {job.name}: trained in {outcome['record']['wall_s']:.0f} s")
+    else:
+        failures[job.name] = outcome["error"]
+        log(f"[reproduce] {job.name}: FAILED ({outcome['error']}); log: {Path(job.cfg.out) / LOG}")
+
+
+def _run_pool(todo: list[Job], res: Resources, finished: set[str], records: dict, failures: dict, log) -> None:
+    started: set[str] = set()
+    with ProcessPoolExecutor(max_workers=res.parallel, mp_context=mp.get_context("spawn")) as pool:
+        running = {}
+        while True:
+            for j in _ready(todo, finished | set(records), started, set(failures)):
+                if len(running) >= res.parallel:
+                    break
+                log(f"[reproduce] training {j.what} (log: {Path(j.cfg.out) / LOG})")
+                running[pool.submit(_job_in_worker, j, res.cpus_per_run)] = j
+                started.add(j.name)
+            if not running:
+                return
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                j = running.pop(fut)
+                try:
+                    outcome = fut.result()
+                except Exception as exc:   # noqa: BLE001 - the worker process itself died (killed, out of memory)
+                    outcome = {"ok": False, "error": f"its worker died ({type(exc).__name__})"}
+                _settle(j, outcome, records, failures, log)
+
+
+def _run_ray(todo: list[Job], res: Resources, finished: set[str], records: dict, failures: dict, log) -> None:
+    from workbench.ray_backend import RayCluster, task_error
+
+    cpus = None if res.address else res.parallel * res.cpus_per_run
+    with RayCluster(res.address, cpus) as ray:
+        remote = ray.remote(num_cpus=res.cpus_per_run, num_gpus=res.gpus_per_run, max_retries=0)(_job_in_worker)
+        started: set[str] = set()
+        running: dict = {}
+        while True:
+            for j in _ready(todo, finished | set(records), started, set(failures)):
+                log(f"[reproduce] training {j.what} as a Ray task (log: {Path(j.cfg.out) / LOG})")
+                running[remote.remote(j, res.cpus_per_run)] = j
+                started.add(j.name)
+            if not running:
+                return
+            ready, _ = ray.wait(list(running), num_returns=1)
+            j = running.pop(ready[0])
+            try:
+                outcome = ray.get(ready[0])
+            except ray.exceptions.RayError as exc:
+                outcome = {"ok": False, "error": str(task_error(ray, exc))}
+            _settle(j, outcome, records, failures, log)

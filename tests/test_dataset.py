@@ -161,6 +161,26 @@ def test_resume_after_kill_9(tmp_path):
     assert "nothing to do" in again.stdout
 
 
+def test_kill_9_of_a_two_worker_collect_leaves_no_worker_and_no_noise(small_dataset, tmp_path):
+    psutil = pytest.importorskip("psutil", reason="psutil is installed by `make test`")
+    out, parts, log = tmp_path / "k.hdf5", tmp_path / "k.hdf5.parts", tmp_path / "stderr.txt"
+    args = ["collect", "--simple", "2", "--complex", "2", "--seed", "7", "--workers", "2", *SMALL]
+    with open(log, "w") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", *args, "--out", str(out)], cwd=ROOT,
+                                stdout=subprocess.DEVNULL, stderr=err)
+        deadline = time.time() + 120
+        while time.time() < deadline and len(list(parts.glob("demo_*.hdf5"))) < 2:
+            time.sleep(0.05)
+        workers = psutil.Process(proc.pid).children(recursive=True)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        gone, alive = psutil.wait_procs(workers, timeout=15)
+    assert not alive, alive                               # the pool died with its parent
+    time.sleep(1)
+    text = log.read_text()
+    assert "Traceback" not in text and "BrokenPipe" not in text and "leaked" not in text, text
+    run_cli(*args, "--out", str(out), check=True)
+    assert_same_contents(small_dataset, out)
 
 
 @pytest.mark.parametrize("args", [

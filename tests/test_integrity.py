@@ -112,6 +112,10 @@ def test_zeroed_image_data_names_the_demo(copy, tmp_path):
     lines = refused_everywhere(copy, tmp_path, (demo, "unreadable"), ("show", "train"))
     assert all("1 of 9 demos" in line for line in lines)
     run_cli("info", str(copy), check=True)        # metadata only: the structure is whole, info still reads
+    # read in a loader worker process, the error comes back through torch: still one line, no worker traceback
+    line = one_line_error(run_cli("train", "--dataset", str(copy), "--profile", "smoke", "--epochs", "1",
+                                  "--loader-workers", "1", "--out", str(tmp_path / "workers"), "--quiet"))
+    assert demo in line and "unreadable" in line and "Caught" not in line, line
 
 
 def test_checksum_catches_bytes_that_still_read(copy, tmp_path):

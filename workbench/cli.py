@@ -14,7 +14,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 from workbench.cli_args import bounded, finite, image_path, nonneg_float, nonneg_int, positive, resolution, seed, shard
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, one_line
 
 COMMANDS: dict = {}
 # the machine refused a write (read-only folder, full disk, quota): the user's to fix, said in one line
@@ -249,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 141
     except WorkbenchError as exc:
-        print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
+        print(f"workbench {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:
         if exc.errno not in WRITE_ERRORS:

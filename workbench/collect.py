@@ -135,6 +135,20 @@ def _init_worker(cfg: CollectConfig, parts: str, head: dict) -> None:
                    world=World(cat, cfg.resolution, cfg.depth))
 
 
+def _init_pool_worker(cfg: CollectConfig, parts: str, head: dict) -> None:
+    """A pool process: it dies with its parent (a kill -9 of `collect` leaves no worker to print BrokenPipe
+    tracebacks into the terminal) and leaves Ctrl-C to the parent, which stops the pool."""
+    import ctypes
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)      # PR_SET_PDEATHSIG (Linux)
+    except (OSError, AttributeError):
+        pass                                                          # elsewhere: orphans finish their demo
+    _init_worker(cfg, parts, head)
+
+
 def make_demo(s: Slot) -> dict:
     """Try seeds for this slot until the expert succeeds; write the demo as a part file."""
     cfg, cat, ik, world = _WORKER["cfg"], _WORKER["cat"], _WORKER["ik"], _WORKER["world"]
@@ -303,12 +317,26 @@ def _run(cfg, todo, parts, head, workers, progress, total, done, backend="local"
                 tick(make_demo(s))
         else:
             ctx = mp.get_context("spawn")
-            with ctx.Pool(workers, initializer=_init_worker, initargs=(cfg, str(parts), head)) as pool:
+            quiet_resource_tracker()
+            with ctx.Pool(workers, initializer=_init_pool_worker, initargs=(cfg, str(parts), head)) as pool:
                 for r in pool.imap_unordered(make_demo, todo):
                     tick(r)
     finally:
         bar.close()
     return results
+
+
+TRACKER_FILTER = "ignore:resource_tracker:UserWarning"
+
+
+def quiet_resource_tracker() -> None:
+    """After a kill -9 of `collect`, multiprocessing's resource tracker reports the pool's semaphores as leaked
+    (and cleans them up): a warning about our own death, not the user's to act on. The tracker takes its
+    warning filters from this interpreter's -W options, so add one before the pool starts it."""
+    import sys
+
+    if TRACKER_FILTER not in sys.warnoptions:
+        sys.warnoptions.append(TRACKER_FILTER)
 
 
 def default_workers() -> int:

@@ -91,6 +91,47 @@ def test_every_bad_input_is_one_line_and_exit_2_and_touches_no_good_file(world):
     assert len(CASES) >= 30
 
 
+# every writer with an output where even root may not write (sysfs refuses new files)
+READ_ONLY_CASES = [
+    "collect --simple 1 --complex 0 --out {ro}/c.hdf5",
+    "train --dataset {data} --profile smoke --out {ro}/t",
+    "evaluate --checkpoint {ck} --out {ro}/ev",
+    "heatmap --results {results} --out {ro}/h.png",
+    "show {data} --out {ro}/s.png",
+    "merge {data} --out {ro}/m.hdf5",
+    "reproduce --profile smoke --dataset {data} --test-dataset {data} --runs {ro}/r",
+]
+
+
+def read_only_folder() -> Path | None:
+    for candidate in (Path("/sys"), Path("/proc")):
+        try:
+            (candidate / "workbench-probe").touch()
+        except OSError:
+            return candidate
+        (candidate / "workbench-probe").unlink()
+    return None
+
+
+def test_a_read_only_output_is_one_line_for_every_writer(world):
+    ro = read_only_folder()
+    if ro is None:
+        pytest.skip("no folder here refuses writes to this user (as root, only sysfs does, and it is absent)")
+    good = [world["data"], world["ck"], world["results"]]
+    before = _digest(good)
+    failures = []
+    for argv in READ_ONLY_CASES:
+        args = argv.format(ro=ro, **{k: str(v) for k, v in world.items()}).split()
+        try:
+            line = one_line_error(run_cli(*args))
+            if str(ro) not in line:
+                failures.append(f"{argv}: {line!r} does not name {ro}")
+        except AssertionError as exc:
+            failures.append(f"{argv}: {str(exc)[:300]}")
+    assert not failures, "\n".join(failures)
+    assert _digest(good) == before
+
+
 def test_two_concurrent_collects_on_one_out_one_proceeds_the_other_says_so(tmp_path):
     import subprocess
     import sys

@@ -54,8 +54,8 @@ def register(sub) -> dict:
     g.add_argument("--parallel", type=positive(int),
                    help="trainings side by side, each in its own process (local default 1: one after another; "
                         "a local Ray's default: all cores / --cpus-per-run)")
-    g.add_argument("--cpus-per-run", type=positive(int), help="torch threads of each training run side by side "
-                   "(and its Ray CPU request; default 1)")
+    g.add_argument("--cpus-per-run", type=positive(int), help="torch threads of each training (and its Ray CPU "
+                   "request); default 1 side by side, torch's own one after another")
     g.add_argument("--gpus-per-run", type=nonneg_float, default=0.0, help="Ray GPU request of each training")
     g.add_argument("--address", metavar="ADDR", help="the Ray cluster (host:port or auto; default: a local Ray)")
     r.add_argument("--quiet", action="store_true")
@@ -135,7 +135,7 @@ def cmd_reproduce(args) -> int:
 
     cpus = args.cpus_per_run or 1
     parallel = args.parallel or (1 if args.backend == "local" else max(1, default_workers() // cpus))
-    resources = Resources(args.backend, parallel, cpus, args.gpus_per_run, args.address)
+    resources = Resources(args.backend, parallel, args.cpus_per_run, args.gpus_per_run, args.address)
     runs = args.runs or Path("runs") / f"reproduce-{args.profile}"
     index = reproduce(runs, args.profile, args.dataset, args.workers or default_workers(), args.seed, args.epochs,
                       args.closed_loop, progress=not args.quiet, pretrained=pretrained,

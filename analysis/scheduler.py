@@ -34,7 +34,8 @@ class Job:
 class Resources:
     backend: str = "local"
     parallel: int = 1              # runs side by side (local); Ray: as many as the cluster's resources allow
-    cpus_per_run: int = 1          # torch threads of each run (and its Ray CPU request)
+    cpus_per_run: int | None = None  # torch threads of each run (and its Ray CPU request); None: one a run side
+                                     # by side, torch's default one after another
     gpus_per_run: float = 0.0
     address: str | None = None
 
@@ -49,6 +50,10 @@ class Resources:
     @property
     def sequential(self) -> bool:
         return self.backend == "local" and self.parallel == 1
+
+    @property
+    def threads(self) -> int:
+        return self.cpus_per_run or 1
 
 
 def _job_in_worker(job: Job, threads: int) -> dict:
@@ -80,6 +85,10 @@ def run_jobs(jobs: list[Job], res: Resources, progress: bool = True, log=print) 
     """Every job, dependencies first; returns name -> training wall time (s) of each finished run."""
     res.validate()
     if res.sequential:
+        if res.cpus_per_run:
+            import torch
+
+            torch.set_num_threads(res.cpus_per_run)   # the same numbers as runs side by side of as many threads
         return {j.name: train_once(j.cfg, progress, log, starting=f"[reproduce] training {j.what}",
                                    skipping=f"[reproduce] {j.name}: done already")["wall_s"] for j in jobs}
     records: dict[str, dict] = {}
@@ -122,7 +131,7 @@ def _run_pool(todo: list[Job], res: Resources, finished: set[str], records: dict
                 if len(running) >= res.parallel:
                     break
                 log(f"[reproduce] training {j.what} (log: {Path(j.cfg.out) / LOG})")
-                running[pool.submit(_job_in_worker, j, res.cpus_per_run)] = j
+                running[pool.submit(_job_in_worker, j, res.threads)] = j
                 started.add(j.name)
             if not running:
                 return
@@ -139,15 +148,15 @@ def _run_pool(todo: list[Job], res: Resources, finished: set[str], records: dict
 def _run_ray(todo: list[Job], res: Resources, finished: set[str], records: dict, failures: dict, log) -> None:
     from workbench.ray_backend import RayCluster, task_error
 
-    cpus = None if res.address else res.parallel * res.cpus_per_run
+    cpus = None if res.address else res.parallel * res.threads
     with RayCluster(res.address, cpus) as ray:
-        remote = ray.remote(num_cpus=res.cpus_per_run, num_gpus=res.gpus_per_run, max_retries=0)(_job_in_worker)
+        remote = ray.remote(num_cpus=res.threads, num_gpus=res.gpus_per_run, max_retries=0)(_job_in_worker)
         started: set[str] = set()
         running: dict = {}
         while True:
             for j in _ready(todo, finished | set(records), started, set(failures)):
                 log(f"[reproduce] training {j.what} as a Ray task (log: {Path(j.cfg.out) / LOG})")
-                running[remote.remote(j, res.cpus_per_run)] = j
+                running[remote.remote(j, res.threads)] = j
                 started.add(j.name)
             if not running:
                 return

@@ -95,6 +95,29 @@ def test_deleted_demo_is_named_and_the_same_command_remakes_it(original, copy, t
     assert_same_contents(original, copy)
 
 
+def test_repair_keeps_the_good_demos_and_remakes_only_the_damaged_one(original, copy, tmp_path):
+    """Every image chunk of one demo zeroed: --repair copies the 8 good demos out, keeps the damaged file as
+    cm.hdf5.damaged byte for byte, makes the one demo again and gives the original file back."""
+    demo = first_train_demo(copy)
+    with h5py.File(copy, "r") as f:
+        ds = f[f"data/{demo}/{IMAGE_KEY}"]
+        chunks = [ds.id.get_chunk_info(i) for i in range(ds.id.get_num_chunks())]
+    for c in chunks:
+        zero(copy, c.byte_offset, c.size)
+    damaged_bytes = copy.read_bytes()
+    assert "--repair" in one_line_error(collect(copy))
+    proc = run_cli("collect", *JOB, "--out", str(copy), "--repair", check=True)
+    assert "(8 resumed)" in proc.stdout
+    assert_same_contents(original, copy)
+    assert (tmp_path / "cm.hdf5.damaged").read_bytes() == damaged_bytes
+    run_cli("verify", str(copy), check=True)
+    again = run_cli("collect", *JOB, "--out", str(copy), "--repair", check=True)   # whole now: nothing to do
+    assert "nothing to do" in again.stdout
+    with h5py.File(copy, "a") as f:
+        del f[f"data/{demo}"]
+    assert ".damaged: exists" in one_line_error(run_cli("collect", *JOB, "--out", str(copy), "--repair"))
+
+
 def test_zeroed_middle_is_refused(copy, tmp_path):
     """20 KB zeroed at half the file: whatever it hits (image chunks, a demo's or /data's metadata), one line."""
     zero(copy, copy.stat().st_size // 2, 20_000)

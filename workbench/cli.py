@@ -54,6 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--record-hz", type=bounded(float, 0.5, 240.0, " (physics runs at 240 Hz)"), default=10.0)
     c.add_argument("--depth", action="store_true", help="also record depth (obs/agentview_depth, metres)")
     c.add_argument("--shard", type=shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
+    c.add_argument("--repair", action="store_true",
+                   help="mend a damaged --out of this job: keep its good demos, move it to OUT.damaged, make the rest")
     c.add_argument("--quiet", action="store_true")
 
     t = sub.add_parser("train", help="train MSRnet or a baseline on a dataset")
@@ -154,7 +156,7 @@ def cmd_collect(args) -> int:
                         seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth)
     workers = args.workers or default_workers()
     summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet, backend=args.backend,
-                      address=args.address)
+                      address=args.address, repair=args.repair)
     if summary["status"] != "written":
         print(f"{args.out}: {summary['status']} (same configuration); nothing to do")
         return 0

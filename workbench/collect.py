@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from workbench import __version__
@@ -24,12 +25,14 @@ from workbench.errors import WorkbenchError
 from workbench.expert import run_expert
 from workbench.lock import hold_folder
 from workbench.recorders.hdf5 import (
+    READ_ERRORS,
     SCHEMA_VERSION,
     check_dataset,
     demo_index,
     demo_name,
     merge,
     open_dataset,
+    planned_demos,
     read_header,
     require_structure,
     write_part,
@@ -210,9 +213,10 @@ BACKENDS = ("local", "ray")
 
 
 def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] | None = None,
-            progress: bool = True, backend: str = "local", address: str | None = None) -> dict:
+            progress: bool = True, backend: str = "local", address: str | None = None, repair: bool = False) -> dict:
     """Make (or finish making) the dataset at `out` with a local process pool of `workers` or as Ray tasks (on
-    the cluster at `address`, or a local Ray of `workers` CPUs); returns a summary with timings."""
+    the cluster at `address`, or a local Ray of `workers` CPUs); returns a summary with timings. With `repair`,
+    a damaged `out` of this job keeps its good demos, is moved to OUT.damaged, and only its bad demos are made."""
     if backend not in BACKENDS:
         raise WorkbenchError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
     if address and backend != "ray":
@@ -222,7 +226,7 @@ def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] 
         import_ray()                         # a missing extra is said before any work is done
     cat = load_catalogue()
     head = header(cfg, cat, shard)
-    if out.exists():
+    if out.exists() and not repair:
         return _finished(out, head)
     slots = plan_slots(cfg)
     if shard:
@@ -230,7 +234,46 @@ def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] 
         slots = [s for s in slots if s.index % n == k]
     parts = parts_dir(out)
     with hold_folder(parts, str(out), where=out.parent):
+        if repair and out.exists():
+            kept = _salvage(out, head, parts)
+            if kept is None:
+                return _finished(out, head)            # nothing to repair: whole, and said so
         return _collect_locked(cfg, out, workers, progress, head, slots, parts, backend, address)
+
+
+def _salvage(out: Path, head: dict, parts: Path) -> int | None:
+    """Copy every good demo of a damaged `out` into its parts folder, then move `out` to OUT.damaged (kept byte
+    for byte); the collection then makes only what is missing. None when `out` is whole."""
+    damaged = out.with_name(out.name + ".damaged")
+    try:
+        with open_dataset(out) as f:
+            if read_header(f) != head:
+                raise WorkbenchError(f"{out}: exists with another configuration; --repair mends a file of this job only")
+            report = check_dataset(f, checksums=True)
+            if report.ok:
+                return None
+            if damaged.exists():
+                raise WorkbenchError(f"{damaged}: exists; move it away before repairing {out} again")
+            _check_parts(parts, head)
+            good = [n for n in planned_demos(head) or sorted(f["data"], key=demo_index)
+                    if n not in report.bad and n in f["data"] and not (parts / f"{n}.hdf5").exists()]
+            for name in good:
+                tmp = parts / f"{name}.hdf5.tmp"
+                try:
+                    with h5py.File(tmp, "w") as part:
+                        data = part.create_group("data")
+                        for k, v in head.items():
+                            data.attrs[k] = v
+                        f.copy(f["data"][name], data, name=name)
+                except READ_ERRORS:                   # read back whole a moment ago; if not now, remake it too
+                    tmp.unlink(missing_ok=True)
+                    continue
+                os.replace(tmp, parts / f"{name}.hdf5")
+    except WorkbenchError as exc:
+        raise WorkbenchError(f"{exc}; cannot repair: move it away and run the same command without --repair "
+                             f"({REMAKE})") from None
+    os.replace(out, damaged)
+    return len(good)
 
 
 REMAKE = "collection is deterministic, so it remakes identical data"
@@ -239,7 +282,8 @@ REMAKE = "collection is deterministic, so it remakes identical data"
 def _finished(out: Path, head: dict) -> dict:
     """An existing file of this job is "complete" only once every planned demo is there and matches its
     checksum; a damaged one is named in one line and left exactly as it is (the good data are the user's)."""
-    hint = f"move it away (e.g. mv {out} {out}.damaged) and run the same command: {REMAKE}"
+    hint = (f"run the same command with --repair (keeps the good demos, moves the file to {out.name}.damaged, "
+            f"remakes the rest), or move it away and run it again: {REMAKE}")
     try:
         with open_dataset(out) as f:
             same = read_header(f) == head

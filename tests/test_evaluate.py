@@ -75,7 +75,7 @@ def test_task_specific_is_scored_on_its_own_task(train_dataset, tmp_path):
 def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dataset, small_dataset, tmp_path):
     runs = tmp_path / "runs"
     base = ["reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--test-dataset", str(small_dataset),
-            "--runs", str(runs), "--epochs", "1", "--quiet"]
+            "--runs", str(runs), "--epochs", "1", "--cpus-per-run", "1", "--quiet"]
     run_cli(*base, check=True)
     for name in ("tables.md", "table_1.png", "table_2.png", "table_3.png", "heatmap_msrnet.png", "reproduce.json",
                  "plan.json"):
@@ -99,8 +99,15 @@ def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dat
     tex = run_cli("tables", "--runs", str(runs), "--format", "tex", "--no-figures", check=True).stdout
     assert csv.count("\n") >= 30 and "\\begin{tabular}" in tex
     # the same folder with other settings is refused, never mixed
-    other = [a if a != "1" else "2" for a in base]
+    other = [a if a != "--epochs" else "--seed" for a in base]
     assert "--force" in one_line_error(run_cli(*other))
+    # the grid's trainings as Ray tasks, two at a time, one thread each: the same tables
+    pytest.importorskip("ray", reason="Ray is the optional extra `.[ray]` (make test installs it)")
+    on_ray = tmp_path / "ray"
+    proc = run_cli(*[a if a != str(runs) else str(on_ray) for a in base], "--backend", "ray", "--parallel", "2",
+                   check=True)
+    assert proc.stdout.count("as a Ray task") == 8 and (on_ray / "msrnet_finetune_complex" / "done.json").exists()
+    assert (on_ray / "tables.md").read_text() == md
 
 
 def test_bad_inputs(checkpoint, train_dataset, tmp_path):

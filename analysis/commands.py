@@ -10,6 +10,7 @@ from pathlib import Path
 
 from workbench.cli_args import bounded, image_path, nonneg_float, positive, seed
 from workbench.errors import WorkbenchError
+from workbench.ray_backend import BACKENDS
 
 
 def register(sub) -> dict:
@@ -49,7 +50,7 @@ def register(sub) -> dict:
     r.add_argument("--pretrained", nargs="+", default=[], metavar="BACKBONE=PATH",
                    help="ImageNet files, e.g. inception_v3=inception_v3_google-0cc3c7bd.pth vgg16=vgg16-397923af.pth")
     g = r.add_argument_group("where the grid's trainings run (README: cluster)")
-    g.add_argument("--backend", choices=("local", "ray"), default="local",
+    g.add_argument("--backend", choices=BACKENDS, default="local",
                    help="local: this machine; ray: each training a Ray task")
     g.add_argument("--parallel", type=positive(int),
                    help="trainings side by side, each in its own process (local default 1: one after another; "

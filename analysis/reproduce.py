@@ -214,10 +214,7 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
 
     pretrained = pretrained or {}
     resources = resources or Resources()
-    resources.validate()
-    if resources.backend == "ray":
-        from workbench.ray_backend import import_ray
-        import_ray()                    # a missing extra is said before any work is done
+    resources.validate()                # a missing Ray extra is said before any work is done
     runs.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     dataset, test_dataset = ensure_datasets(runs, dataset, test_dataset, profile, seed, workers, progress)

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from workbench.analysis.plan import DONE, train_once
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, first_line
+from workbench.ray_backend import check_backend
 
-BACKENDS = ("local", "ray")
 LOG = "train.log"
 
 
@@ -40,10 +40,7 @@ class Resources:
     address: str | None = None
 
     def validate(self) -> None:
-        if self.backend not in BACKENDS:
-            raise WorkbenchError(f"unknown backend {self.backend!r} (choose from {', '.join(BACKENDS)})")
-        if self.address and self.backend != "ray":
-            raise WorkbenchError("--address names a Ray cluster; it needs --backend ray")
+        check_backend(self.backend, self.address)
         if self.backend == "local" and self.gpus_per_run:
             raise WorkbenchError("--gpus-per-run is a Ray resource request; it needs --backend ray")
 
@@ -73,7 +70,7 @@ def _job_in_worker(job: Job, threads: int) -> dict:
             return {"ok": False, "error": str(exc)}
         except Exception as exc:           # noqa: BLE001 - a run's crash is reported, the others carry on
             traceback.print_exc()
-            return {"ok": False, "error": f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"}
+            return {"ok": False, "error": f"{type(exc).__name__}: {first_line(exc)}"}
 
 
 def _ready(jobs: list[Job], finished: set[str], started: set[str], failed: set[str]) -> list[Job]:

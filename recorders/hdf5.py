@@ -119,15 +119,32 @@ def write_demo(group: h5py.Group, ep, attrs: dict, compression: dict) -> None:
     group.attrs[CHECKSUM_ATTR] = digest((k, a.dtype, a.shape, [a]) for k, a in arrays.items())
 
 
+@contextmanager
+def _part_file(path: Path, header: dict) -> Iterator[h5py.Group]:
+    """A part's /data group, under a temporary name renamed into place only when the file closed whole."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with h5py.File(tmp, "w") as f:
+            data = f.create_group("data")
+            for k, v in header.items():
+                data.attrs[k] = v
+            yield data
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    os.replace(tmp, path)
+
+
 def write_part(path: Path, name: str, ep, attrs: dict, header: dict, compression: dict | None = None) -> None:
     """One demo as a complete file of its own, renamed into place only when closed."""
-    tmp = path.with_name(path.name + ".tmp")
-    with h5py.File(tmp, "w") as f:
-        data = f.create_group("data")
-        for k, v in header.items():
-            data.attrs[k] = v
+    with _part_file(path, header) as data:
         write_demo(data.create_group(name), ep, attrs, compression or IMAGE_COMPRESSION)
-    os.replace(tmp, path)
+
+
+def copy_part(path: Path, demo: h5py.Group, header: dict) -> None:
+    """A demo of another file (a damaged dataset's good one) as a part file, stored as it is."""
+    with _part_file(path, header) as data:
+        demo.file.copy(demo, data, name=demo.name.rsplit("/", 1)[-1])
 
 
 def read_header(f: h5py.File) -> dict:

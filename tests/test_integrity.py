@@ -49,6 +49,15 @@ def zero(path: Path, offset: int, size: int) -> None:
         fh.write(b"\0" * size)
 
 
+def zero_images(path: Path, demo: str) -> None:
+    """Zero every image chunk of one demo: gzip will not inflate them, the rest of the file still reads."""
+    with h5py.File(path, "r") as f:
+        ds = f[f"data/{demo}/{IMAGE_KEY}"]
+        chunks = [ds.id.get_chunk_info(i) for i in range(ds.id.get_num_chunks())]
+    for c in chunks:
+        zero(path, c.byte_offset, c.size)
+
+
 def refused_everywhere(path: Path, tmp_path: Path, words: tuple[str, ...], readers: tuple[str, ...],
                        lenient: tuple[str, ...] = ()) -> list[str]:
     """The same collect command and verify, then each of `readers`: one line each (exit 2) holding all of
@@ -99,11 +108,7 @@ def test_repair_keeps_the_good_demos_and_remakes_only_the_damaged_one(original, 
     """Every image chunk of one demo zeroed: --repair copies the 8 good demos out, keeps the damaged file as
     cm.hdf5.damaged byte for byte, makes the one demo again and gives the original file back."""
     demo = first_train_demo(copy)
-    with h5py.File(copy, "r") as f:
-        ds = f[f"data/{demo}/{IMAGE_KEY}"]
-        chunks = [ds.id.get_chunk_info(i) for i in range(ds.id.get_num_chunks())]
-    for c in chunks:
-        zero(copy, c.byte_offset, c.size)
+    zero_images(copy, demo)
     damaged_bytes = copy.read_bytes()
     assert "--repair" in one_line_error(collect(copy))
     proc = run_cli("collect", *JOB, "--out", str(copy), "--repair", check=True)
@@ -127,11 +132,7 @@ def test_zeroed_middle_is_refused(copy, tmp_path):
 def test_zeroed_image_data_names_the_demo(copy, tmp_path):
     """Every image chunk of one training demo zeroed: gzip will not inflate them; `train` reads frame 0 of it."""
     demo = first_train_demo(copy)
-    with h5py.File(copy, "r") as f:
-        ds = f[f"data/{demo}/{IMAGE_KEY}"]
-        chunks = [ds.id.get_chunk_info(i) for i in range(ds.id.get_num_chunks())]
-    for c in chunks:
-        zero(copy, c.byte_offset, c.size)
+    zero_images(copy, demo)
     lines = refused_everywhere(copy, tmp_path, (demo, "unreadable"), ("show", "train"))
     assert all("1 of 9 demos" in line for line in lines)
     run_cli("info", str(copy), check=True)        # metadata only: the structure is whole, info still reads

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from workbench.cli_args import bounded, finite, image_path, nonneg_float, nonneg_int, positive, resolution, seed, shard
 from workbench.errors import WorkbenchError, one_line
+from workbench.ray_backend import BACKENDS
 
 COMMANDS: dict = {}
 # the machine refused a write (read-only folder, full disk, quota): the user's to fix, said in one line
@@ -46,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", type=Path, default=Path("data/cm.hdf5"))
     c.add_argument("--workers", type=positive(int),
                    help="worker processes, or CPUs of a local Ray (default: all cores)")
-    c.add_argument("--backend", choices=("local", "ray"), default="local",
+    c.add_argument("--backend", choices=BACKENDS, default="local",
                    help="local: a process pool; ray: each demo a Ray task (pip install 'msrnet-workbench[ray]')")
     c.add_argument("--address", metavar="ADDR",
                    help="the Ray cluster to run on (host:port, or auto); default: a local Ray of --workers CPUs")
@@ -192,8 +193,9 @@ def cmd_train(args) -> int:
     else:
         from workbench.train.distributed import from_environment
 
-        result = train(cfg, progress=not args.quiet and from_environment().main)
-        if not from_environment().main:      # under torchrun: rank 0 speaks for the job
+        main_rank = from_environment().main
+        result = train(cfg, progress=not args.quiet and main_rank)
+        if not main_rank:                    # under torchrun: rank 0 speaks for the job
             return 0
     b = result["best"]
     rea = "n/a" if b["rea_rate"] is None else f"{b['rea_rate']:.3f}"

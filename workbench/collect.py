@@ -16,11 +16,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from workbench import __version__
 from workbench.arm import PlanarIK, load_arm
+from workbench.device import available_cores
 from workbench.errors import WorkbenchError
 from workbench.expert import run_expert
 from workbench.lock import hold_folder
@@ -28,6 +28,7 @@ from workbench.recorders.hdf5 import (
     READ_ERRORS,
     SCHEMA_VERSION,
     check_dataset,
+    copy_part,
     demo_index,
     demo_name,
     merge,
@@ -209,21 +210,14 @@ def _check_parts(parts: Path, head: dict) -> set[int]:
     return done
 
 
-BACKENDS = ("local", "ray")
-
-
 def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] | None = None,
             progress: bool = True, backend: str = "local", address: str | None = None, repair: bool = False) -> dict:
     """Make (or finish making) the dataset at `out` with a local process pool of `workers` or as Ray tasks (on
     the cluster at `address`, or a local Ray of `workers` CPUs); returns a summary with timings. With `repair`,
     a damaged `out` of this job keeps its good demos, is moved to OUT.damaged, and only its bad demos are made."""
-    if backend not in BACKENDS:
-        raise WorkbenchError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
-    if address and backend != "ray":
-        raise WorkbenchError("--address names a Ray cluster; it needs --backend ray")
-    if backend == "ray":
-        from workbench.ray_backend import import_ray
-        import_ray()                         # a missing extra is said before any work is done
+    from workbench.ray_backend import check_backend
+
+    check_backend(backend, address)
     cat = load_catalogue()
     head = header(cfg, cat, shard)
     if out.exists() and not repair:
@@ -258,17 +252,10 @@ def _salvage(out: Path, head: dict, parts: Path) -> int | None:
             good = [n for n in planned_demos(head) or sorted(f["data"], key=demo_index)
                     if n not in report.bad and n in f["data"] and not (parts / f"{n}.hdf5").exists()]
             for name in good:
-                tmp = parts / f"{name}.hdf5.tmp"
                 try:
-                    with h5py.File(tmp, "w") as part:
-                        data = part.create_group("data")
-                        for k, v in head.items():
-                            data.attrs[k] = v
-                        f.copy(f["data"][name], data, name=name)
+                    copy_part(parts / f"{name}.hdf5", f["data"][name], head)
                 except READ_ERRORS:                   # read back whole a moment ago; if not now, remake it too
-                    tmp.unlink(missing_ok=True)
                     continue
-                os.replace(tmp, parts / f"{name}.hdf5")
     except WorkbenchError as exc:
         raise WorkbenchError(f"{exc}; cannot repair: move it away and run the same command without --repair "
                              f"({REMAKE})") from None
@@ -384,7 +371,7 @@ def quiet_resource_tracker() -> None:
 
 
 def default_workers() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return available_cores()
 
 
 def config_from_header(head: dict) -> CollectConfig:

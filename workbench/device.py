@@ -1,12 +1,25 @@
-"""Which torch device a run uses: one home for the choice (train, evaluate and the benchmarks ask here)."""
+"""What a run computes on: the CPU cores it may use and its torch device (one home for both choices; collect,
+train, evaluate and the benchmarks ask here). torch is imported only for the device, so a collection worker
+that asks for cores does not load it."""
 from __future__ import annotations
 
-import torch
+import os
+from typing import TYPE_CHECKING
 
 from workbench.errors import WorkbenchError
 
+if TYPE_CHECKING:
+    import torch
+
+
+def available_cores() -> int:
+    """The CPUs this process may run on (its affinity, not the machine's count): collection workers, threads."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
 
 def pick_device(name: str) -> torch.device:
+    import torch
+
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     try:

@@ -8,6 +8,12 @@ class WorkbenchError(Exception):
     """Bad input or a state the user must fix; the message says what and where."""
 
 
+def first_line(exc: BaseException) -> str:
+    """The first line of an exception's message, or its type's name when it has none."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def one_line(exc: BaseException) -> str:
     """The message to print: a loader worker's error re-raised by torch carries the worker's traceback in its
     text; keep only the original message (its last line, less the exception's name)."""

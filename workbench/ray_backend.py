@@ -14,8 +14,9 @@ from itertools import islice
 from pathlib import Path
 from typing import Callable
 
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, first_line
 
+BACKENDS = ("local", "ray")    # where collection and the reproduce grid run: this machine, or Ray
 RAY_MISSING = "Ray is not installed: pip install 'msrnet-workbench[ray]' (or pip install ray)"
 IN_FLIGHT_PER_CPU = 2          # tasks queued per cluster CPU: enough to keep every worker busy, few bytes waiting
 
@@ -28,9 +29,14 @@ def import_ray():
     return ray
 
 
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
+def check_backend(backend: str, address: str | None) -> None:
+    """Refuse an unknown backend or an address without Ray, and a missing Ray extra, before any work is done."""
+    if backend not in BACKENDS:
+        raise WorkbenchError(f"unknown backend {backend!r} (choose from {', '.join(BACKENDS)})")
+    if address and backend != "ray":
+        raise WorkbenchError("--address names a Ray cluster; it needs --backend ray")
+    if backend == "ray":
+        import_ray()
 
 
 PROBE_TIMEOUT_S = 5.0          # Ray itself waits minutes for a head that is not there
@@ -67,7 +73,7 @@ class RayCluster:
                 ray.init(num_cpus=self.cpus, include_dashboard=False, logging_level="ERROR", log_to_driver=False)
         except (ConnectionError, RuntimeError, ValueError, TimeoutError, OSError) as exc:
             where = f"no Ray cluster answered at {self.address}" if self.address else "could not start a local Ray"
-            raise WorkbenchError(f"{where}: {_first_line(exc)}") from None
+            raise WorkbenchError(f"{where}: {first_line(exc)}") from None
         self.started = True
         return ray
 
@@ -82,8 +88,8 @@ def task_error(ray, exc: BaseException) -> WorkbenchError:
     if isinstance(cause, WorkbenchError):
         return WorkbenchError(str(cause))
     if isinstance(exc, ray.exceptions.RayTaskError) and cause is not None:
-        return WorkbenchError(f"a Ray task failed: {type(cause).__name__}: {_first_line(cause)}")
-    return WorkbenchError(f"a Ray task failed: {type(exc).__name__}: {_first_line(exc)}")
+        return WorkbenchError(f"a Ray task failed: {type(cause).__name__}: {first_line(cause)}")
+    return WorkbenchError(f"a Ray task failed: {type(exc).__name__}: {first_line(exc)}")
 
 
 def _demo_task(cfg, head: dict, slot) -> tuple[dict, bytes]:

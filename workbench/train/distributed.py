@@ -20,7 +20,8 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
-from workbench.errors import WorkbenchError
+from workbench.device import available_cores
+from workbench.errors import WorkbenchError, first_line
 
 
 @dataclass(frozen=True)
@@ -66,11 +67,6 @@ def start(ranks: Ranks, device: torch.device) -> torch.device:
 def stop(ranks: Ranks) -> None:
     if ranks.active and dist.is_initialized():
         dist.destroy_process_group()
-
-
-def barrier(ranks: Ranks) -> None:
-    if ranks.active:
-        dist.barrier()
 
 
 def all_finite(loss: torch.Tensor, ranks: Ranks) -> bool:
@@ -157,9 +153,7 @@ def _rank_main(rank: int, nproc: int, port: int, threads: int, folder: str, fn, 
         (Path(folder) / f"error_{rank}.txt").write_text(str(exc))
         sys.exit(2)
     except Exception as exc:                   # noqa: BLE001 - said in one line by the parent
-        text = str(exc).strip().splitlines()
-        (Path(folder) / f"error_{rank}.txt").write_text(f"rank {rank}: {type(exc).__name__}: "
-                                                        f"{text[0] if text else ''}")
+        (Path(folder) / f"error_{rank}.txt").write_text(f"rank {rank}: {type(exc).__name__}: {first_line(exc)}")
         sys.exit(3)
 
 
@@ -170,8 +164,7 @@ def spawn(nproc: int, fn, *args):
     import torch.multiprocessing as tmp
 
     logging.getLogger("torch.multiprocessing.spawn").setLevel(logging.ERROR)   # its "terminating" notes
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    threads = max(1, cores // nproc)
+    threads = max(1, available_cores() // nproc)
     with tempfile.TemporaryDirectory(prefix="workbench-ddp-") as folder:
         try:
             tmp.start_processes(_rank_main, args=(nproc, free_port(), threads, folder, fn, args), nprocs=nproc,

@@ -186,11 +186,10 @@ def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None
             sampler: distributed.RankShare | None = None) -> DataLoader:
     """Training order from `gen` (or a rank's share from `sampler`); a last batch of one sample is dropped in
     training (BatchNorm needs two)."""
-    training = gen is not None or sampler is not None
-    drop = sampler is None and training and len(ds) > batch and len(ds) % batch == 1   # RankShare sees to its own
-    return DataLoader(ds, batch_size=batch, shuffle=gen is not None and sampler is None,
-                      generator=gen if sampler is None else None, sampler=sampler, drop_last=drop,
-                      num_workers=workers, persistent_workers=workers > 0)
+    shuffled = gen is not None and sampler is None                 # RankShare orders (and drops) on its own
+    drop = shuffled and len(ds) > batch and len(ds) % batch == 1
+    return DataLoader(ds, batch_size=batch, shuffle=shuffled, generator=gen if shuffled else None, sampler=sampler,
+                      drop_last=drop, num_workers=workers, persistent_workers=workers > 0)
 
 
 def build(cfg: TrainConfig) -> Session:
@@ -363,17 +362,18 @@ def weights_finite(model: nn.Module) -> bool:
 def save(s: Session, epoch: int, metrics: dict) -> None:
     """`best.pt` at a new best validation, `last.pt` every epoch; both atomically, by rank 0 alone (every rank
     keeps the same `best`, since all see the same gathered validation)."""
+    improved = _better(metrics, s.best)
+    if improved:
+        s.best = metrics
     if not s.ranks.main:
-        s.best = metrics if _better(metrics, s.best) else s.best
         return
     payload = {"model": s.model.state_dict(), "config": s.config,
                "dataset": {"path": s.config["train"]["dataset"], "fingerprint": s.fingerprint}, "epoch": epoch,
                "metrics": metrics, "optimizer": s.opt.state_dict(), "scheduler": s.sched.state_dict(),
-               "rng": torch.get_rng_state(), "loader_rng": s.gen.get_state()}
-    if _better(metrics, s.best):
-        s.best = metrics
-        save_checkpoint(s.out / "best.pt", payload | {"best_metrics": s.best})
-    save_checkpoint(s.out / "last.pt", payload | {"best_metrics": s.best})
+               "rng": torch.get_rng_state(), "loader_rng": s.gen.get_state(), "best_metrics": s.best}
+    if improved:
+        save_checkpoint(s.out / "best.pt", payload)
+    save_checkpoint(s.out / "last.pt", payload)
 
 
 def write_config(s: Session) -> None:

@@ -51,6 +51,7 @@ bench: $(STAMP)
 	test -f data/cm.hdf5 || $(BIN)/workbench collect --out data/cm.hdf5
 	$(BIN)/python benchmarks/train_throughput.py --dataset data/cm.hdf5
 	$(BIN)/python benchmarks/fk_throughput.py
+	$(BIN)/python benchmarks/views_cost.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -12,6 +12,8 @@ from workbench.cli_args import bounded, image_path, nonneg_float, positive, seed
 from workbench.errors import WorkbenchError
 from workbench.ray_backend import BACKENDS
 
+STUDIES = ("grid", "views")
+
 
 def register(sub) -> dict:
     """Add the analysis subparsers to `sub`; returns name -> command function."""
@@ -34,9 +36,12 @@ def register(sub) -> dict:
     e.add_argument("--floor", action="store_true",
                    help="also score the per-task-mean predictor of the checkpoint's training data on the same demos")
 
-    r = sub.add_parser("reproduce", help="train and evaluate every model of Tables I-III")
+    r = sub.add_parser("reproduce", help="train and evaluate every model of Tables I-III (or another study)")
     r.add_argument("--profile", default="smoke", choices=PROFILE_NAMES)
-    r.add_argument("--runs", type=Path, help="default: runs/reproduce-PROFILE")
+    r.add_argument("--study", choices=STUDIES, default="grid",
+                   help="grid: Tables I-III (and the data-scaling study); views: MSRnet by camera and depth "
+                        "(README: views)")
+    r.add_argument("--runs", type=Path, help="default: runs/reproduce-PROFILE (views: runs/views-PROFILE)")
     r.add_argument("--dataset", type=Path, help="training collection (default: collect one into the runs folder)")
     r.add_argument("--test-dataset", type=Path,
                    help="held-out test set, used whole (default: collect one with seed + 1000 into the runs folder)")
@@ -137,6 +142,8 @@ def cmd_reproduce(args) -> int:
     cpus = args.cpus_per_run or 1
     parallel = args.parallel or (1 if args.backend == "local" else max(1, default_workers() // cpus))
     resources = Resources(args.backend, parallel, args.cpus_per_run, args.gpus_per_run, args.address)
+    if args.study == "views":
+        return _views(args, resources)
     runs = args.runs or Path("runs") / f"reproduce-{args.profile}"
     index = reproduce(runs, args.profile, args.dataset, args.workers or default_workers(), args.seed, args.epochs,
                       args.closed_loop, progress=not args.quiet, pretrained=pretrained,
@@ -144,6 +151,22 @@ def cmd_reproduce(args) -> int:
                       force=args.force, resources=resources)
     print((runs / "tables.md").read_text())
     print(f"wrote {', '.join(index['wrote'])} ({index['wall_s_this_call']:.0f} s this call)")
+    return 0
+
+
+def _views(args, resources) -> int:
+    from workbench.analysis.views import format_views, run_views
+    from workbench.collect import default_workers
+
+    if args.scaling or args.pretrained or args.closed_loop:
+        raise WorkbenchError("--scaling, --pretrained and --closed-loop belong to the grid study, not --study views")
+    runs = args.runs or Path("runs") / f"views-{args.profile}"
+    index = run_views(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
+                      args.workers or default_workers(), progress=not args.quiet, force=args.force,
+                      resources=resources)
+    print(format_views(index), end="")
+    print(f"wrote {runs / 'views.json'}, {runs / 'views.md'}, {', '.join(index['wrote'])} "
+          f"({index['wall_s_this_call']:.0f} s this call)")
     return 0
 
 

@@ -18,13 +18,14 @@ from torch.utils.data import DataLoader
 from workbench.analysis.criteria import DEFAULT_RADII_CM, score
 from workbench.analysis.rates import rate
 from workbench.arm import load_arm, tcp_positions
+from workbench.cameras import camera_records
 from workbench.device import pick_device
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.recorders.hdf5 import open_dataset
 from workbench.train.checkpoint import load_checkpoint
-from workbench.train.data import CMDataset, select_demos
+from workbench.train.data import CMDataset, require_views, select_demos
 from workbench.train.loss import denormalise
 from workbench.train.predict import predict
 from workbench.train.trainer import TASKS, data_resolution, dataset_fingerprint
@@ -78,10 +79,13 @@ def assemble(rows: list[dict], dataset: Path, split: str, scenes: str, radii: li
              checkpoint: str | None) -> dict:
     """The results dict (README: Results) with its aggregates, and the test set's provenance."""
     with open_dataset(dataset) as f:
-        camera = json.loads(f["data"].attrs["env_args"])["env_kwargs"]["camera"]
+        env = json.loads(f["data"].attrs["env_args"])["env_kwargs"]
+    records = camera_records(env)
+    seen = [c for c in (model.get("cameras") or ["agentview"]) if c in records]     # the views the model used
     result = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "checkpoint": checkpoint,
               "dataset": str(dataset), "dataset_fingerprint": dataset_fingerprint(dataset), "split": split,
-              "scenes": scenes, "radii_cm": radii, "model": model, "camera": camera, "samples": rows,
+              "scenes": scenes, "radii_cm": radii, "model": model, "camera": env["camera"],
+              "cameras": [records[c] for c in seen], "samples": rows,
               "overall": aggregate(rows, radii),
               "per_task": {t: aggregate([r for r in rows if r["task"] == t], radii)
                            for t in TASKS if any(r["task"] == t for r in rows)}}
@@ -107,12 +111,14 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     model = model_from_checkpoint(ck, checkpoint)
     dataset = Path(dataset or ck["dataset"]["path"])
     own_task = model.cfg.task if model.cfg.variant == "task-specific" else None
+    require_views(dataset, model.cfg.cameras, model.cfg.depth)
     samples = select_demos(dataset, split, scenes, own_task)
     if not samples:
         raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes}" + (f" task={own_task}" if own_task else ""))
     dev = pick_device(device)
     model.to(dev)
-    ds = CMDataset(dataset, samples, TASKS, tuple(model.cfg.input_size))
+    ds = CMDataset(dataset, samples, TASKS, tuple(model.cfg.input_size), cameras=tuple(model.cfg.cameras),
+                   depth=model.cfg.depth)
     torch.manual_seed(0)
     pred = predict(model, DataLoader(ds, batch_size=16, shuffle=False), dev)
     q = denormalise(torch.from_numpy(pred["joints"]).double()).numpy()
@@ -126,6 +132,7 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     rows = scored_rows(samples, q, pred_tasks, radii, reached)
     info = {"variant": model.cfg.variant, "backbone": model.cfg.backbone, "task": model.cfg.task,
             "input_size": list(model.cfg.input_size), "width": model.cfg.width,
+            "cameras": list(model.cfg.cameras), "depth": model.cfg.depth,
             "trained_on": ck["dataset"], "recipe": ck["config"].get("recipe"), "epoch": ck["epoch"]}
     result = assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
     trained_at, tested_at = ck["config"].get("train", {}).get("data_resolution"), data_resolution(dataset)

@@ -34,3 +34,10 @@ def rate(flags) -> dict:
     k, n = sum(flags), len(flags)
     lo, hi = wilson(k, n)
     return {"rate": (k / n) if n else None, "ci95": [lo, hi], "k": k, "n": n}
+
+
+def percent_with_interval(r: dict | None) -> str:
+    """A rate dict as the tables print it: "83.3 [65.3, 92.7]" (percent, 95% Wilson interval); "-" if none."""
+    if r is None or r.get("rate") is None:
+        return "-"
+    return f"{100 * r['rate']:.1f} [{100 * r['ci95'][0]:.1f}, {100 * r['ci95'][1]:.1f}]"

@@ -13,6 +13,7 @@ from pathlib import Path
 from workbench.analysis.evaluate import evaluate, load_results, write_results
 from workbench.analysis.floor import per_task_mean_results
 from workbench.analysis.plan import check_plan, train_once
+from workbench.analysis.rates import percent_with_interval as pct
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 
@@ -73,12 +74,6 @@ def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int]
     return index
 
 
-def _pct(r: dict | None) -> str:
-    if r is None or r.get("rate") is None:
-        return "-"
-    return f"{100 * r['rate']:.1f} [{100 * r['ci95'][0]:.1f}, {100 * r['ci95'][1]:.1f}]"
-
-
 def format_scaling(index: dict) -> str:
     n = index["rows"][0]["pre_rate"]["4.5"]["n"] if index["rows"] else 0
     lines = [f"### Data scaling: MSRnet ({index['profile']} profile), simple scenes, held-out test set "
@@ -86,9 +81,9 @@ def format_scaling(index: dict) -> str:
              "| demos per task | train demos | Pre-rate(4.5) % | Pre-rate(2.25) % | Rea-rate % | "
              "floor Pre-rate(4.5) % | floor Pre-rate(2.25) % | training (s) |", "|---|---|---|---|---|---|---|---|"]
     for r in index["rows"]:
-        lines.append(f"| {r['demos_per_task']} | {r['train_demos']} | {_pct(r['pre_rate']['4.5'])} | "
-                     f"{_pct(r['pre_rate']['2.25'])} | {_pct(r['rea_rate'])} | {_pct(r['floor']['4.5'])} | "
-                     f"{_pct(r['floor']['2.25'])} | {r['train_wall_s']:.0f} |")
+        lines.append(f"| {r['demos_per_task']} | {r['train_demos']} | {pct(r['pre_rate']['4.5'])} | "
+                     f"{pct(r['pre_rate']['2.25'])} | {pct(r['rea_rate'])} | {pct(r['floor']['4.5'])} | "
+                     f"{pct(r['floor']['2.25'])} | {r['train_wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -26,10 +26,11 @@ from workbench.train.profiles import PROFILES
 TASKS = TASK_NAMES
 
 
-def step_rate(model: torch.nn.Module, size: tuple[int, int], batch: int, steps: int, msrnet: bool) -> float:
-    """Images/s of SGD steps (forward, backward, update) on random input."""
+def step_rate(model: torch.nn.Module, size: tuple[int, int], batch: int, steps: int, msrnet: bool,
+              x: torch.Tensor | None = None) -> float:
+    """Images/s (samples/s, for a multi-view `x`) of SGD steps (forward, backward, update) on random input."""
     opt = torch.optim.SGD(model.parameters(), lr=1e-3, momentum=0.9)
-    x = torch.randn(batch, 3, size[1], size[0])
+    x = torch.randn(batch, 3, size[1], size[0]) if x is None else x
     j = torch.rand(batch, 6) * 2 - 1
     t = torch.randint(0, 3, (batch,))
     model.train()

@@ -22,11 +22,11 @@ from typing import Iterable, Iterator
 import h5py
 import numpy as np
 
+from workbench.cameras import DEFAULT_CAMERAS, frame_keys, image_key, recorded_views
 from workbench.errors import WorkbenchError
 
 SCHEMA_VERSION = 1
-IMAGE_KEY = "obs/agentview_image"
-DEPTH_KEY = "obs/agentview_depth"
+IMAGE_KEY = image_key(DEFAULT_CAMERAS[0])         # the paper's camera: every reader's input
 # gzip level 1: ~2 ms a 640x480 frame against ~6 ms at level 4, for ~11 KiB instead of ~7 KiB a frame;
 # rendering (~60 ms a frame) is the cost of collection, so the cheaper level keeps it render-bound.
 IMAGE_COMPRESSION = {"compression": "gzip", "compression_opts": 1}
@@ -87,16 +87,14 @@ def demo_index(name: str) -> int:
 
 
 def demo_arrays(ep) -> dict[str, np.ndarray]:
-    """One episode's datasets by path in the demo group, in the order they are written."""
-    images = np.stack(ep.images)
-    t = images.shape[0]
+    """One episode's datasets by path in the demo group, in the order they are written (every camera's frames
+    first, agentview's image leading)."""
+    arrays = {key: np.stack(frames) for key, frames in ep.frames.items()}
+    t = arrays[IMAGE_KEY].shape[0]
     rewards = np.zeros(t, dtype=np.float32)
     rewards[-1] = 1.0
     dones = np.zeros(t, dtype=np.int64)
     dones[-1] = 1
-    arrays = {IMAGE_KEY: images}
-    if ep.depths:
-        arrays[DEPTH_KEY] = np.stack(ep.depths)
     arrays |= {"obs/joint_pos": np.stack(ep.joint_pos).astype(np.float32),
                "obs/tcp_pos": np.stack(ep.tcp_pos).astype(np.float32),
                "obs/tcp_quat": np.stack(ep.tcp_quat).astype(np.float32),
@@ -109,7 +107,7 @@ def write_demo(group: h5py.Group, ep, attrs: dict, compression: dict) -> None:
     """Write one episode's datasets and attributes into `group` (`data/demo_<i>`), with its checksum."""
     arrays = demo_arrays(ep)
     for key, a in arrays.items():
-        if key in (IMAGE_KEY, DEPTH_KEY):
+        if key in ep.frames:
             group.create_dataset(key, data=a, chunks=(1, *a.shape[1:]), **compression)
         else:
             group.create_dataset(key, data=a)
@@ -299,7 +297,7 @@ def check_dataset(f: h5py.File, checksums: bool = True) -> Integrity:
         data = f["data"]
         present = set(data)
         planned = planned_demos(head)
-        depth = bool(json.loads(head.get("env_args", "{}")).get("env_kwargs", {}).get("depth", False))
+        views = frame_keys(*recorded_views(json.loads(head.get("env_args", "{}")).get("env_kwargs", {})))
         legacy = PLANNED_ATTR not in data.attrs
         recorded = None if legacy else int(data.attrs[PLANNED_ATTR])
         total = int(data.attrs["total"]) if "total" in data.attrs else None
@@ -308,7 +306,7 @@ def check_dataset(f: h5py.File, checksums: bool = True) -> Integrity:
     expected = sorted(present if planned is None else planned, key=_demo_order)
     rep = Integrity(len(expected), head, checksums=checksums and not legacy, legacy=legacy)
     for name in expected:
-        why, frames = _demo_problem(data, name, depth, rep.checksums) if name in present else ("missing", 0)
+        why, frames = _demo_problem(data, name, views, rep.checksums) if name in present else ("missing", 0)
         rep.frames += frames
         if why:
             rep.bad[name] = why
@@ -321,11 +319,11 @@ def check_dataset(f: h5py.File, checksums: bool = True) -> Integrity:
     return rep
 
 
-def _demo_problem(data: h5py.Group, name: str, depth: bool, checksums: bool) -> tuple[str | None, int]:
+def _demo_problem(data: h5py.Group, name: str, views: tuple[str, ...], checksums: bool) -> tuple[str | None, int]:
     """(what is wrong with one demo or None, its frames): structure first, then its checksum if asked."""
     try:
         g = data[name]
-        per_frame = PER_FRAME + ((DEPTH_KEY,) if depth else ())
+        per_frame = tuple(dict.fromkeys(views + PER_FRAME))
         lacking = [k for k in (*per_frame, "goal_joints") if k not in g] + [a for a in DEMO_ATTRS if a not in g.attrs]
         if lacking:
             return f"lacks {', '.join(lacking)}", 0

@@ -5,6 +5,7 @@ import json
 from collections import Counter
 from pathlib import Path
 
+from workbench.cameras import recorded_views
 from workbench.recorders.hdf5 import (
     CHECKSUM_ATTR,
     IMAGE_KEY,
@@ -40,7 +41,7 @@ def dataset_info(path: Path) -> dict:
             "splits": {k: len(mask_names(f, k)) for k in SPLITS},
             "masks": sorted(f["mask"]) if "mask" in f else [],
             "resolution": env["env_kwargs"]["resolution"], "record_hz": env["env_kwargs"]["record_hz"],
-            "depth": env["env_kwargs"]["depth"],
+            "depth": env["env_kwargs"]["depth"], "cameras": list(recorded_views(env["env_kwargs"])[0]),
             "schema_version": int(head.get("schema_version", 0)),
             "shard": json.loads(head.get("shard", "null")),
             "job": json.loads(head["job"]),
@@ -53,7 +54,8 @@ def dataset_info(path: Path) -> dict:
 def format_info(info: dict) -> str:
     lines = [f"{info['file']}: {info['demos']} demos, {info['transitions']} frames "
              f"(mean {info['mean_length']:.1f}/demo), {info['size_bytes'] / 2**20:.1f} MiB",
-             f"  images {info['resolution'][0]}x{info['resolution'][1]} at {info['record_hz']:g} Hz, "
+             f"  images {info['resolution'][0]}x{info['resolution'][1]} at {info['record_hz']:g} Hz from "
+             f"{', '.join(info.get('cameras', ['agentview']))}, "
              f"depth {'yes' if info['depth'] else 'no'}, compression {info['image_compression']}, "
              f"schema v{info['schema_version']}" + (f", shard {info['shard'][0]}/{info['shard'][1]}" if info['shard'] else "")
              + (", per-demo checksums (`workbench verify`)" if info.get("checksums") else ", no checksums (made before them)"),

@@ -8,8 +8,9 @@ import h5py
 import numpy as np
 from PIL import Image, ImageDraw
 
+from workbench.cameras import DEFAULT_CAMERAS, image_key, recorded_views
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import IMAGE_KEY, READ_ERRORS, demo_index, open_dataset, require_structure, unreadable
+from workbench.recorders.hdf5 import READ_ERRORS, demo_index, open_dataset, read_header, require_structure, unreadable
 
 THUMB_W = 256
 
@@ -19,18 +20,26 @@ def _thumb(frame: np.ndarray) -> Image.Image:
     return img.resize((THUMB_W, round(THUMB_W * img.height / img.width)), Image.BILINEAR)
 
 
-def _frames(path: Path, data: h5py.Group, name: str, index: int | tuple) -> np.ndarray:
+def _frames(path: Path, data: h5py.Group, name: str, index: int | tuple, camera: str = DEFAULT_CAMERAS[0]) -> np.ndarray:
     """Image data of one demo; damaged bytes are named (the demo, `workbench verify`) instead of h5py's OSError."""
     try:
-        return data[name][IMAGE_KEY][index]
+        return data[name][image_key(camera)][index]
     except READ_ERRORS as exc:
         raise unreadable(path, name, exc) from None
 
 
-def contact_sheet(path: Path, out: Path, per_group: int = 6) -> None:
-    """Rows: (task, scene) groups; columns: the first `per_group` demos' initial frames, labelled."""
+def _require_camera(f: h5py.File, path: Path, camera: str) -> None:
+    env = json.loads(read_header(f).get("env_args", "{}")).get("env_kwargs", {})
+    have, _ = recorded_views(env)
+    if camera not in have:
+        raise WorkbenchError(f"{path}: records the cameras {','.join(have)}, not {camera!r}")
+
+
+def contact_sheet(path: Path, out: Path, per_group: int = 6, camera: str = DEFAULT_CAMERAS[0]) -> None:
+    """Rows: (task, scene) groups; columns: the first `per_group` demos' initial frames (of `camera`), labelled."""
     with open_dataset(path) as f:
         require_structure(f, path)
+        _require_camera(f, path, camera)
         data = f["data"]
         groups: dict[tuple[int, str], list[str]] = {}
         for name in sorted(data, key=demo_index):
@@ -42,7 +51,7 @@ def contact_sheet(path: Path, out: Path, per_group: int = 6) -> None:
         for (task, scene), names in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1] != "simple")):
             thumbs = []
             for name in names[:per_group]:
-                t = _thumb(_frames(path, data, name, 0))
+                t = _thumb(_frames(path, data, name, 0, camera))
                 ImageDraw.Draw(t).text((4, 4), f"{name} {data[name].attrs['task_name']} {scene}", fill=(0, 0, 0))
                 thumbs.append(t)
             rows.append(thumbs)
@@ -54,13 +63,15 @@ def contact_sheet(path: Path, out: Path, per_group: int = 6) -> None:
     sheet.save(out)
 
 
-def demo_gif(path: Path, out: Path, demo: str | None = None, fps: float | None = None) -> None:
-    """Every recorded frame of one demo as an animated GIF (no video codec needed)."""
+def demo_gif(path: Path, out: Path, demo: str | None = None, fps: float | None = None,
+             camera: str = DEFAULT_CAMERAS[0]) -> None:
+    """Every recorded frame of one demo (from `camera`) as an animated GIF (no video codec needed)."""
     with open_dataset(path) as f:
+        _require_camera(f, path, camera)
         data = f["data"]
         name = demo or min(data, key=demo_index)
         if name not in data:
             raise WorkbenchError(f"{path}: no demo named {name!r}")
-        frames = [Image.fromarray(fr) for fr in _frames(path, data, name, ())]
+        frames = [Image.fromarray(fr) for fr in _frames(path, data, name, (), camera)]
         hz = fps or json.loads(data.attrs["env_args"])["env_kwargs"]["record_hz"]
     frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 / hz), loop=0)

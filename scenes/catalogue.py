@@ -1,4 +1,4 @@
-"""Typed view of `catalogue.toml`: the one place where object variants, regions and the camera live."""
+"""Typed view of `catalogue.toml`: the one place where object variants, regions and the cameras live."""
 from __future__ import annotations
 
 import hashlib
@@ -9,6 +9,7 @@ from pathlib import Path
 import tomllib
 
 CATALOGUE_FILE = "catalogue.toml"
+PAPER_CAMERA = "agentview"         # the paper's one fixed camera: the default view of every command
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,7 @@ class Placement:
 
 @dataclass(frozen=True)
 class Camera:
+    """A fixed pinhole camera: looks from `eye` at `target`; `fov` is vertical, in degrees."""
     eye: tuple[float, float, float]
     target: tuple[float, float, float]
     up: tuple[float, float, float]
@@ -99,8 +101,13 @@ class Catalogue:
     distractors: dict[str, Distractor]
     regions: dict[str, Region]
     placement: Placement
-    camera: Camera
+    cameras: dict[str, Camera]
     digest: str
+
+    @property
+    def camera(self) -> Camera:
+        """The paper's camera (`agentview`)."""
+        return self.cameras[PAPER_CAMERA]
 
     def cup(self, name: str) -> CupSpec:
         return next(c for c in self.cups if c.name == name)
@@ -132,6 +139,6 @@ def load_catalogue(path: Path | None = None) -> Catalogue:
         distractors={k: Distractor(**_tuple(v)) for k, v in d["distractors"].items()},
         regions={k: Region(**_tuple(v)) for k, v in d["regions"].items()},
         placement=Placement(**_tuple(d["placement"])),
-        camera=Camera(**_tuple(d["camera"])),
+        cameras={k: Camera(**_tuple(v)) for k, v in d["cameras"].items()},
         digest=hashlib.sha256(raw).hexdigest(),
     )

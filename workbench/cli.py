@@ -53,7 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the Ray cluster to run on (host:port, or auto); default: a local Ray of --workers CPUs")
     c.add_argument("--resolution", type=resolution, default=(640, 480), metavar="WxH")
     c.add_argument("--record-hz", type=bounded(float, 0.5, 240.0, " (physics runs at 240 Hz)"), default=10.0)
-    c.add_argument("--depth", action="store_true", help="also record depth (obs/agentview_depth, metres)")
+    c.add_argument("--cameras", default="agentview", metavar="NAMES",
+                   help="cameras to record, comma-separated, agentview first (scenes/catalogue.toml: agentview, "
+                        "sideview, topview); each renders every recorded frame")
+    c.add_argument("--depth", action="store_true", help="also record depth of every camera (obs/<camera>_depth, metres)")
     c.add_argument("--shard", type=shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
     c.add_argument("--repair", action="store_true",
                    help="mend a damaged --out of this job: keep its good demos, move it to OUT.damaged, make the rest")
@@ -67,6 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
     t.add_argument("--profile", default="cpu", choices=PROFILE_NAMES,
                    help="input size, width and training recipe (README: profiles)")
+    t.add_argument("--cameras", default="agentview", metavar="NAMES",
+                   help="views the model sees, comma-separated, agentview first (late fusion; README: views)")
+    t.add_argument("--depth", action="store_true", help="give each view its depth as a fourth input channel")
     rec = t.add_argument_group("recipe (default: the profile's)")
     rec.add_argument("--epochs", type=positive(int))
     rec.add_argument("--batch-size", type=positive(int))
@@ -124,6 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--per-group", type=positive(int), default=6, help="initial frames per (task, scene)")
     s.add_argument("--gif", type=image_path(".gif"), help="also write this demo's frames as a GIF")
     s.add_argument("--demo", default=None, help="demo for --gif (default: the first)")
+    s.add_argument("--camera", default="agentview", help="whose frames (a camera the dataset recorded)")
     COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info,
                      "verify": cmd_verify, "show": cmd_show})
     for ep in sorted(entry_points(group="workbench.commands"), key=lambda e: e.name):
@@ -150,11 +157,14 @@ def _counts(args) -> tuple[tuple[str, int], ...]:
 
 
 def cmd_collect(args) -> int:
+    from workbench.cameras import parse_cameras
     from workbench.collect import CollectConfig, collect, default_workers
+    from workbench.scenes.catalogue import load_catalogue
     from workbench.tasks import TASK_NAMES
 
     cfg = CollectConfig(tasks=tuple(t for t in TASK_NAMES if t in args.tasks), counts=_counts(args),
-                        seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth)
+                        seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth,
+                        cameras=parse_cameras(args.cameras, load_catalogue()))
     workers = args.workers or default_workers()
     summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet, backend=args.backend,
                       address=args.address, repair=args.repair)
@@ -176,8 +186,12 @@ def cmd_train(args) -> int:
 
     loss = LossConfig(l1=args.l1, l2=args.l2, l_aux=args.l_aux, l_fk=args.fk_loss,
                       **({"mu": tuple(args.mu)} if args.mu else {}))
+    from workbench.cameras import parse_cameras
+    from workbench.scenes.catalogue import load_catalogue
+
     cfg = TrainConfig(dataset=str(args.dataset), out=str(args.out), variant=args.variant, backbone=args.backbone,
-                      task=args.task, scenes=args.scenes, profile=args.profile, epochs=args.epochs,
+                      cameras=parse_cameras(args.cameras, load_catalogue()), depth=args.depth, task=args.task,
+                      scenes=args.scenes, profile=args.profile, epochs=args.epochs,
                       batch_size=args.batch_size, lr=args.lr, optimizer=args.optimizer, schedule=args.schedule,
                       warmup=args.warmup, momentum=args.momentum, weight_decay=args.weight_decay,
                       backbone_lr_scale=args.backbone_lr_scale, init_std=args.init_std,
@@ -236,10 +250,10 @@ def cmd_show(args) -> int:
     from workbench.recorders.sheet import contact_sheet, demo_gif
 
     out = args.out or args.file.with_suffix(".sheet.png")
-    contact_sheet(args.file, out, args.per_group)
+    contact_sheet(args.file, out, args.per_group, args.camera)
     print(f"wrote {out}")
     if args.gif:
-        demo_gif(args.file, args.gif, args.demo)
+        demo_gif(args.file, args.gif, args.demo, camera=args.camera)
         print(f"wrote {args.gif}")
     return 0
 

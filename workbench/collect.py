@@ -20,6 +20,7 @@ import numpy as np
 
 from workbench import __version__
 from workbench.arm import PlanarIK, load_arm
+from workbench.cameras import DEFAULT_CAMERAS, camera_record, recorded_views
 from workbench.device import available_cores
 from workbench.errors import WorkbenchError
 from workbench.expert import run_expert
@@ -55,14 +56,17 @@ class CollectConfig:
     resolution: tuple[int, int] = (640, 480)
     record_hz: float = 10.0
     depth: bool = False
+    cameras: tuple[str, ...] = DEFAULT_CAMERAS       # agentview (the paper's) first; each renders every frame
 
     def env_args(self, cat: Catalogue) -> dict:
         digests = {p.name: hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in sorted(urdf_dir().glob("*.urdf"))}
         c = cat.camera
         arm = load_arm()
+        w, h = self.resolution
         return {"env_name": "workbench-coffee-maker", "type": "workbench",
                 "env_kwargs": {"camera": {"name": "agentview", "eye": c.eye, "target": c.target, "up": c.up,
                                           "fov": c.fov, "near": c.near, "far": c.far},
+                               "cameras": [camera_record(n, cat.cameras[n], w, h, self.depth) for n in self.cameras],
                                "resolution": list(self.resolution), "record_hz": self.record_hz,
                                "depth": self.depth, "physics_hz": 240, "renderer": "ER_TINY_RENDERER",
                                "actions": {"type": "joint_position", "normalized": "2 (q - low) / (high - low) - 1",
@@ -136,7 +140,7 @@ def _init_worker(cfg: CollectConfig, parts: str, head: dict) -> None:
 
     cat = load_catalogue()
     _WORKER.update(cfg=cfg, cat=cat, ik=PlanarIK(load_arm()), parts=Path(parts), header=head,
-                   world=World(cat, cfg.resolution, cfg.depth))
+                   world=World(cat, cfg.resolution, cfg.depth, cfg.cameras))
 
 
 def _init_pool_worker(cfg: CollectConfig, parts: str, head: dict) -> None:
@@ -292,7 +296,9 @@ def remake_command(head: dict, out: Path) -> str:
     return " ".join(["workbench collect --tasks", *cfg.tasks, f"--simple {counts.get('simple', 0)}",
                      f"--complex {counts.get('complex', 0)}", f"--seed {cfg.seed}",
                      f"--resolution {cfg.resolution[0]}x{cfg.resolution[1]}", f"--record-hz {cfg.record_hz:g}",
-                     *(["--depth"] if cfg.depth else []), *([f"--shard {shard[0]}/{shard[1]}"] if shard else []),
+                     *(["--depth"] if cfg.depth else []),
+                     *([f"--cameras {','.join(cfg.cameras)}"] if cfg.cameras != DEFAULT_CAMERAS else []),
+                     *([f"--shard {shard[0]}/{shard[1]}"] if shard else []),
                      f"--out {shlex.quote(str(out))}"])
 
 
@@ -377,8 +383,9 @@ def default_workers() -> int:
 def config_from_header(head: dict) -> CollectConfig:
     """Rebuild the collection config a file was made with (for merging and resuming)."""
     job, env = json.loads(head["job"]), json.loads(head["env_args"])["env_kwargs"]
+    cameras, depth = recorded_views(env)
     return CollectConfig(tasks=tuple(job["tasks"]), counts=tuple((scene, int(n)) for scene, n in job["counts"]), seed=job["seed"],
-                         resolution=tuple(env["resolution"]), record_hz=env["record_hz"], depth=env["depth"])
+                         resolution=tuple(env["resolution"]), record_hz=env["record_hz"], depth=depth, cameras=cameras)
 
 
 def merge_shards(shards: list[Path], out: Path) -> int:

@@ -19,8 +19,7 @@ GRASP_RADIUS = 0.0225   # the paper's tighter radius: a demo is kept only if the
 @dataclass
 class Episode:
     """One recorded demonstration, arrays in time order (frame 0 is the initial state)."""
-    images: list[np.ndarray] = field(default_factory=list)
-    depths: list[np.ndarray] = field(default_factory=list)
+    frames: dict[str, list[np.ndarray]] = field(default_factory=dict)   # dataset key -> rendered frames
     joint_pos: list[np.ndarray] = field(default_factory=list)
     tcp_pos: list[np.ndarray] = field(default_factory=list)
     tcp_quat: list[np.ndarray] = field(default_factory=list)
@@ -76,10 +75,8 @@ def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, rend
 
     def record(cmd: np.ndarray) -> None:
         if render:
-            rgb, depth = world.render()
-            ep.images.append(rgb)
-            if depth is not None:
-                ep.depths.append(depth)
+            for key, frame in world.render().items():
+                ep.frames.setdefault(key, []).append(frame)
         pos, quat = world.tcp_pose()
         ep.joint_pos.append(world.joint_positions())
         ep.tcp_pos.append(np.array(pos))

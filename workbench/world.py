@@ -1,4 +1,4 @@
-"""The coffee-maker world in PyBullet: table, arm, cups, spoons, distractors and the fixed camera.
+"""The coffee-maker world in PyBullet: table, arm, cups, spoons, distractors and the fixed cameras.
 
 One `World` per process; `build(spec)` resets the simulation, so a demo never depends on the one
 before it in the same worker (that is what makes output independent of the number of workers).
@@ -9,6 +9,7 @@ import numpy as np
 
 from workbench.arm import JOINT_NAMES, TCP_LINK, load_arm
 from workbench.bullet import connect, p
+from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key, linear_depth, pybullet_matrices
 from workbench.scenes.catalogue import Catalogue
 from workbench.tasks.base import SceneSpec
 from workbench.urdf import ARM, urdf_path
@@ -17,22 +18,17 @@ PHYSICS_HZ = 240
 GRIPPER_LINKS = ("gripper", "jaw", TCP_LINK)
 
 
-def camera_matrices(cat: Catalogue, width: int, height: int) -> tuple[list[float], list[float]]:
-    c = cat.camera
-    view = p.computeViewMatrix(c.eye, c.target, c.up)
-    proj = p.computeProjectionMatrixFOV(c.fov, width / height, c.near, c.far)
-    return view, proj
-
-
 class World:
-    """A headless PyBullet world that builds a `SceneSpec` and renders the fixed third-person view."""
+    """A headless PyBullet world that builds a `SceneSpec` and renders its fixed cameras (agentview: the paper's)."""
 
-    def __init__(self, cat: Catalogue, resolution: tuple[int, int] = (640, 480), depth: bool = False):
+    def __init__(self, cat: Catalogue, resolution: tuple[int, int] = (640, 480), depth: bool = False,
+                 cameras: tuple[str, ...] = DEFAULT_CAMERAS):
         self.cat = cat
         self.width, self.height = resolution
         self.depth = depth
+        self.cameras = tuple(cameras)
         self.bc = connect()
-        self.view, self.proj = camera_matrices(cat, self.width, self.height)
+        self.matrices = {c: pybullet_matrices(cat.cameras[c], self.width, self.height) for c in self.cameras}
         self.arm_spec = load_arm()
         self.arm = -1
         self.bodies: list[int] = []          # spec.objects order, then the held object
@@ -125,18 +121,21 @@ class World:
         """Joint positions then object poses: enough to restore the scene."""
         return np.concatenate([self.joint_positions(), self.object_poses().ravel()])
 
-    def render(self) -> tuple[np.ndarray, np.ndarray | None]:
-        """RGB (H, W, 3) uint8 and, if asked for, depth (H, W, 1) float32 in metres."""
-        _, _, rgba, zbuf, _ = self.bc.getCameraImage(self.width, self.height, self.view, self.proj,
-                                                     renderer=p.ER_TINY_RENDERER,
-                                                     flags=p.ER_NO_SEGMENTATION_MASK, shadow=0)
-        # a view: the recorder's np.stack makes the one copy that is needed
-        rgb = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[:, :, :3]
-        if not self.depth:
-            return rgb, None
-        near, far = self.cat.camera.near, self.cat.camera.far
-        z = np.asarray(zbuf, dtype=np.float64).reshape(self.height, self.width, 1)
-        return rgb, (far * near / (far - (far - near) * z)).astype(np.float32)
+    def render(self) -> dict[str, np.ndarray]:
+        """Every camera's frame by its dataset key: `obs/<camera>_image` RGB (H, W, 3) uint8 and, if asked for,
+        `obs/<camera>_depth` (H, W, 1) float32, metres along the optical axis."""
+        out: dict[str, np.ndarray] = {}
+        for cam in self.cameras:
+            view, proj = self.matrices[cam]
+            _, _, rgba, zbuf, _ = self.bc.getCameraImage(self.width, self.height, view, proj,
+                                                         renderer=p.ER_TINY_RENDERER,
+                                                         flags=p.ER_NO_SEGMENTATION_MASK, shadow=0)
+            # a view: the recorder's np.stack makes the one copy that is needed
+            out[image_key(cam)] = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[:, :, :3]
+            if self.depth:
+                z = np.asarray(zbuf, dtype=np.float64).reshape(self.height, self.width, 1)
+                out[depth_key(cam)] = linear_depth(z, self.cat.cameras[cam])
+        return out
 
     def close(self) -> None:
         try:

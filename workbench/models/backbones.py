@@ -15,13 +15,15 @@ from workbench.models.vgg import STEM_LAYERS, VGG16
 BACKBONES = ("inception_v3", "vgg16", "darknet53")
 
 
-def make_backbone(name: str, num_classes: int, width: float = 1.0, aux: bool = False) -> nn.Module:
+def make_backbone(name: str, num_classes: int, width: float = 1.0, aux: bool = False,
+                  in_channels: int = 3) -> nn.Module:
+    """A backbone by name; `in_channels` 4 for RGB-D (only the first convolution's shape changes)."""
     if name == "inception_v3":
-        return Inception3(num_classes=num_classes, aux_logits=aux, width=width)
+        return Inception3(num_classes=num_classes, aux_logits=aux, width=width, in_channels=in_channels)
     if name == "vgg16":
-        return VGG16(num_classes=num_classes, width=width)
+        return VGG16(num_classes=num_classes, width=width, in_channels=in_channels)
     if name == "darknet53":
-        return Darknet53(num_classes=num_classes, width=width)
+        return Darknet53(num_classes=num_classes, width=width, in_channels=in_channels)
     raise WorkbenchError(f"unknown backbone {name!r} (choose from {', '.join(BACKBONES)})")
 
 

@@ -30,10 +30,10 @@ class Residual(nn.Module):
 
 
 class Darknet53(nn.Module):
-    def __init__(self, num_classes: int = 1000, width: float = 1.0):
+    def __init__(self, num_classes: int = 1000, width: float = 1.0, in_channels: int = 3):
         super().__init__()
         c = scaled(32, width)
-        self.conv0 = ConvBN(3, c, 3)
+        self.conv0 = ConvBN(in_channels, c, 3)
         stages = []
         for n in BLOCKS:
             layers = [ConvBN(c, 2 * c, 3, stride=2)] + [Residual(2 * c) for _ in range(n)]

@@ -163,10 +163,11 @@ class InceptionAux(nn.Module):
 class Inception3(nn.Module):
     """torchvision's Inception3 (eval forward without `transform_input`), with a channel `width`."""
 
-    def __init__(self, num_classes: int = 1000, aux_logits: bool = True, width: float = 1.0, dropout: float = 0.5):
+    def __init__(self, num_classes: int = 1000, aux_logits: bool = True, width: float = 1.0, dropout: float = 0.5,
+                 in_channels: int = 3):
         super().__init__()
         s = lambda c: scaled(c, width)
-        self.Conv2d_1a_3x3 = BasicConv2d(3, s(32), kernel_size=3, stride=2)
+        self.Conv2d_1a_3x3 = BasicConv2d(in_channels, s(32), kernel_size=3, stride=2)
         self.Conv2d_2a_3x3 = BasicConv2d(s(32), s(32), kernel_size=3)
         self.Conv2d_2b_3x3 = BasicConv2d(s(32), s(64), kernel_size=3, padding=1)
         self.maxpool1 = nn.MaxPool2d(kernel_size=3, stride=2)

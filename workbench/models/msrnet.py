@@ -6,6 +6,11 @@
 
 Variants: `msrnet` (SSP: one stem feeds both bodies), `msrnet-nossp` (each branch has its own stem),
 `task-specific` (one backbone, no reasoning branch; trained on one task's data).
+
+Views (beyond the paper): with several cameras every view goes through the same stem and feature body, and
+their fea-embeddings are joined (late fusion: concatenated, in camera order) before the control module; the
+reasoning branch sees the first view (agentview) only, which already names the task. With depth, each view
+is RGB-D: a fourth input channel. A one-view RGB model is exactly the paper's, parameter names and shapes.
 """
 from __future__ import annotations
 
@@ -36,6 +41,16 @@ class ModelConfig:
     task: str | None = None                      # the one task of a task-specific model
     control_hidden: tuple[int, ...] = field(default=CONTROL_HIDDEN)
     init_std: float = 0.01                       # the paper's N(0, 0.01) for new layers
+    cameras: tuple[str, ...] = ("agentview",)    # the views, fused late; a checkpoint from before has one
+    depth: bool = False                          # RGB-D input: depth as a fourth channel of every view
+
+    @property
+    def views(self) -> int:
+        return len(self.cameras)
+
+    @property
+    def in_channels(self) -> int:
+        return 4 if self.depth else 3
 
     def validate(self) -> None:
         if self.variant not in VARIANTS:
@@ -44,6 +59,8 @@ class ModelConfig:
             raise WorkbenchError(f"unknown backbone {self.backbone!r} (choose from {', '.join(BACKBONES)})")
         if self.variant == "task-specific" and self.task not in self.tasks:
             raise WorkbenchError(f"a task-specific model needs --task, one of {', '.join(self.tasks)}")
+        if not self.cameras or len(set(self.cameras)) != len(self.cameras):
+            raise WorkbenchError(f"a model needs distinct cameras, got {list(self.cameras)}")
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -73,10 +90,11 @@ class MSRnet(nn.Module):
         inception = cfg.backbone == "inception_v3"
         self.reasoning = cfg.variant != "task-specific"
         # the feature branch owns the (shared) stem; its classifier head is unused
-        self.feature_branch = make_backbone(cfg.backbone, n_tasks, cfg.width, aux=False)
-        fea_dim = self.feature_branch.num_features
+        self.feature_branch = make_backbone(cfg.backbone, n_tasks, cfg.width, aux=False, in_channels=cfg.in_channels)
+        fea_dim = self.feature_branch.num_features * cfg.views      # late fusion: the views' embeddings joined
         if self.reasoning:
-            self.reasoning_branch = make_backbone(cfg.backbone, n_tasks, cfg.width, aux=inception)
+            self.reasoning_branch = make_backbone(cfg.backbone, n_tasks, cfg.width, aux=inception,
+                                                  in_channels=cfg.in_channels)
             if cfg.variant == "msrnet":
                 drop_stem(self.reasoning_branch, cfg.backbone)
             _normal_init(self._reasoning_head(), cfg.init_std)
@@ -105,9 +123,24 @@ class MSRnet(nn.Module):
         return b.classifier[6] if self.cfg.backbone == "vgg16" else b.fc
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor | None]:
-        """-> joints (B, 6, normalised to [-1, 1]), task_logits (B, 3) or None, aux_logits or None."""
+        """x: (B, C, H, W), or (B, V, C, H, W) for V views -> joints (B, 6, normalised to [-1, 1]),
+        task_logits (B, 3) or None, aux_logits or None."""
+        views = self.cfg.views
+        if x.dim() == 5:
+            if x.shape[1] != views:
+                raise WorkbenchError(f"the model fuses {views} views, the batch holds {x.shape[1]}")
+            b = x.shape[0]
+            x = x.flatten(0, 1)                                  # view-major within each sample
+        elif views != 1:
+            raise WorkbenchError(f"the model fuses {views} views; give it (B, {views}, C, H, W)")
+        else:
+            b = x.shape[0]
         shared = self.feature_branch.stem(x)
         fea, _ = self.feature_branch.body(shared)
+        if views > 1:
+            fea = fea.reshape(b, -1)                             # (B, V * F), camera order
+            first = slice(None, None, views)                     # each sample's agentview
+            x, shared = x[first], shared[first]
         if not self.reasoning:
             return {"joints": self.control(fea), "task_logits": None, "aux_logits": None}
         rb = self.reasoning_branch

@@ -15,9 +15,9 @@ STEM_LAYERS = 10            # features.0 .. features.9
 
 
 class VGG16(nn.Module):
-    def __init__(self, num_classes: int = 1000, width: float = 1.0, dropout: float = 0.5):
+    def __init__(self, num_classes: int = 1000, width: float = 1.0, dropout: float = 0.5, in_channels: int = 3):
         super().__init__()
-        layers, cin = [], 3
+        layers, cin = [], in_channels
         for v in CFG:
             if v == "M":
                 layers.append(nn.MaxPool2d(kernel_size=2, stride=2))

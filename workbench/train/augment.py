@@ -34,7 +34,14 @@ def epoch_generator(seed: int, epoch: int, rank: int = 0) -> torch.Generator:
 
 
 def paste_clutter(x: torch.Tensor, share: float, gen: torch.Generator) -> torch.Tensor:
-    """A copy of the normalised batch `x` (B, 3, H, W) in which `share` of the images hold 1-3 painted boxes."""
+    """A copy of the normalised batch `x` (B, 3, H, W) in which `share` of the images hold 1-3 painted boxes.
+
+    A multi-view batch (B, V, C, H, W) is painted view by view, each its own boxes (paint has no 3-D place to
+    agree on), and a depth channel is left as rendered: clutter is a colour augmentation."""
+    if x.dim() == 5:
+        return paste_clutter(x.flatten(0, 1), share, gen).view_as(x)
+    if x.shape[1] > 3:
+        return torch.cat([paste_clutter(x[:, :3], share, gen), x[:, 3:]], dim=1)
     b, _, h, w = x.shape
     if share <= 0 or b == 0:
         return x

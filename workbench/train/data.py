@@ -2,6 +2,7 @@
 
 Each worker process opens the file once; images are resized to the profile's input and normalised
 as ImageNet backbones expect; colours are kept (no augmentation that would change which cup it is).
+A multi-view model gets every camera's first frame, (V, C, H, W); with depth, C = 4 (RGB, then depth).
 """
 from __future__ import annotations
 
@@ -18,12 +19,15 @@ from PIL import Image
 from torch.utils.data import Dataset
 
 from workbench.arm import load_arm
+from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key, recorded_views
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import IMAGE_KEY, READ_ERRORS, demo_index, mask_names, open_dataset, unreadable
+from workbench.recorders.hdf5 import IMAGE_KEY, READ_ERRORS, demo_index, mask_names, open_dataset, read_header, unreadable
 
 IMAGENET_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
 IMAGENET_STD = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
 REQUIRED = (IMAGE_KEY, "goal_joints")
+# depth (metres) to the scale of the normalised colours: the table lies 0.4-1.1 m from every camera
+DEPTH_MEAN, DEPTH_STD, DEPTH_MAX = 0.75, 0.25, 2.0
 ALL = "all"                      # the split that is a whole file: a held-out test set
 SPLITS = ("train", "valid", "test", ALL)
 
@@ -137,15 +141,50 @@ def normalise_pixels(img: torch.Tensor) -> torch.Tensor:
     return (img.float() / 255.0 - IMAGENET_MEAN) / IMAGENET_STD
 
 
+def resize_depth(frame: np.ndarray, size: tuple[int, int]) -> torch.Tensor:
+    """(H, W, 1) metres -> (1, h, w) float32 at `size` = (w, h) (area average), clipped to `DEPTH_MAX`."""
+    x = torch.from_numpy(np.ascontiguousarray(frame, dtype=np.float32)).permute(2, 0, 1).unsqueeze(0)
+    x = x.clamp(0, DEPTH_MAX)
+    if (x.shape[-1], x.shape[-2]) != tuple(size):
+        x = F.interpolate(x, size=(size[1], size[0]), mode="area")
+    return x.squeeze(0)
+
+
+def normalise_depth(d: torch.Tensor) -> torch.Tensor:
+    return (d.float() - DEPTH_MEAN) / DEPTH_STD
+
+
+def require_views(path: Path, cameras: tuple[str, ...], depth: bool) -> None:
+    """Refuse, in one line, a model that needs a camera (or depth) the dataset did not record."""
+    if tuple(cameras) == DEFAULT_CAMERAS and not depth:
+        return                                   # every dataset records agentview's colour
+    with open_dataset(path) as f:
+        raw = read_header(f).get("env_args")
+    try:
+        env = json.loads(raw)["env_kwargs"] if isinstance(raw, str) else {}
+    except (json.JSONDecodeError, KeyError, TypeError):
+        env = {}
+    have, have_depth = recorded_views(env)
+    lacking = [c for c in cameras if c not in have]
+    if lacking:
+        raise WorkbenchError(f"{path}: records the cameras {','.join(have)}, not {','.join(lacking)} that the model "
+                             f"sees (collect with --cameras {','.join(cameras)})")
+    if depth and not have_depth:
+        raise WorkbenchError(f"{path}: records no depth, which the model takes (collect with --depth)")
+
+
 class CMDataset(Dataset):
     """(image, normalised goal joints, task index) per demo; the HDF5 file is opened once per process."""
 
     def __init__(self, path: Path, samples: list[Sample], tasks: tuple[str, ...], input_size: tuple[int, int],
-                 cache: bool = False):
+                 cache: bool = False, cameras: tuple[str, ...] = DEFAULT_CAMERAS, depth: bool = False):
         self.path = Path(path)
         self.samples = samples
         self.tasks = tasks
         self.input_size = input_size
+        self.cameras = tuple(cameras)
+        self.depth = depth
+        self.paper_input = self.cameras == DEFAULT_CAMERAS and not depth     # (3, H, W), as the paper's
         self.arm = load_arm()
         self.cache: dict[int, torch.Tensor] | None = {} if cache else None
         self._file: h5py.File | None = None
@@ -167,19 +206,39 @@ class CMDataset(Dataset):
         except READ_ERRORS as exc:
             raise unreadable(self.path, demo, exc) from None
 
-    def image(self, i: int) -> torch.Tensor:
+    def image(self, i: int) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor | None]:
+        """The first frame as stored in the cache: uint8 (3, h, w) for the paper's input; else every view's
+        colour (V, 3, h, w) uint8 and depth (V, 1, h, w) float16 metres or None."""
         if self.cache is not None and i in self.cache:
             return self.cache[i]
-        img = resize_frame(self._read(self.samples[i].demo, IMAGE_KEY, 0), self.input_size)
+        demo = self.samples[i].demo
+        if self.paper_input:
+            img = resize_frame(self._read(demo, IMAGE_KEY, 0), self.input_size)
+        else:
+            rgb = torch.stack([resize_frame(self._read(demo, image_key(c), 0), self.input_size) for c in self.cameras])
+            d = (torch.stack([resize_depth(self._read(demo, depth_key(c), 0), self.input_size) for c in self.cameras])
+                 .half() if self.depth else None)
+            img = (rgb, d)
         if self.cache is not None:
             self.cache[i] = img
         return img
+
+    def inputs(self, i: int) -> torch.Tensor:
+        """The model's input: normalised (3, H, W) for the paper's one RGB view, else (V, C, H, W)."""
+        img = self.image(i)
+        if self.paper_input:
+            return normalise_pixels(img)
+        rgb, d = img
+        x = normalise_pixels(rgb)
+        if d is not None:
+            x = torch.cat([x, normalise_depth(d)], dim=1)
+        return x if len(self.cameras) > 1 else x[0]
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, int]:
         s = self.samples[i]
         q = self._read(s.demo, "goal_joints", ()).astype(np.float64)
         joints = self.arm.normalize(q).astype(np.float32)
-        return normalise_pixels(self.image(i)), torch.from_numpy(joints), self.tasks.index(s.task)
+        return self.inputs(i), torch.from_numpy(joints), self.tasks.index(s.task)
 
     def __getstate__(self):
         state = self.__dict__.copy()

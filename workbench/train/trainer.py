@@ -19,6 +19,7 @@ from torch import nn
 from torch.utils.data import DataLoader
 
 from workbench.arm import load_arm, tcp_positions
+from workbench.cameras import DEFAULT_CAMERAS
 from workbench.device import pick_device
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
@@ -30,7 +31,7 @@ from workbench.tasks import PAPER_RADII_CM, TASK_NAMES, get_task
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
 from workbench.train.checkpoint import load_checkpoint, save_checkpoint
-from workbench.train.data import CMDataset, first_slots, select_demos, slots_per_stratum
+from workbench.train.data import CMDataset, first_slots, require_views, select_demos, slots_per_stratum
 from workbench.train.loss import LossConfig, combined_loss, denormalise
 from workbench.train.optim import make_optimizer, make_scheduler
 from workbench.train.predict import predict
@@ -46,6 +47,8 @@ class TrainConfig:
     out: str
     variant: str = "msrnet"
     backbone: str = "inception_v3"
+    cameras: tuple[str, ...] = DEFAULT_CAMERAS       # the views the model fuses (agentview: the paper's)
+    depth: bool = False                              # RGB-D views
     task: str | None = None
     scenes: str = "all"
     profile: str = "cpu"
@@ -114,7 +117,7 @@ def model_config(cfg: TrainConfig, recipe: Recipe | None = None) -> ModelConfig:
     return ModelConfig(variant=cfg.variant, backbone=cfg.backbone, width=prof.width, input_size=prof.input_size,
                        tasks=TASKS, joints=arm.names, joint_low=tuple(arm.lower.tolist()),
                        joint_high=tuple(arm.upper.tolist()), task=cfg.task if cfg.variant == "task-specific" else None,
-                       init_std=recipe.init_std)
+                       init_std=recipe.init_std, cameras=tuple(cfg.cameras), depth=bool(cfg.depth))
 
 
 def load_pretrained(model: MSRnet, path: Path) -> int:
@@ -203,6 +206,7 @@ def build(cfg: TrainConfig) -> Session:
         raise WorkbenchError(f"--seed must be in [0, 2**63), got {cfg.seed}")
     dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
     task_filter = cfg.task if cfg.variant == "task-specific" else None
+    require_views(dataset, mcfg.cameras, mcfg.depth)
     train_s = select_demos(dataset, "train", cfg.scenes, task_filter)
     valid_s = select_demos(dataset, "valid", cfg.scenes, task_filter)
     if cfg.demos_per_task is not None:
@@ -234,13 +238,14 @@ def build(cfg: TrainConfig) -> Session:
                                  f"{src['config']['model'].get('backbone')}) differs from this run's")
         model.load_state_dict(src["model"])
     gen = torch.Generator().manual_seed(cfg.seed)         # the shuffle order; saved so a resume sees the same batches
-    train_ds = CMDataset(dataset, train_s, TASKS, mcfg.input_size, cache=prof.cache_images)
-    valid_ds = CMDataset(dataset, valid_s, TASKS, mcfg.input_size, cache=prof.cache_images)
+    views = {"cameras": mcfg.cameras, "depth": mcfg.depth}
+    train_ds = CMDataset(dataset, train_s, TASKS, mcfg.input_size, cache=prof.cache_images, **views)
+    valid_ds = CMDataset(dataset, valid_s, TASKS, mcfg.input_size, cache=prof.cache_images, **views)
     sampler = None
     if ranks.active:
         sampler = distributed.RankShare(len(train_ds), gen, recipe.batch_size, ranks)
         valid_ds = CMDataset(dataset, valid_s[ranks.rank::ranks.world], TASKS, mcfg.input_size,
-                             cache=prof.cache_images)
+                             cache=prof.cache_images, **views)
     train_dl = _loader(train_ds, recipe.batch_size // ranks.world, cfg.loader_workers, gen, sampler)
     valid_dl = _loader(valid_ds, max(recipe.batch_size, 16), cfg.loader_workers)
     net = model

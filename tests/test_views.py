@@ -1,0 +1,289 @@
+"""Several cameras and depth: what a dataset says about its cameras reproduces what they rendered, multi-view
+and RGB-D models round-trip and evaluate, a checkpoint from before multi-view still loads and computes the
+same, and bad camera requests are one line (issue: multi-view and RGB-D input)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from tests.helpers import REFERENCE, one_line_error, run_cli
+from workbench.arm import PlanarIK, load_arm
+from workbench.cameras import back_project, camera_records, parse_cameras, project, pybullet_matrices, recorded_views
+from workbench.collect import CollectConfig
+from workbench.errors import WorkbenchError
+from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.scenes.catalogue import load_catalogue
+from workbench.tasks import TASKS
+
+CAT = load_catalogue()
+ALL = ("agentview", "sideview", "topview")
+RES = (160, 120)
+
+
+@pytest.fixture(scope="module")
+def views_dataset(tmp_path_factory) -> Path:
+    """3 simple demos per task, every camera with depth, at 96x72."""
+    out = tmp_path_factory.mktemp("views") / "views.hdf5"
+    run_cli("collect", "--simple", "3", "--complex", "0", "--seed", "5", "--cameras", ",".join(ALL), "--depth",
+            "--resolution", "96x72", "--workers", "2", "--quiet", "--out", str(out), check=True)
+    return out
+
+
+def _complex_scene():
+    """A complex scene whose phone is in view of every camera, built and rendered at RES with depth."""
+    from workbench.world import World
+
+    task, ik = TASKS["take_spoon"], PlanarIK(load_arm())
+    world = World(CAT, RES, depth=True, cameras=ALL)
+    for seed in range(200):
+        spec = task.sample(seed, "complex", CAT, ik)
+        phones = [o for o in spec.objects if o.kind == "distractor" and o.variant == "phone"]
+        if phones:
+            world.build(spec)
+            return world, phones[0], world.render()
+    raise AssertionError("no complex scene with a phone in 200 seeds")
+
+
+def test_env_args_cameras_back_project_the_rendered_depth():
+    """The K and world_from_camera a dataset records, applied to its depth, put a pixel of the phone's top face
+    back on that face (within 3 mm), and every camera's table pixels at z = 0."""
+    records = camera_records(CollectConfig(resolution=RES, depth=True, cameras=ALL).env_args(CAT)["env_kwargs"])
+    assert list(records) == list(ALL)
+    world, phone, frames = _complex_scene()
+    try:
+        size = CAT.distractors["phone"].size
+        top = np.array([phone.xyz[0], phone.xyz[1], size[2]])     # the top face's centre (origin: footprint centre)
+        for name, rec in records.items():
+            depth = frames[f"obs/{name}_depth"][..., 0]
+            uv, _ = project(top, rec)
+            u, v = uv[0]
+            col, row = int(np.floor(u)), int(np.floor(v))
+            assert 0 <= col < RES[0] and 0 <= row < RES[1], (name, u, v)
+            back = back_project([col], [row], [depth[row, col]], rec)[0]
+            # the pixel's centre is within half a pixel of the projected point: its back-projection lies on the
+            # same face, a few mm away at most along it, and at the face's height
+            assert abs(back[2] - size[2]) < 0.003, (name, back)
+            assert np.linalg.norm(back[:2] - top[:2]) < 0.01, (name, back, top)
+            rows, cols = np.nonzero(depth < 0.99 * rec["far"])
+            pts = back_project(cols, rows, depth[rows, cols], rec)
+            assert np.mean(np.abs(pts[:, 2]) < 0.003) > 0.5, name        # most of what each camera sees is table
+            assert pts[:, 2].min() > -0.003, name                        # nothing below the table top
+    finally:
+        world.close()
+
+
+def test_our_matrices_are_pybullets():
+    """The matrices the renderer is given are PyBullet's own lookAt and perspective."""
+    import pybullet as p
+
+    for name, cam in CAT.cameras.items():
+        view, proj = pybullet_matrices(cam, *RES)
+        assert np.allclose(view, p.computeViewMatrix(cam.eye, cam.target, cam.up), atol=1e-6), name
+        assert np.allclose(proj, p.computeProjectionMatrixFOV(cam.fov, RES[0] / RES[1], cam.near, cam.far),
+                           atol=1e-6), name
+
+
+def test_a_multi_view_dataset_records_every_camera(views_dataset):
+    with h5py.File(views_dataset) as f:
+        env = json.loads(f["data"].attrs["env_args"])["env_kwargs"]
+        assert recorded_views(env) == (ALL, True)
+        g = f["data/demo_0"]
+        n = int(g.attrs["num_samples"])
+        for cam in ALL:
+            assert g[f"obs/{cam}_image"].shape == (n, 72, 96, 3)
+            assert g[f"obs/{cam}_depth"].shape == (n, 72, 96, 1) and g[f"obs/{cam}_depth"].dtype == np.float32
+        # each camera sees its own picture
+        assert not np.array_equal(g["obs/agentview_image"][0], g["obs/sideview_image"][0])
+    assert "OK" in run_cli("verify", str(views_dataset), check=True).stdout
+
+
+def test_an_older_dataset_is_agentview_alone():
+    assert recorded_views({"camera": {"name": "agentview"}, "depth": False}) == (("agentview",), False)
+    assert list(camera_records({"camera": {"name": "agentview", "eye": [0, 0, 1]}})) == ["agentview"]
+
+
+def test_parse_cameras():
+    assert parse_cameras("agentview, sideview", CAT) == ("agentview", "sideview")
+    for bad, words in [("agentview,frontview", "unknown camera 'frontview'"), ("sideview", "must begin with agentview"),
+                       ("agentview,agentview", "twice"), ("", "at least one")]:
+        with pytest.raises(WorkbenchError, match=words):
+            parse_cameras(bad, CAT)
+
+
+def _model(cameras=("agentview",), depth=False, variant="msrnet", init_std=0.01) -> MSRnet:
+    arm = load_arm()
+    return MSRnet(ModelConfig(variant=variant, width=0.0625, input_size=(96, 80), joints=arm.names,
+                              joint_low=tuple(arm.lower.tolist()), joint_high=tuple(arm.upper.tolist()),
+                              control_hidden=(32,), cameras=cameras, depth=depth, init_std=init_std))
+
+
+def test_one_view_rgb_model_is_the_papers():
+    """Same parameter names and shapes as a model whose config has no cameras (a checkpoint from before)."""
+    old = {k: v for k, v in _model().cfg.to_dict().items() if k not in ("cameras", "depth")}
+    a, b = _model().state_dict(), MSRnet(ModelConfig.from_dict(old)).state_dict()
+    assert {k: v.shape for k, v in a.items()} == {k: v.shape for k, v in b.items()}
+
+
+def test_fusion_joins_the_views_and_depth_is_a_fourth_channel():
+    one, three = _model().state_dict(), _model(ALL, depth=True).state_dict()
+    assert set(one) == set(three)
+    assert three["control.0.weight"].shape[1] - 3 == 3 * (one["control.0.weight"].shape[1] - 3)
+    assert three["feature_branch.Conv2d_1a_3x3.conv.weight"].shape[1] == 4
+    torch.manual_seed(0)
+    # train mode: at init, eval-mode BatchNorm statistics shrink a narrow Inception's features to ~0
+    m = _model(("agentview", "sideview"), variant="msrnet-nossp", init_std=0.5).train()
+    x = torch.randn(2, 2, 3, 80, 96)
+    with torch.no_grad():
+        out = m(x)
+        assert out["joints"].shape == (2, 6) and out["task_logits"].shape == (2, 3)
+        # the reasoning branch reads agentview only; the joints depend on the second view too
+        y = x.clone()
+        y[:, 1] = torch.randn(2, 3, 80, 96)
+        again = m(y)
+    assert torch.equal(out["task_logits"], again["task_logits"])
+    assert (out["joints"] - again["joints"]).abs().max() > 1e-3
+    with pytest.raises(WorkbenchError, match="fuses 2 views"):
+        m(torch.randn(2, 3, 80, 96))
+
+
+def test_clutter_paints_each_view_and_leaves_depth():
+    from workbench.train.augment import paste_clutter
+
+    x = torch.zeros(4, 2, 4, 40, 48)
+    out = paste_clutter(x, 1.0, torch.Generator().manual_seed(0))
+    assert out.shape == x.shape
+    assert torch.equal(out[:, :, 3], x[:, :, 3])                      # depth as rendered
+    painted = (out[:, :, :3] != 0).flatten(2).any(-1)                 # (B, V): every view got boxes
+    assert bool(painted.all())
+    assert not torch.equal(out[:, 0, :3], out[:, 1, :3])              # each view its own
+
+
+def test_checkpoint_from_before_views_loads_and_computes_the_same():
+    """A one-view checkpoint written before multi-view models existed: it loads strictly, and gives the outputs
+    it gave then (recorded beside it) on the same input."""
+    from workbench.analysis.evaluate import model_from_checkpoint
+    from workbench.train.checkpoint import load_checkpoint
+
+    path = REFERENCE / "checkpoint_before_views.pt"
+    ck = load_checkpoint(path)
+    assert "cameras" not in ck["config"]["model"]
+    model = model_from_checkpoint(ck, path)
+    assert model.cfg.cameras == ("agentview",) and not model.cfg.depth
+    want = json.loads((REFERENCE / "checkpoint_before_views.json").read_text())
+    torch.manual_seed(0)
+    x = torch.randn(2, 3, 80, 96)
+    with torch.no_grad():
+        out = model(x)
+    assert np.allclose(out["joints"].numpy(), want["joints"], atol=1e-5)
+    assert np.allclose(out["task_logits"].numpy(), want["task_logits"], atol=1e-5)
+
+
+def test_multi_view_rgbd_checkpoint_round_trips_and_evaluates(views_dataset, tmp_path):
+    from workbench.analysis.evaluate import evaluate, model_from_checkpoint
+    from workbench.train.checkpoint import load_checkpoint
+    from workbench.train.data import CMDataset, select_demos
+    from workbench.train.trainer import TrainConfig, train
+
+    run = tmp_path / "run"
+    train(TrainConfig(dataset=str(views_dataset), out=str(run), profile="smoke", epochs=1,
+                      cameras=("agentview", "sideview"), depth=True), progress=False)
+    ck = load_checkpoint(run / "best.pt")
+    assert ck["config"]["model"]["cameras"] == ["agentview", "sideview"] and ck["config"]["model"]["depth"] is True
+    model = model_from_checkpoint(ck, run / "best.pt")
+    samples = select_demos(views_dataset, "valid")
+    ds = CMDataset(views_dataset, samples, model.cfg.tasks, tuple(model.cfg.input_size),
+                   cameras=model.cfg.cameras, depth=True)
+    x = ds[0][0]
+    assert x.shape == (2, 4, 80, 96)
+    res = evaluate(run / "best.pt", views_dataset, "test", "all")
+    assert res["model"]["cameras"] == ["agentview", "sideview"] and res["model"]["depth"] is True
+    assert [c["name"] for c in res["cameras"]] == ["agentview", "sideview"]
+    assert res["overall"]["n"] == len(select_demos(views_dataset, "test"))
+    # the reloaded model predicts what the trained one validated with
+    with torch.no_grad():
+        again = model_from_checkpoint(load_checkpoint(run / "best.pt"), run / "best.pt")(x[None])["joints"]
+        assert torch.allclose(model(x[None])["joints"], again)
+
+
+def test_a_camera_the_dataset_lacks_is_one_line(train_dataset, views_dataset, tmp_path):
+    """Unknown cameras and views a dataset did not record, at collect, train and evaluate: exit 2, one line."""
+    line = one_line_error(run_cli("collect", "--cameras", "agentview,frontview", "--out", str(tmp_path / "c.hdf5")))
+    assert "frontview" in line and "sideview" in line                   # names the cameras there are
+    assert not (tmp_path / "c.hdf5").exists()
+    line = one_line_error(run_cli("train", "--dataset", str(train_dataset), "--profile", "smoke",
+                                  "--cameras", "agentview,sideview", "--out", str(tmp_path / "r")))
+    assert "sideview" in line and "--cameras agentview,sideview" in line
+    line = one_line_error(run_cli("train", "--dataset", str(train_dataset), "--profile", "smoke", "--depth",
+                                  "--out", str(tmp_path / "r")))
+    assert "depth" in line
+    line = one_line_error(run_cli("train", "--dataset", str(views_dataset), "--cameras", "agentview,nosuch",
+                                  "--out", str(tmp_path / "r")))
+    assert "nosuch" in line
+    run_cli("train", "--dataset", str(views_dataset), "--profile", "smoke", "--epochs", "1", "--cameras",
+            "agentview,topview", "--out", str(tmp_path / "mv"), "--quiet", check=True)
+    line = one_line_error(run_cli("evaluate", "--checkpoint", str(tmp_path / "mv" / "best.pt"),
+                                  "--dataset", str(train_dataset)))
+    assert "topview" in line
+
+
+def test_views_study_smoke(views_dataset, tmp_path):
+    """`reproduce --study views` end to end: four models on one test set, paired against agentview alone, a
+    heatmap each and the panels; a second call trains nothing again."""
+    runs = tmp_path / "views"
+    args = ("reproduce", "--study", "views", "--profile", "smoke", "--runs", str(runs), "--dataset",
+            str(views_dataset), "--test-dataset", str(views_dataset), "--quiet")
+    first = run_cli(*args, check=True)
+    index = json.loads((runs / "views.json").read_text())
+    assert [r["model"] for r in index["rows"]] == ["agentview", "agentview_depth", "agentview_sideview", "all_three"]
+    n = {r["pre_rate"]["4.5"]["n"] for r in index["rows"]}
+    assert n == {9}                                                      # the whole test file, every model
+    assert {(c["a"], c["radius"]) for c in index["comparisons"]} == {
+        (r["label"], rad) for r in index["rows"][1:] for rad in ("4.5", "2.25")}
+    for m in ("agentview", "agentview_depth", "agentview_sideview", "all_three"):
+        assert (runs / f"heatmap_{m}.png").stat().st_size > 10_000
+    assert (runs / "views_heatmaps.png").stat().st_size > 20_000
+    assert "Paired against agentview alone" in (runs / "views.md").read_text()
+    assert "[reproduce] training all_three" in first.stdout
+    stamp = (runs / "all_three" / "best.pt").stat().st_mtime_ns
+    again = run_cli(*args, check=True)
+    assert "[reproduce] training" not in again.stdout
+    assert (runs / "all_three" / "best.pt").stat().st_mtime_ns == stamp
+    bad = one_line_error(run_cli("reproduce", "--study", "views", "--profile", "smoke", "--runs", str(runs),
+                                 "--dataset", str(views_dataset), "--test-dataset", str(views_dataset),
+                                 "--epochs", "3"))
+    assert "--force" in bad
+
+
+def test_worst_cells_and_misses():
+    from workbench.analysis.views import misses_in, worst_cells
+
+    def sample(x, y, ok):
+        return {"target_xyz": [x, y, 0.0], "success": {"2.25": ok}}
+
+    # the cells cover where targets stand (x 0.09-0.33, y -0.28-0.28 m): cell (0, 0): 5 demos, 4 misses;
+    # cell (4, 4): 5 demos, 1 miss; cell (2, 2): 2 demos, both missed (too few to count)
+    base = {"samples": [sample(0.10, -0.27, i > 3) for i in range(5)] + [sample(0.32, 0.27, i > 0) for i in range(5)]
+            + [sample(0.21, 0.0, False)] * 2}
+    assert worst_cells(base, k=1) == [(0, 0)]
+    assert worst_cells(base, k=3) == [(0, 0), (4, 4)]
+    assert json.loads(json.dumps(worst_cells(base))) == [[0, 0], [4, 4]]      # numpy ints would not serialise
+    assert misses_in(base, [(0, 0)]) == (4, 5)
+    assert misses_in(base, [(0, 0), (4, 4)]) == (5, 10)
+
+
+def test_the_header_remembers_the_cameras():
+    """A file's header rebuilds its collection config, cameras and depth included (resume, merge, --repair and
+    the recovery hint's remake command all start from it)."""
+    from workbench.collect import config_from_header, header, remake_command
+
+    cfg = CollectConfig(counts=(("simple", 2),), resolution=(96, 72), cameras=("agentview", "topview"), depth=True)
+    head = header(cfg, CAT, None)
+    assert config_from_header(head) == cfg
+    command = remake_command(head, Path("v.hdf5"))
+    assert "--cameras agentview,topview" in command and "--depth" in command
+    assert "--cameras" not in remake_command(header(CollectConfig(), CAT, None), Path("c.hdf5"))

@@ -141,7 +141,9 @@ def heatmap(results_path: Path, out: Path, cells: int = 5) -> Path:
         im = draw_panel(ax, samples, r, cells, result_cameras(res),
                         f"Pre-rate({r} cm) per target cell\narrows: target -> predicted TCP (red: miss)")
         fig.colorbar(im, ax=ax, fraction=0.04, label="success rate")
-    fig.suptitle(f"{res['model']['variant']} / {res['model']['backbone']} on {res['split']} "
+    m = res["model"]
+    views = "+".join(m.get("cameras") or ["agentview"]) + (" + depth" if m.get("depth") else "")
+    fig.suptitle(f"{m['variant']} / {m['backbone']} ({views}) on {res['split']} "
                  f"({res['scenes']} scenes, n={len(samples)})", fontsize=11)
     fig.tight_layout()
     fig.savefig(out, dpi=100)

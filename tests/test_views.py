@@ -13,7 +13,7 @@ import torch
 
 from tests.helpers import REFERENCE, one_line_error, run_cli
 from workbench.arm import PlanarIK, load_arm
-from workbench.cameras import back_project, camera_records, parse_cameras, project, pybullet_matrices, recorded_views
+from workbench.cameras import back_project, camera_records, parse_cameras, project, recorded_views
 from workbench.collect import CollectConfig
 from workbench.errors import WorkbenchError
 from workbench.models.msrnet import ModelConfig, MSRnet
@@ -77,15 +77,17 @@ def test_env_args_cameras_back_project_the_rendered_depth():
         world.close()
 
 
-def test_our_matrices_are_pybullets():
-    """The matrices the renderer is given are PyBullet's own lookAt and perspective."""
-    import pybullet as p
+def test_intrinsics_are_the_vertical_fov_pinhole():
+    """K, read off the renderer's projection, is the pinhole of the catalogue's vertical fov with square pixels
+    (an independent derivation: PyBullet's fov is vertical, its aspect is W / H)."""
+    import math
+
+    from workbench.cameras import intrinsics
 
     for name, cam in CAT.cameras.items():
-        view, proj = pybullet_matrices(cam, *RES)
-        assert np.allclose(view, p.computeViewMatrix(cam.eye, cam.target, cam.up), atol=1e-6), name
-        assert np.allclose(proj, p.computeProjectionMatrixFOV(cam.fov, RES[0] / RES[1], cam.near, cam.far),
-                           atol=1e-6), name
+        k = intrinsics(cam, *RES)
+        f = (RES[1] / 2) / math.tan(math.radians(cam.fov) / 2)
+        assert np.allclose(k, [[f, 0, RES[0] / 2], [0, f, RES[1] / 2], [0, 0, 1]], rtol=1e-5), name
 
 
 def test_a_multi_view_dataset_records_every_camera(views_dataset):
@@ -287,3 +289,18 @@ def test_the_header_remembers_the_cameras():
     command = remake_command(head, Path("v.hdf5"))
     assert "--cameras agentview,topview" in command and "--depth" in command
     assert "--cameras" not in remake_command(header(CollectConfig(), CAT, None), Path("c.hdf5"))
+
+
+def test_agentview_frames_are_those_of_the_version_before_views(tmp_path):
+    """Adding cameras changed nothing agentview renders: the first frames (the model's input) of a small
+    collection hash as the previous version's did (tests/reference, written by it), so its datasets, tables and
+    figures stay reproducible."""
+    import hashlib
+
+    want = json.loads((REFERENCE / "first_frames_before_views.json").read_text())["first_frames"]
+    out = tmp_path / "r.hdf5"
+    run_cli("collect", "--simple", "1", "--complex", "1", "--resolution", "96x72", "--seed", "0", "--out", str(out),
+            "--quiet", check=True)
+    with h5py.File(out) as f:
+        got = {n: hashlib.sha256(f["data"][n]["obs/agentview_image"][0].tobytes()).hexdigest() for n in f["data"]}
+    assert got == want

@@ -1,13 +1,14 @@
 """The fixed cameras: names, HDF5 keys, and each camera's intrinsics and extrinsics (one home for all three).
 
-The view and projection matrices are computed here, in numpy, and handed to PyBullet to render with: what a
-dataset's env_args say about a camera is then exactly what rendered its frames, and a user can back-project
-a depth pixel to the world with `back_project` (or with the K and world_from_camera it records, OpenCV's
-convention: x right, y down, z forward; pixel (u, v) covers [u, u+1) x [v, v+1), row 0 at the top).
+The view and projection matrices are PyBullet's own (computeViewMatrix, computeProjectionMatrixFOV: pure
+arithmetic, no simulation needed), and the K and world_from_camera that a dataset's env_args record are derived
+from those same numbers, so they describe exactly what rendered its frames (and agentview's frames stay
+bit-identical to those of the versions before several cameras). A user back-projects a depth pixel to the
+world with `back_project`, or with K and world_from_camera by hand (OpenCV's convention: x right, y down,
+z forward; pixel (u, v) covers [u, u+1) x [v, v+1), row 0 at the top).
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 
 import numpy as np
@@ -54,43 +55,32 @@ def parse_cameras(text: str | Iterable[str], cat: Catalogue, what: str = "--came
     return tuple(names)
 
 
-def view_matrix(cam: Camera) -> np.ndarray:
-    """World -> OpenGL camera coordinates (gluLookAt, as PyBullet's computeViewMatrix), 4x4 row-major."""
-    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (cam.eye, cam.target, cam.up))
-    f = (target - eye) / np.linalg.norm(target - eye)
-    s = np.cross(f, up)
-    if np.linalg.norm(s) < 1e-9:
+def pybullet_matrices(cam: Camera, width: int, height: int) -> tuple[list[float], list[float]]:
+    """The view and projection matrices as PyBullet renders with them (column-major lists of 16)."""
+    import pybullet as p
+
+    if np.linalg.norm(np.cross(np.subtract(cam.target, cam.eye), cam.up)) < 1e-9:
         raise WorkbenchError(f"camera looking from {cam.eye} to {cam.target}: its up {cam.up} is along the view")
-    s /= np.linalg.norm(s)
-    u = np.cross(s, f)
-    m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
-    m[:3, 3] = -m[:3, :3] @ eye
-    return m
+    return (list(p.computeViewMatrix(cam.eye, cam.target, cam.up)),
+            list(p.computeProjectionMatrixFOV(cam.fov, width / height, cam.near, cam.far)))
 
 
-def projection_matrix(cam: Camera, width: int, height: int) -> np.ndarray:
-    """OpenGL perspective (gluPerspective, as PyBullet's computeProjectionMatrixFOV), 4x4 row-major."""
-    f = 1.0 / math.tan(math.radians(cam.fov) / 2)
-    n, fa = cam.near, cam.far
-    return np.array([[f * height / width, 0, 0, 0], [0, f, 0, 0],
-                     [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)], [0, 0, -1, 0]], dtype=np.float64)
+def view_matrix(cam: Camera) -> np.ndarray:
+    """World -> OpenGL camera coordinates (y up, looking down -z), 4x4 row-major: the renderer's own."""
+    return np.asarray(pybullet_matrices(cam, 1, 1)[0], dtype=np.float64).reshape(4, 4).T
 
 
 def intrinsics(cam: Camera, width: int, height: int) -> np.ndarray:
-    """K (3x3, pixels): square pixels, principal point at the image centre."""
-    f = (height / 2) / math.tan(math.radians(cam.fov) / 2)
-    return np.array([[f, 0, width / 2], [0, f, height / 2], [0, 0, 1.0]])
+    """K (3x3, pixels) of the renderer's projection: focal lengths from its matrix, principal point at the
+    image centre (the vertical fov gives fy = (H / 2) / tan(fov / 2); pixels are square)."""
+    proj = np.asarray(pybullet_matrices(cam, width, height)[1], dtype=np.float64).reshape(4, 4).T
+    fx, fy = proj[0, 0] * width / 2, proj[1, 1] * height / 2
+    return np.array([[fx, 0, width / 2], [0, fy, height / 2], [0, 0, 1.0]])
 
 
 def world_from_camera(cam: Camera) -> np.ndarray:
     """The camera's pose in the world (4x4), OpenCV axes: x right, y down, z along the optical axis."""
     return np.linalg.inv(GL_TO_CV @ view_matrix(cam))
-
-
-def pybullet_matrices(cam: Camera, width: int, height: int) -> tuple[list[float], list[float]]:
-    """The view and projection matrices as PyBullet takes them (column-major lists of 16)."""
-    return (view_matrix(cam).T.ravel().tolist(), projection_matrix(cam, width, height).T.ravel().tolist())
 
 
 def linear_depth(zbuffer: np.ndarray, cam: Camera) -> np.ndarray:

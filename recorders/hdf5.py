@@ -156,6 +156,28 @@ def read_header(f: h5py.File) -> dict:
         raise WorkbenchError(f"{f.filename}: damaged: its header is unreadable ({_why(exc)})") from None
 
 
+def env_kwargs(head: dict) -> dict:
+    """A header's env_args.env_kwargs (cameras, resolution, depth, ...); {} when it has none that parse."""
+    raw = head.get("env_args")
+    try:
+        return json.loads(raw)["env_kwargs"] if isinstance(raw, str) else {}
+    except (json.JSONDecodeError, KeyError, TypeError):
+        return {}
+
+
+def check_views(head: dict, path: str | os.PathLike, cameras: tuple[str, ...], depth: bool,
+                  who: str = "the model sees") -> None:
+    """Refuse, in one line, a reader (a model, `show`) that needs a camera or depth the file did not record."""
+    have, have_depth = recorded_views(env_kwargs(head))
+    lacking = [c for c in cameras if c not in have]
+    wanted = ",".join(dict.fromkeys(DEFAULT_CAMERAS + tuple(cameras)))        # a --cameras list starts with agentview
+    if lacking:
+        raise WorkbenchError(f"{path}: records the cameras {','.join(have)}, not {','.join(lacking)} that {who} "
+                             f"(collect with --cameras {wanted})")
+    if depth and not have_depth:
+        raise WorkbenchError(f"{path}: records no depth, which {who} (collect with --depth)")
+
+
 def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: dict, planned: list[str]) -> int:
     """Copy every demo of `sources` (in demo order) into a new file at `out`, with masks; atomic. Refuses unless
     the sources hold exactly the `planned` demos; records their count and keeps (or adds) each one's checksum."""

@@ -8,9 +8,9 @@ import h5py
 import numpy as np
 from PIL import Image, ImageDraw
 
-from workbench.cameras import DEFAULT_CAMERAS, image_key, recorded_views
+from workbench.cameras import DEFAULT_CAMERAS, image_key
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import READ_ERRORS, demo_index, open_dataset, read_header, require_structure, unreadable
+from workbench.recorders.hdf5 import READ_ERRORS, check_views, demo_index, open_dataset, read_header, require_structure, unreadable
 
 THUMB_W = 256
 
@@ -28,18 +28,11 @@ def _frames(path: Path, data: h5py.Group, name: str, index: int | tuple, camera:
         raise unreadable(path, name, exc) from None
 
 
-def _require_camera(f: h5py.File, path: Path, camera: str) -> None:
-    env = json.loads(read_header(f).get("env_args", "{}")).get("env_kwargs", {})
-    have, _ = recorded_views(env)
-    if camera not in have:
-        raise WorkbenchError(f"{path}: records the cameras {','.join(have)}, not {camera!r}")
-
-
 def contact_sheet(path: Path, out: Path, per_group: int = 6, camera: str = DEFAULT_CAMERAS[0]) -> None:
     """Rows: (task, scene) groups; columns: the first `per_group` demos' initial frames (of `camera`), labelled."""
     with open_dataset(path) as f:
         require_structure(f, path)
-        _require_camera(f, path, camera)
+        check_views(read_header(f), path, (camera,), False, who="show asked for")
         data = f["data"]
         groups: dict[tuple[int, str], list[str]] = {}
         for name in sorted(data, key=demo_index):
@@ -67,7 +60,7 @@ def demo_gif(path: Path, out: Path, demo: str | None = None, fps: float | None =
              camera: str = DEFAULT_CAMERAS[0]) -> None:
     """Every recorded frame of one demo (from `camera`) as an animated GIF (no video codec needed)."""
     with open_dataset(path) as f:
-        _require_camera(f, path, camera)
+        check_views(read_header(f), path, (camera,), False, who="show asked for")
         data = f["data"]
         name = demo or min(data, key=demo_index)
         if name not in data:

@@ -19,9 +19,9 @@ from PIL import Image
 from torch.utils.data import Dataset
 
 from workbench.arm import load_arm
-from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key, recorded_views
+from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import IMAGE_KEY, READ_ERRORS, demo_index, mask_names, open_dataset, read_header, unreadable
+from workbench.recorders.hdf5 import IMAGE_KEY, READ_ERRORS, check_views, demo_index, mask_names, open_dataset, read_header, unreadable
 
 IMAGENET_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
 IMAGENET_STD = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
@@ -159,18 +159,7 @@ def require_views(path: Path, cameras: tuple[str, ...], depth: bool) -> None:
     if tuple(cameras) == DEFAULT_CAMERAS and not depth:
         return                                   # every dataset records agentview's colour
     with open_dataset(path) as f:
-        raw = read_header(f).get("env_args")
-    try:
-        env = json.loads(raw)["env_kwargs"] if isinstance(raw, str) else {}
-    except (json.JSONDecodeError, KeyError, TypeError):
-        env = {}
-    have, have_depth = recorded_views(env)
-    lacking = [c for c in cameras if c not in have]
-    if lacking:
-        raise WorkbenchError(f"{path}: records the cameras {','.join(have)}, not {','.join(lacking)} that the model "
-                             f"sees (collect with --cameras {','.join(cameras)})")
-    if depth and not have_depth:
-        raise WorkbenchError(f"{path}: records no depth, which the model takes (collect with --depth)")
+        check_views(read_header(f), path, cameras, depth)
 
 
 class CMDataset(Dataset):

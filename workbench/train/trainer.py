@@ -26,7 +26,7 @@ from workbench.jsonio import write_json
 from workbench.lock import hold_folder
 from workbench.models.backbones import load_imagenet, transfer
 from workbench.models.msrnet import ModelConfig, MSRnet
-from workbench.recorders.hdf5 import open_dataset, read_header
+from workbench.recorders.hdf5 import env_kwargs, open_dataset, read_header
 from workbench.tasks import PAPER_RADII_CM, TASK_NAMES, get_task
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
@@ -93,11 +93,8 @@ class TrainConfig:
 def data_resolution(path: Path) -> list[int] | None:
     """The (W, H) a dataset's frames were recorded at (the loader resizes them to the profile's input)."""
     with open_dataset(path) as f:
-        res = read_header(f).get("env_args", {})
-    try:
-        return list(json.loads(res)["env_kwargs"]["resolution"]) if isinstance(res, str) else None
-    except (json.JSONDecodeError, KeyError, TypeError):
-        return None
+        res = env_kwargs(read_header(f)).get("resolution")
+    return list(res) if isinstance(res, list) else None
 
 
 def dataset_fingerprint(path: Path) -> str:

@@ -49,6 +49,9 @@ def register(sub) -> dict:
                    help="demos per task of the data-scaling study (default: the profile's; none to skip)")
     r.add_argument("--epochs", type=positive(int), help="override the profile's epochs")
     r.add_argument("--seed", type=seed, default=0)
+    r.add_argument("--train-seeds", type=positive(int), default=1, metavar="K",
+                   help="views: train every model K times (seeds SEED .. SEED+K-1, the same data) and compare the "
+                        "means, with intervals over runs and demos; a larger K later trains only the new seeds")
     r.add_argument("--workers", type=positive(int), help="collection workers (default: all cores)")
     r.add_argument("--closed-loop", action="store_true")
     r.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
@@ -144,6 +147,8 @@ def cmd_reproduce(args) -> int:
     resources = Resources(args.backend, parallel, args.cpus_per_run, args.gpus_per_run, args.address)
     if args.study == "views":
         return _views(args, resources)
+    if args.train_seeds != 1:
+        raise WorkbenchError("--train-seeds belongs to --study views (the grid trains one seed a row)")
     runs = args.runs or Path("runs") / f"reproduce-{args.profile}"
     index = reproduce(runs, args.profile, args.dataset, args.workers or default_workers(), args.seed, args.epochs,
                       args.closed_loop, progress=not args.quiet, pretrained=pretrained,
@@ -163,7 +168,7 @@ def _views(args, resources) -> int:
     runs = args.runs or Path("runs") / f"views-{args.profile}"
     index = run_views(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
                       args.workers or default_workers(), progress=not args.quiet, force=args.force,
-                      resources=resources)
+                      resources=resources, train_seeds=args.train_seeds)
     print(format_views(index), end="")
     print(f"wrote {runs / 'views.json'}, {runs / 'views.md'}, {', '.join(index['wrote'])} "
           f"({index['wall_s_this_call']:.0f} s this call)")

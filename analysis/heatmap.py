@@ -163,7 +163,9 @@ def heatmap_panels(results: list[dict], labels: list[str], out: Path, radii: tup
     for row, r in enumerate(radii):
         for col, (res, label) in enumerate(zip(results, labels)):
             ok = [s["success"][r] for s in res["samples"]]
-            title = f"{label}\nPre-rate({r} cm) {100 * np.mean(ok):.1f}% (n={len(ok)})"
+            demos = len({s["demo"] for s in res["samples"]})
+            runs = f" x {len(ok) // demos} runs" if demos and len(ok) > demos else ""
+            title = f"{label}\nPre-rate({r} cm) {100 * np.mean(ok):.1f}% (n={demos}{runs})"
             im = draw_panel(axes[row, col], res["samples"], r, cells, result_cameras(res), title, arrows=False)
     fig.colorbar(im, ax=axes.ravel().tolist(), fraction=0.015, label="success rate in the cell")
     fig.suptitle("Where each model fails, on the same test demos and cells (red dots: misses; dashed: each "

@@ -23,6 +23,7 @@ from workbench.analysis.heatmap import cell_of, heatmap, heatmap_panels
 from workbench.analysis.plan import DONE, check_plan
 from workbench.analysis.rates import percent_with_interval as pct
 from workbench.analysis.scheduler import Job, Resources, run_jobs
+from workbench.analysis.seeds import format_seed_differences, pooled, seed_difference, seed_rate
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 
@@ -107,13 +108,22 @@ def misses_in(results: dict, chosen: list[tuple[int, int]], radius: str = "2.25"
     return sum(not samples[i]["success"][radius] for i in inside), len(inside)
 
 
+def run_folder(runs: Path, model: ViewModel, seed: int, k: int) -> Path:
+    """Where training seed `seed + k` of a model lives: the first seed in runs/<model>, as before there were seeds."""
+    return runs / (model.name if k == 0 else f"{model.name}-seed{seed + k}")
+
+
 def run_views(runs: Path, profile: str, dataset: Path | None = None, test_dataset: Path | None = None,
               seed: int = 0, epochs: int | None = None, workers: int = 1, progress: bool = True, log=print,
-              force: bool = False, resources: Resources | None = None) -> dict:
-    """Train (resumably) and evaluate the four view models; writes views.json, views.md and the heatmaps."""
+              force: bool = False, resources: Resources | None = None, train_seeds: int = 1) -> dict:
+    """Train (resumably) and evaluate the four view models, each with `train_seeds` training seeds (seed,
+    seed + 1, ...; the data are the same); writes views.json, views.md and the heatmaps. Asking for more seeds
+    than a finished study has trains only the new ones."""
     from workbench.train.profiles import get_profile
     from workbench.train.trainer import TrainConfig, dataset_fingerprint
 
+    if train_seeds < 1:
+        raise WorkbenchError(f"--train-seeds must be at least 1, got {train_seeds}")
     resources = resources or Resources()
     resources.validate()
     runs.mkdir(parents=True, exist_ok=True)
@@ -122,23 +132,28 @@ def run_views(runs: Path, profile: str, dataset: Path | None = None, test_datase
     plan = {"study": "views", "profile": profile, "recipe": get_profile(profile).recipe.to_dict(), "epochs": epochs,
             "seed": seed, "dataset": dataset_fingerprint(dataset), "test_dataset": dataset_fingerprint(test_dataset),
             "models": [[m.name, list(m.cameras), m.depth] for m in MODELS]}
-    check_plan(runs, plan, force, [runs / m.name for m in MODELS] + [runs / "floor"])
-    jobs = [Job(m.name, TrainConfig(dataset=str(dataset), out=str(runs / m.name), cameras=m.cameras, depth=m.depth,
-                                    scenes="simple", profile=profile, seed=seed, epochs=epochs),
-                what=f"{m.name} (MSRnet on {m.label}, simple scenes)") for m in MODELS]
+    owned = [runs / m.name for m in MODELS] + [p for m in MODELS for p in runs.glob(f"{m.name}-seed*")]
+    check_plan(runs, plan, force, owned + [runs / "floor"])
+    folders = {(m.name, k): run_folder(runs, m, seed, k) for m in MODELS for k in range(train_seeds)}
+    jobs = [Job(f"{m.name}" + (f"-seed{seed + k}" if k else ""),
+                TrainConfig(dataset=str(dataset), out=str(folders[m.name, k]), cameras=m.cameras, depth=m.depth,
+                            scenes="simple", profile=profile, seed=seed + k, epochs=epochs),
+                what=f"{m.name} (MSRnet on {m.label}, simple scenes, seed {seed + k})")
+            for k in range(train_seeds) for m in MODELS]
     run_jobs(jobs, resources, progress, log)
-    results = {}
+    results: dict[str, list[dict]] = {m.name: [] for m in MODELS}
     for m in MODELS:
-        folder = runs / m.name / "eval_heldout_simple"
-        if not (folder / "results.json").exists():
-            log(f"[views] evaluating {m.name} on the held-out test set")
-            write_results(evaluate(runs / m.name / "best.pt", test_dataset, "all", "simple"), folder)
-        results[m.name] = load_results(folder / "results.json")
+        for k in range(train_seeds):
+            folder = folders[m.name, k] / "eval_heldout_simple"
+            if not (folder / "results.json").exists():
+                log(f"[views] evaluating {folders[m.name, k].name} on the held-out test set")
+                write_results(evaluate(folders[m.name, k] / "best.pt", test_dataset, "all", "simple"), folder)
+            results[m.name].append(load_results(folder / "results.json"))
     floor_dir = runs / "floor" / "eval_heldout_simple"
     if not (floor_dir / "results.json").exists():
         write_results(per_task_mean_results(dataset, "simple", test_dataset, "all", "simple"), floor_dir)
     floor = load_results(floor_dir / "results.json")
-    index = summarise(runs, results, floor, profile, dataset, test_dataset)
+    index = summarise(runs, results, floor, profile, dataset, test_dataset, folders)
     index["wall_s_this_call"] = time.perf_counter() - t0
     write_json(runs / "views.json", index)
     (runs / "views.md").write_text(format_views(index))
@@ -146,62 +161,124 @@ def run_views(runs: Path, profile: str, dataset: Path | None = None, test_datase
     return index
 
 
-def summarise(runs: Path, results: dict[str, dict], floor: dict, profile: str, dataset: Path,
-              test_dataset: Path) -> dict:
-    """Rates, paired differences against agentview alone, and misses in agentview's worst cells."""
+def _share(miss: int, seeds: int, base_miss: int, base_seeds: int) -> float | None:
+    """A model's misses per run in the chosen cells, as a fraction of agentview alone's misses per run."""
+    return (miss / seeds) / (base_miss / base_seeds) if base_miss else None
+
+
+def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: str, dataset: Path,
+              test_dataset: Path, folders: dict[tuple[str, int], Path]) -> dict:
+    """Rates (over the training seeds), paired differences against agentview alone, and misses in agentview's
+    worst cells: chosen from and counted over all seeds, and (with several seeds) chosen on the first seed and
+    counted on the others, which the choice has not seen (the pooled count favours every other model a little:
+    agentview's worst cells are partly its bad luck)."""
     import json
 
-    base = results[BASE]
-    chosen = worst_cells(base)
-    base_miss, _ = misses_in(base, chosen)
+    seeds = len(results[BASE])
+    base_all = pooled(results[BASE])
+    chosen = worst_cells(base_all)
+    base_miss, _ = misses_in(base_all, chosen)
+    held = worst_cells(results[BASE][0]) if seeds > 1 else []
+    base_held = misses_in(pooled(results[BASE][1:]), held)[0] if seeds > 1 else 0
     rows = []
     for m in MODELS:
-        res = results[m.name]
-        done = json.loads((runs / m.name / DONE).read_text()) if (runs / m.name / DONE).exists() else {}
-        epochs = (res["model"].get("recipe") or {}).get("epochs")
-        miss, n = misses_in(res, chosen)
-        rows.append({"model": m.name, "label": m.label, "cameras": list(m.cameras), "depth": m.depth,
-                     "pre_rate": {r: res["overall"]["pre_rate"][r] for r in RADII}, "rea_rate": res["overall"]["rea_rate"],
-                     "worst_cells": {"misses": miss, "n": n,
-                                     "share_of_agentview": (miss / base_miss) if base_miss else None},
-                     "train_wall_s": done.get("wall_s"), "train_demos": done.get("train_demos"),
-                     "train_samples_per_s": (epochs * done["train_demos"] / done["wall_s"])
-                     if done.get("wall_s") and epochs else None,
-                     "results": str((runs / m.name / "eval_heldout_simple" / "results.json").relative_to(runs))})
-    comparisons = [compare(results[m.name], base, r, m.label, "agentview only") for m in MODELS[1:] for r in RADII]
-    return {"study": "views", "profile": profile, "dataset": str(dataset), "test_dataset": str(test_dataset),
-            "worst_cells": {"radius": "2.25", "cells": [list(c) for c in chosen], "grid": CELLS,
-                            "agentview_misses": base_miss},
-            "rows": rows, "floor": {r: floor["overall"]["pre_rate"][r] for r in RADII}, "comparisons": comparisons}
+        runs_m = results[m.name]
+        dones = [json.loads((folders[m.name, k] / DONE).read_text()) for k in range(len(runs_m))
+                 if (folders[m.name, k] / DONE).exists()]
+        epochs = (runs_m[0]["model"].get("recipe") or {}).get("epochs")
+        miss, n = misses_in(pooled(runs_m), chosen)
+        walls = [d["wall_s"] for d in dones if d.get("wall_s")]
+        wall = float(np.mean(walls)) if walls else None
+        demos = dones[0].get("train_demos") if dones else None
+        row = {"model": m.name, "label": m.label, "cameras": list(m.cameras), "depth": m.depth, "seeds": len(runs_m),
+               "pre_rate": {r: (runs_m[0]["overall"]["pre_rate"][r] if seeds == 1 else seed_rate(runs_m, r))
+                            for r in RADII},
+               "rea_rate": runs_m[0]["overall"]["rea_rate"] if seeds == 1 else seed_rate_rea(runs_m),
+               "worst_cells": {"misses": miss, "n": n, "share_of_agentview": _share(miss, len(runs_m), base_miss, seeds)},
+               "train_wall_s": wall, "train_demos": demos,
+               "train_samples_per_s": (epochs * demos / wall) if wall and epochs and demos else None,
+               "results": [str((folders[m.name, k] / "eval_heldout_simple" / "results.json").relative_to(runs))
+                           for k in range(len(runs_m))]}
+        if seeds > 1:
+            hm, hn = misses_in(pooled(runs_m[1:]), held)
+            row["worst_cells_held_out"] = {"misses": hm, "n": hn,
+                                           "share_of_agentview": _share(hm, len(runs_m) - 1, base_held, seeds - 1)}
+        rows.append(row)
+    first = [compare(results[m.name][0], results[BASE][0], r, m.label, "agentview only")
+             for m in MODELS[1:] for r in RADII]
+    index = {"study": "views", "profile": profile, "dataset": str(dataset), "test_dataset": str(test_dataset),
+             "train_seeds": seeds,
+             "worst_cells": {"radius": "2.25", "cells": [list(c) for c in chosen], "grid": CELLS,
+                             "agentview_misses": base_miss},
+             "rows": rows, "floor": {r: floor["overall"]["pre_rate"][r] for r in RADII}, "comparisons": first}
+    if seeds > 1:
+        index["worst_cells_held_out"] = {"cells": [list(c) for c in held], "agentview_misses": base_held}
+        index["seed_comparisons"] = [seed_difference(results[m.name], results[BASE], r, m.label, "agentview only")
+                                     for m in MODELS[1:] for r in RADII]
+    return index
+
+
+def seed_rate_rea(runs: list[dict]) -> dict:
+    """Rea-rate over seeds: the mean of each run's rate (its interval: the runs' range)."""
+    per = [r["overall"]["rea_rate"]["rate"] for r in runs]
+    return {"rate": float(np.mean(per)), "ci95": [min(per), max(per)], "per_seed": per}
 
 
 def format_views(index: dict) -> str:
     n = index["rows"][0]["pre_rate"]["4.5"]["n"] if index["rows"] else 0
+    seeds = index.get("train_seeds", 1)
     wc = index["worst_cells"]
     cells = ", ".join(f"({i},{j})" for i, j in wc["cells"])
+    over = (f", each model trained with {seeds} seeds: rates are the mean over seeds, intervals resample the runs "
+            "and the test demos" if seeds > 1 else "")
     lines = [f"### Views: MSRnet ({index['profile']} profile) by camera and depth, simple scenes, held-out test set "
-             f"{Path(index['test_dataset']).name} (n = {n})", "",
+             f"{Path(index['test_dataset']).name} (n = {n}{over})", "",
              f"Worst cells: the {len(wc['cells'])} cells of the {wc['grid']}x{wc['grid']} heatmap grid (x index, "
-             f"y index) where agentview alone misses most at 2.25 cm: {cells or 'none'}.", "",
-             "| model | Pre-rate(4.5) % | Pre-rate(2.25) % | Rea-rate % | misses in the worst cells (2.25) | "
-             "vs agentview's | training (s) | training samples/s |", "|---|---|---|---|---|---|---|---|"]
+             f"y index) where agentview alone misses most at 2.25 cm{' over its seeds' if seeds > 1 else ''}: "
+             f"{cells or 'none'}."]
+    held = index.get("worst_cells_held_out")
+    if held:
+        lines.append(f"Held-out cells: chosen on agentview's first seed alone, "
+                     f"{', '.join(f'({i},{j})' for i, j in held['cells'])}, and counted on the other seeds only.")
+    head = "| model | Pre-rate(4.5) % | Pre-rate(2.25) % | Rea-rate % | misses in the worst cells (2.25) | vs agentview's |"
+    rule = "|---|---|---|---|---|---|"
+    if held:
+        head, rule = head + " held-out cells | vs agentview's |", rule + "---|---|"
+    lines += ["", head + " training (s) | training samples/s |", rule + "---|---|"]
     for r in index["rows"]:
-        w = r["worst_cells"]
-        share = "-" if w["share_of_agentview"] is None else f"{w['share_of_agentview']:.2f}x"
-        ips = "-" if r["train_samples_per_s"] is None else f"{r['train_samples_per_s']:.1f}"
-        wall = "-" if r["train_wall_s"] is None else f"{r['train_wall_s']:.0f}"
-        lines.append(f"| {r['label']} | {pct(r['pre_rate']['4.5'])} | {pct(r['pre_rate']['2.25'])} | "
-                     f"{pct(r['rea_rate'])} | {w['misses']}/{w['n']} | {share} | {wall} | {ips} |")
+        cols = [r["label"], pct(r["pre_rate"]["4.5"]), pct(r["pre_rate"]["2.25"]), pct(r["rea_rate"])]
+        for key in ("worst_cells", "worst_cells_held_out")[:2 if held else 1]:
+            w = r[key]
+            cols += [f"{w['misses']}/{w['n']}",
+                     "-" if w["share_of_agentview"] is None else f"{w['share_of_agentview']:.2f}x"]
+        cols += ["-" if r["train_wall_s"] is None else f"{r['train_wall_s']:.0f}",
+                 "-" if r["train_samples_per_s"] is None else f"{r['train_samples_per_s']:.1f}"]
+        lines.append("| " + " | ".join(cols) + " |")
     fl = index["floor"]
-    lines.append(f"| per-task-mean floor | {pct(fl['4.5'])} | {pct(fl['2.25'])} | - | - | - | - | - |")
-    lines += ["", "Paired against agentview alone, on the same test demos:", "", format_comparisons(index["comparisons"])]
+    lines.append(f"| per-task-mean floor | {pct(fl['4.5'])} | {pct(fl['2.25'])} | " + " | ".join(
+        ["-"] * (len(cols) - 3)) + " |")
+    if seeds > 1:
+        lines += ["", f"Against agentview alone over the {seeds} training seeds (the same test demos; the interval "
+                  "resamples each model's runs and the demos, so it holds for the recipe, not one run):", "",
+                  format_seed_differences(index["seed_comparisons"]), "",
+                  "The first seed alone, paired on the same test demos (McNemar counts the demos' chance only):"]
+    else:
+        lines += ["", "Paired against agentview alone, on the same test demos:"]
+    lines += ["", format_comparisons(index["comparisons"])]
+    if seeds > 1:
+        lines += ["", "Per seed, Pre-rate(2.25) %: " + "; ".join(
+            f"{r['label']} " + ", ".join(f"{100 * x:.1f}" for x in r["pre_rate"]["2.25"]["per_seed"])
+            for r in index["rows"])]
     return "\n".join(lines) + "\n"
 
 
-def write_figures(runs: Path, results: dict[str, dict]) -> list[str]:
-    """One heatmap per model (both radii) and the side-by-side panels on one grid."""
+def write_figures(runs: Path, results: dict[str, list[dict]]) -> list[str]:
+    """One heatmap per model (both radii; its first seed) and the side-by-side panels on one grid (all seeds'
+    tries pooled in each cell)."""
     out = []
     for m in MODELS:
         out.append(heatmap(runs / m.name / "eval_heldout_simple" / "results.json", runs / f"heatmap_{m.name}.png"))
-    out.append(heatmap_panels([results[m.name] for m in MODELS], [m.label for m in MODELS], runs / "views_heatmaps.png"))
+    seeds = len(results[BASE])
+    labels = [m.label + (f" ({seeds} seeds)" if seeds > 1 else "") for m in MODELS]
+    out.append(heatmap_panels([pooled(results[m.name]) for m in MODELS], labels, runs / "views_heatmaps.png"))
     return [str(p) for p in out]

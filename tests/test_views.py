@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from tests.helpers import REFERENCE, one_line_error, run_cli
+from workbench.analysis.evaluate import load_results
 from workbench.arm import PlanarIK, load_arm
 from workbench.cameras import back_project, camera_records, parse_cameras, project, recorded_views
 from workbench.collect import CollectConfig
@@ -259,6 +260,54 @@ def test_views_study_smoke(views_dataset, tmp_path):
                                  "--dataset", str(views_dataset), "--test-dataset", str(views_dataset),
                                  "--epochs", "3"))
     assert "--force" in bad
+    # a second training seed: only the new runs train, the first seed's are kept, the means are over both
+    more = run_cli(*args, "--train-seeds", "2", check=True)
+    assert more.stdout.count("[reproduce] training") == 4 and "seed 1)" in more.stdout
+    assert (runs / "all_three" / "best.pt").stat().st_mtime_ns == stamp
+    two = json.loads((runs / "views.json").read_text())
+    assert two["train_seeds"] == 2 and all(r["seeds"] == 2 for r in two["rows"])
+    for r in two["rows"]:
+        per = [load_results(runs / f)["overall"]["pre_rate"]["2.25"]["rate"] for f in r["results"]]
+        assert r["results"][1].startswith(f"{r['model']}-seed1/")
+        assert r["pre_rate"]["2.25"]["rate"] == pytest.approx(np.mean(per))
+    assert len(two["seed_comparisons"]) == 6 and "held-out cells" in (runs / "views.md").read_text()
+    assert "belongs to --study views" in one_line_error(run_cli("reproduce", "--train-seeds", "2", "--runs",
+                                                                str(tmp_path / "grid")))
+
+
+def _runs(*rows: list[int]) -> list[dict]:
+    """Results of several runs on the same demos: one 0/1 list a run."""
+    return [{"samples": [{"demo": f"demo_{i}", "success": {"2.25": bool(v)}} for i, v in enumerate(row)]}
+            for row in rows]
+
+
+def test_seed_statistics():
+    """Over seeds: the mean of the runs' rates; with one seed the bootstrap interval is the paired one (Newcombe)
+    up to resampling; runs that disagree widen it; each seed's difference is run i against run i."""
+    from workbench.analysis.compare import paired_difference_ci
+    from workbench.analysis.seeds import seed_difference, seed_rate
+
+    rng = np.random.default_rng(3)
+    a = (rng.random(300) < 0.65).astype(int)
+    b = np.where(rng.random(300) < 0.7, a, rng.random(300) < 0.5).astype(int)
+    one = seed_difference(_runs(a), _runs(b), "2.25")
+    lo, hi = paired_difference_ci(list(a.astype(bool)), list(b.astype(bool)))
+    assert one["diff"] == pytest.approx(a.mean() - b.mean())
+    assert one["ci95"] == pytest.approx([lo, hi], abs=0.015)
+    assert one == seed_difference(_runs(a), _runs(b), "2.25")               # the same results, the same interval
+    # three runs of A: one as before, one 20 demos better, one 20 worse; B twice the same run
+    better, worse = a.copy(), a.copy()
+    better[np.flatnonzero(a == 0)[:20]] = 1
+    worse[np.flatnonzero(a == 1)[:20]] = 0
+    three = seed_difference(_runs(a, better, worse), _runs(b, b), "2.25")
+    assert three["diff"] == pytest.approx(one["diff"])
+    assert three["per_seed_diff"] == pytest.approx([a.mean() - b.mean(), better.mean() - b.mean()])
+    assert three["ci95"][1] - three["ci95"][0] > one["ci95"][1] - one["ci95"][0] + 0.02
+    r = seed_rate(_runs(a, better, worse), "2.25")
+    assert r["rate"] == pytest.approx(a.mean()) and r["per_seed"][1] == pytest.approx(a.mean() + 20 / 300)
+    assert r["ci95"][0] < a.mean() < r["ci95"][1] and r["sd"] == pytest.approx(20 / 300)
+    with pytest.raises(WorkbenchError, match="other demos"):
+        seed_rate(_runs(a, a[:-1]), "2.25")
 
 
 def test_worst_cells_and_misses():

@@ -85,6 +85,10 @@ def register(sub) -> dict:
     cp.add_argument("b", type=Path, help="results.json of model B")
     cp.add_argument("--labels", nargs=2, metavar=("A", "B"), help="names for the two models")
     cp.add_argument("--radii", nargs="+", default=["4.5", "2.25"], metavar="CM")
+    cp.add_argument("--a-seeds", nargs="+", type=Path, default=[], metavar="RESULTS",
+                    help="results of A trained with other seeds, on the same test demos: also compare the means over "
+                         "seeds, with an interval that resamples the runs and the demos")
+    cp.add_argument("--b-seeds", nargs="+", type=Path, default=[], metavar="RESULTS", help="the same for B")
     cp.add_argument("--json", action="store_true")
 
     tb = sub.add_parser("tables", help="Tables I-III beside the paper's numbers, and their figures")
@@ -197,7 +201,20 @@ def cmd_compare(args) -> int:
     a, b = load_results(args.a), load_results(args.b)
     la, lb = args.labels or ((a.get("model") or {}).get("variant") or "A", (b.get("model") or {}).get("variant") or "B")
     rows = [compare(a, b, r, la, lb) for r in args.radii]
-    print(json.dumps(rows, indent=1) if args.json else format_comparisons(rows))
+    if not (args.a_seeds or args.b_seeds):
+        print(json.dumps(rows, indent=1) if args.json else format_comparisons(rows))
+        return 0
+    from workbench.analysis.seeds import format_seed_differences, seed_difference
+
+    runs_a = [a] + [load_results(p) for p in args.a_seeds]
+    runs_b = [b] + [load_results(p) for p in args.b_seeds]
+    seeds = [seed_difference(runs_a, runs_b, rows[i]["radius"], la, lb) for i in range(len(rows))]
+    if args.json:
+        print(json.dumps({"first_seed": rows, "over_seeds": seeds}, indent=1))
+    else:
+        print(f"Over the training seeds ({len(runs_a)} of {la}, {len(runs_b)} of {lb}):\n\n"
+              f"{format_seed_differences(seeds)}\n\nThe first results of each alone (McNemar):\n\n"
+              f"{format_comparisons(rows)}")
     return 0
 
 

@@ -59,6 +59,12 @@ def seed_difference(runs_a: list[dict], runs_b: list[dict], radius: str, label_a
                     draws: int = DRAWS) -> dict:
     """Mean rate of A's runs minus B's on the same test demos: each seed's difference, how many seeds favour A,
     and a 95% interval resampling A's runs, B's runs and (the same for both) the demos."""
+    from workbench.analysis.compare import check_same_test_set, describe_test_set
+
+    first = describe_test_set(runs_a[0])
+    for label, runs in ((label_a, runs_a), (label_b, runs_b)):
+        for i, r in enumerate(runs):
+            check_same_test_set(first, describe_test_set(r), label_a, f"{label} (run {i + 1})")
     demos_a, sa = outcomes(runs_a, radius)
     demos_b, sb = outcomes(runs_b, radius)
     if demos_a != demos_b:

@@ -159,7 +159,7 @@ def heatmap_panels(results: list[dict], labels: list[str], out: Path, radii: tup
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(radii), len(results), figsize=(5.0 * len(results), 5.6 * len(radii)), squeeze=False)
+    fig, axes = plt.subplots(len(radii), len(results), figsize=(5.0 * len(results), 4.4 * len(radii)), squeeze=False)
     for row, r in enumerate(radii):
         for col, (res, label) in enumerate(zip(results, labels)):
             ok = [s["success"][r] for s in res["samples"]]

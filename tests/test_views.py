@@ -277,7 +277,8 @@ def test_views_study_smoke(views_dataset, tmp_path):
 
 def _runs(*rows: list[int]) -> list[dict]:
     """Results of several runs on the same demos: one 0/1 list a run."""
-    return [{"samples": [{"demo": f"demo_{i}", "success": {"2.25": bool(v)}} for i, v in enumerate(row)]}
+    return [{"dataset": "t.hdf5", "split": "all", "scenes": "simple",
+             "samples": [{"demo": f"demo_{i}", "success": {"2.25": bool(v)}} for i, v in enumerate(row)]}
             for row in rows]
 
 
@@ -308,6 +309,8 @@ def test_seed_statistics():
     assert r["ci95"][0] < a.mean() < r["ci95"][1] and r["sd"] == pytest.approx(20 / 300)
     with pytest.raises(WorkbenchError, match="other demos"):
         seed_rate(_runs(a, a[:-1]), "2.25")
+    with pytest.raises(WorkbenchError, match="different test sets"):
+        seed_difference(_runs(a), _runs(b)[:1] + [_runs(b)[0] | {"split": "test"}], "2.25")
 
 
 def test_worst_cells_and_misses():

@@ -208,7 +208,7 @@ def cmd_compare(args) -> int:
 
     runs_a = [a] + [load_results(p) for p in args.a_seeds]
     runs_b = [b] + [load_results(p) for p in args.b_seeds]
-    seeds = [seed_difference(runs_a, runs_b, rows[i]["radius"], la, lb) for i in range(len(rows))]
+    seeds = [seed_difference(runs_a, runs_b, row["radius"], la, lb) for row in rows]
     if args.json:
         print(json.dumps({"first_seed": rows, "over_seeds": seeds}, indent=1))
     else:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from workbench.analysis.compare import check_same_test_set, describe_test_set
 from workbench.errors import WorkbenchError
 
 DRAWS = 10_000                 # bootstrap draws; the interval's ends move by well under a point between seeds
@@ -55,12 +56,16 @@ def seed_rate(runs: list[dict], radius: str, draws: int = DRAWS) -> dict:
             "n": int(s.shape[1]), "seeds": int(s.shape[0])}
 
 
+def seed_rea_rate(runs: list[dict]) -> dict:
+    """Rea-rate over seeds: the mean of each run's rate (its interval: the runs' range)."""
+    per = [r["overall"]["rea_rate"]["rate"] for r in runs]
+    return {"rate": float(np.mean(per)), "ci95": [min(per), max(per)], "per_seed": per}
+
+
 def seed_difference(runs_a: list[dict], runs_b: list[dict], radius: str, label_a: str = "A", label_b: str = "B",
                     draws: int = DRAWS) -> dict:
     """Mean rate of A's runs minus B's on the same test demos: each seed's difference, how many seeds favour A,
     and a 95% interval resampling A's runs, B's runs and (the same for both) the demos."""
-    from workbench.analysis.compare import check_same_test_set, describe_test_set
-
     first = describe_test_set(runs_a[0])
     for label, runs in ((label_a, runs_a), (label_b, runs_b)):
         for i, r in enumerate(runs):

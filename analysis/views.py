@@ -23,7 +23,7 @@ from workbench.analysis.heatmap import cell_of, heatmap, heatmap_panels
 from workbench.analysis.plan import DONE, check_plan
 from workbench.analysis.rates import percent_with_interval as pct
 from workbench.analysis.scheduler import Job, Resources, run_jobs
-from workbench.analysis.seeds import format_seed_differences, pooled, seed_difference, seed_rate
+from workbench.analysis.seeds import format_seed_differences, pooled, seed_difference, seed_rate, seed_rea_rate
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 
@@ -135,7 +135,7 @@ def run_views(runs: Path, profile: str, dataset: Path | None = None, test_datase
     owned = [runs / m.name for m in MODELS] + [p for m in MODELS for p in runs.glob(f"{m.name}-seed*")]
     check_plan(runs, plan, force, owned + [runs / "floor"])
     folders = {(m.name, k): run_folder(runs, m, seed, k) for m in MODELS for k in range(train_seeds)}
-    jobs = [Job(f"{m.name}" + (f"-seed{seed + k}" if k else ""),
+    jobs = [Job(folders[m.name, k].name,
                 TrainConfig(dataset=str(dataset), out=str(folders[m.name, k]), cameras=m.cameras, depth=m.depth,
                             scenes="simple", profile=profile, seed=seed + k, epochs=epochs),
                 what=f"{m.name} (MSRnet on {m.label}, simple scenes, seed {seed + k})")
@@ -193,7 +193,7 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
         row = {"model": m.name, "label": m.label, "cameras": list(m.cameras), "depth": m.depth, "seeds": len(runs_m),
                "pre_rate": {r: (runs_m[0]["overall"]["pre_rate"][r] if seeds == 1 else seed_rate(runs_m, r))
                             for r in RADII},
-               "rea_rate": runs_m[0]["overall"]["rea_rate"] if seeds == 1 else seed_rate_rea(runs_m),
+               "rea_rate": runs_m[0]["overall"]["rea_rate"] if seeds == 1 else seed_rea_rate(runs_m),
                "worst_cells": {"misses": miss, "n": n, "share_of_agentview": _share(miss, len(runs_m), base_miss, seeds)},
                "train_wall_s": wall, "train_demos": demos,
                "train_samples_per_s": (epochs * demos / wall) if wall and epochs and demos else None,
@@ -216,12 +216,6 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
         index["seed_comparisons"] = [seed_difference(results[m.name], results[BASE], r, m.label, "agentview only")
                                      for m in MODELS[1:] for r in RADII]
     return index
-
-
-def seed_rate_rea(runs: list[dict]) -> dict:
-    """Rea-rate over seeds: the mean of each run's rate (its interval: the runs' range)."""
-    per = [r["overall"]["rea_rate"]["rate"] for r in runs]
-    return {"rate": float(np.mean(per)), "ci95": [min(per), max(per)], "per_seed": per}
 
 
 def format_views(index: dict) -> str:

@@ -19,7 +19,7 @@ from workbench.analysis.criteria import DEFAULT_RADII_CM, score
 from workbench.analysis.rates import rate
 from workbench.arm import load_arm, tcp_positions
 from workbench.cameras import camera_records
-from workbench.device import pick_device
+from workbench.device import fast_layout, pick_device
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 from workbench.models.msrnet import ModelConfig, MSRnet
@@ -48,7 +48,7 @@ def model_from_checkpoint(ck: dict, path: Path) -> MSRnet:
         model.load_state_dict(ck["model"], strict=True)
     except RuntimeError:
         raise WorkbenchError(f"{path}: its weights do not fit its own config") from None
-    return model.eval()
+    return fast_layout(model).eval()
 
 
 def aggregate(rows: list[dict], radii: list[float]) -> dict:

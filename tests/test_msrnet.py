@@ -85,3 +85,27 @@ def test_control_module_is_five_fc_layers_initialised_n001():
 def test_bad_configs(bad, match):
     with pytest.raises(WorkbenchError, match=match):
         MSRnet(ModelConfig(**bad))
+
+
+@pytest.mark.parametrize("backbone", BACKBONES)
+def test_the_fast_layout_changes_neither_names_nor_outputs(backbone):
+    """Channels-last (what training and evaluation use) is a memory order, not another model: the same
+    parameter names and values, the same joints and logits within float rounding, in training and eval mode."""
+    from workbench.device import fast_layout
+
+    torch.manual_seed(0)
+    plain = MSRnet(cfg("msrnet", backbone))
+    fast = fast_layout(MSRnet(cfg("msrnet", backbone)))
+    fast.load_state_dict(plain.state_dict())
+    assert list(fast.state_dict()) == list(plain.state_dict())
+    convs = [p for p in fast.parameters() if p.dim() == 4]
+    assert convs and all(p.is_contiguous(memory_format=torch.channels_last) for p in convs)
+    x = torch.randn(3, 3, 96, 128)
+    for mode in ("train", "eval"):
+        getattr(plain, mode)(), getattr(fast, mode)()
+        torch.manual_seed(1)
+        a = plain(x)
+        torch.manual_seed(1)                                  # the same dropout masks (VGG16's head)
+        b = fast(x)
+        assert torch.allclose(a["joints"], b["joints"], atol=1e-5)
+        assert torch.allclose(a["task_logits"], b["task_logits"], atol=1e-4)

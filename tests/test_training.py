@@ -47,7 +47,9 @@ def test_checkpoint_round_trip(train_dataset, tmp_path):
     assert ck["dataset"]["path"] == str(train_dataset) and len(ck["dataset"]["fingerprint"]) == 16
     mcfg = ModelConfig.from_dict(ck["config"]["model"])
     assert mcfg.joints[0] == "shoulder_pan" and mcfg.tasks == ("pour", "take_spoon", "stir")
-    model = MSRnet(mcfg)
+    conv = ck["model"]["feature_branch.Conv2d_1a_3x3.conv.weight"]
+    assert conv.is_contiguous(memory_format=torch.channels_last) and not conv.is_contiguous()   # trained fast
+    model = MSRnet(mcfg)                                     # the default layout loads it as it is
     model.load_state_dict(ck["model"], strict=True)
     assert same_weights(model.state_dict(), ck["model"])
     assert not (tmp_path / "run" / "best.pt.tmp").exists()

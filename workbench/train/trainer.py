@@ -20,7 +20,7 @@ from torch.utils.data import DataLoader
 
 from workbench.arm import load_arm, tcp_positions
 from workbench.cameras import DEFAULT_CAMERAS
-from workbench.device import pick_device
+from workbench.device import fast_layout, pick_device
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 from workbench.lock import hold_folder
@@ -225,7 +225,7 @@ def build(cfg: TrainConfig) -> Session:
                              "(a multiple of the process count, at least 2 each)")
     device = distributed.start(ranks, pick_device(cfg.device))
     torch.manual_seed(cfg.seed)
-    model = MSRnet(mcfg).to(device)
+    model = fast_layout(MSRnet(mcfg).to(device))
     if cfg.pretrained:
         load_pretrained(model, Path(cfg.pretrained))
     if cfg.init_from:

@@ -19,7 +19,7 @@ def register(sub) -> dict:
     """Add the analysis subparsers to `sub`; returns name -> command function."""
     from workbench.tasks import SCENE_CHOICES
     from workbench.train.data import SPLITS
-    from workbench.train.profiles import PROFILE_NAMES
+    from workbench.train.profiles import PROFILE_NAMES, get_profile
 
     e = sub.add_parser("evaluate", help="score a checkpoint the paper's way; writes results.json")
     e.add_argument("--checkpoint", type=Path, required=True)
@@ -47,7 +47,9 @@ def register(sub) -> dict:
                    help="held-out test set, used whole (default: collect one with seed + 1000 into the runs folder)")
     r.add_argument("--scaling", type=positive(int), nargs="*", metavar="N",
                    help="demos per task of the data-scaling study (default: the profile's; none to skip)")
-    r.add_argument("--epochs", type=positive(int), help="override the profile's epochs")
+    r.add_argument("--epochs", type=positive(int),
+                   help="of every training (default: the profile's study epochs: cpu "
+                        f"{get_profile('cpu').study_epochs}, where one `train` runs {get_profile('cpu').recipe.epochs})")
     r.add_argument("--seed", type=seed, default=0)
     r.add_argument("--train-seeds", type=positive(int), default=1, metavar="K",
                    help="views: train every model K times (seeds SEED .. SEED+K-1, the same data) and compare the "
@@ -75,7 +77,7 @@ def register(sub) -> dict:
     sc.add_argument("--counts", type=positive(int), nargs="+", default=[100, 300, 1000], metavar="N")
     sc.add_argument("--profile", default="cpu", choices=PROFILE_NAMES)
     sc.add_argument("--runs", type=Path, default=Path("runs/scaling"))
-    sc.add_argument("--epochs", type=positive(int))
+    sc.add_argument("--epochs", type=positive(int), help="of every training (default: the profile's study epochs)")
     sc.add_argument("--seed", type=seed, default=0)
     sc.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
     sc.add_argument("--quiet", action="store_true")

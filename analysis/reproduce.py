@@ -212,6 +212,7 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
     from workbench.train.profiles import finetune_overrides, get_profile
     from workbench.train.trainer import dataset_fingerprint
 
+    epochs = get_profile(profile).epochs_for_study(epochs)
     pretrained = pretrained or {}
     resources = resources or Resources()
     resources.validate()                # a missing Ray extra is said before any work is done

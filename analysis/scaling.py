@@ -45,6 +45,7 @@ def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int]
     from workbench.train.profiles import get_profile
     from workbench.train.trainer import TrainConfig, dataset_fingerprint
 
+    epochs = get_profile(profile).epochs_for_study(epochs)
     counts = sorted(set(counts))
     check_counts(dataset, counts)
     plan = {"profile": profile, "recipe": get_profile(profile).recipe.to_dict(), "epochs": epochs, "seed": seed,

@@ -122,6 +122,7 @@ def run_views(runs: Path, profile: str, dataset: Path | None = None, test_datase
     from workbench.train.profiles import get_profile
     from workbench.train.trainer import TrainConfig, dataset_fingerprint
 
+    epochs = get_profile(profile).epochs_for_study(epochs)
     if train_seeds < 1:
         raise WorkbenchError(f"--train-seeds must be at least 1, got {train_seeds}")
     resources = resources or Resources()

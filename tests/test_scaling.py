@@ -35,3 +35,25 @@ def test_scaling_smoke_study_and_its_refusals(small_dataset, tmp_path):
         run_cli("scaling", "--dataset", str(data), "--test-dataset", str(small_dataset), "--counts", "4", "50",
                 "--profile", "smoke", "--runs", str(tmp_path / "r2")))
     assert not (tmp_path / "r2" / "msrnet_4").exists()
+
+
+def test_a_study_trains_at_the_profiles_study_epochs_unless_told(train_dataset, small_dataset, tmp_path, monkeypatch):
+    """`reproduce` and its studies train many models on one time budget: they take the profile's study epochs
+    (the cpu profile: half of one `train`'s), and --epochs overrides both."""
+    from dataclasses import replace
+
+    from workbench.analysis.scaling import run_scaling
+    from workbench.train import profiles
+
+    assert profiles.get_profile("cpu").epochs_for_study(None) == profiles.CPU_STUDY_EPOCHS
+    assert profiles.CPU_STUDY_EPOCHS < profiles.get_profile("cpu").recipe.epochs
+    assert profiles.get_profile("smoke").epochs_for_study(None) is None           # its recipe's own
+    smoke = profiles.PROFILES["smoke"]
+    monkeypatch.setitem(profiles.PROFILES, "smoke", replace(smoke, recipe=replace(smoke.recipe, epochs=1),
+                                                           study_epochs=2))
+    for given, expected in ((None, 2), (3, 3)):
+        runs = tmp_path / f"runs{given}"
+        run_scaling(runs, train_dataset, small_dataset, [2], "smoke", epochs=given, progress=False, log=lambda *a: None)
+        lines = (runs / "msrnet_2" / "metrics.jsonl").read_text().splitlines()
+        assert len(lines) == expected
+        assert json.loads((runs / "plan.json").read_text())["epochs"] == expected

@@ -77,6 +77,12 @@ class Profile:
     cache_images: bool = False       # keep decoded, resized first frames in memory after first use
     collect_resolution: tuple[int, int] = (640, 480)   # what `reproduce` collects at for this profile
     why: str = ""
+    study_epochs: int | None = None  # each training of `reproduce` (grid, scaling, views); None = the recipe's
+
+    def epochs_for_study(self, given: int | None) -> int | None:
+        """A study trains ten models or more on one time budget, where `workbench train` trains one: the
+        user's --epochs, else the profile's study epochs, else (None) the recipe's own."""
+        return given if given is not None else self.study_epochs
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -89,9 +95,15 @@ class Profile:
 # schedule at batch 32, and new layers initialised N(0, 0.044) (He-like for the 1024-wide layers) so that
 # the five-layer control module's gradients are not starved.
 # Synthetic clutter on half the training images (augment.py) lifts unseen complex scenes from 24% to 44%
-# Pre-rate(4.5) at no cost on simple ones (docs/results.md).
+# Pre-rate(4.5) at no cost on simple ones (docs/results.md). At 30 epochs the schedule ended while the model
+# was still learning: 120 epochs with AdamW's usual weight decay (0.05) reach 98.3% / 88.0% on held-out simple
+# scenes and 91.7% on unseen complex ones, where 30 epochs at 1e-4 reached 88.0% / 62.0% and 43.7% (24 minutes
+# of training on one core, docs/results.md "Longer training").
 CPU_RECIPE = Recipe(optimizer="adamw", lr=2e-3, schedule="onecycle", warmup=0.3, momentum=0.95,
-                    weight_decay=1e-4, batch_size=32, init_std=0.044, epochs=30, clutter=0.5)
+                    weight_decay=0.05, batch_size=32, init_std=0.044, epochs=120, clutter=0.5)
+# `reproduce --profile cpu` trains its grid of ten models and the scaling study at half that, so that the
+# whole of it fits 90 minutes on 2 cores (60 epochs, 0.05: 92.0% / 71.7% simple, 64.0% complex).
+CPU_STUDY_EPOCHS = 60
 
 # Fine-tuning a trained model (Table II's last row): the profile's recipe at a twentieth of its learning rate,
 # decaying from the first step. At the full one-cycle peak (2e-3) the cpu fine-tune wrecks the model it starts
@@ -106,7 +118,8 @@ def finetune_overrides(recipe: Recipe) -> dict:
 PROFILES = {
     "paper": Profile("paper", (640, 480), 1.0, Recipe(), why="the paper's setting (a GPU)"),
     "cpu": Profile("cpu", (160, 120), 0.25, CPU_RECIPE, cache_images=True, collect_resolution=(160, 120),
-                   why="the whole grid on 2 cores"),
+                   why="one model in under 30 minutes, the whole grid in 90, on 2 cores",
+                   study_epochs=CPU_STUDY_EPOCHS),
     "smoke": Profile("smoke", (96, 80), 0.125, replace(CPU_RECIPE, batch_size=16, epochs=2), cache_images=True,
                      collect_resolution=(160, 120), why="seconds, for tests and the quickstart's grid"),
 }

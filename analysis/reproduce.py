@@ -132,7 +132,10 @@ def grid_size(dataset: Path, profile: str) -> int | None:
 
 
 def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int | None,
-                pretrained: dict[str, Path], progress: bool, log, resources: Resources) -> dict[str, float]:
+                pretrained: dict[str, Path], progress: bool, log, resources: Resources,
+                study: list[Job] | None = None) -> dict[str, float]:
+    """The grid's eight trainings and any `study` jobs (the scaling study's, placed first: the largest
+    takes longest), in one pool; returns name -> training wall time (s)."""
     from workbench.train.profiles import finetune_overrides, get_profile
     from workbench.train.trainer import TrainConfig
 
@@ -149,7 +152,7 @@ def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int 
                           demos_per_task=grid_simple if run.scenes == "simple" else None)
         what = f"{run.name} ({run.variant}, {run.backbone}, scenes={run.scenes}" + (f", task={run.task}" if run.task else "")
         jobs.append(Job(run.name, cfg, after=run.init_from, what=what + ")"))
-    return run_jobs(jobs, resources, progress, log)
+    return run_jobs(list(study or []) + jobs, resources, progress, log)
 
 
 def _evaluations(runs: Path, dataset: Path, test_dataset: Path, closed_loop: bool, grid_n: int | None, log) -> dict:
@@ -235,7 +238,15 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
             "grid_simple": grid_size(dataset, profile),       # the scaling study checks its own plan
             "finetune": finetune_overrides(get_profile(profile).recipe)}
     check_plan(runs, plan, force, [runs / r.name for r in RUNS] + [runs / n for n in ("scaling", "floor", "ceiling")])
-    timings = _train_grid(runs, dataset, profile, seed, epochs, pretrained, progress, log, resources)
+    grid_n = grid_size(dataset, profile)
+    reuse = {grid_n: runs / "msrnet"} if grid_n else None
+    study = []                          # the scaling study's trainings share the grid's workers
+    if scaling:
+        from workbench.analysis.scaling import prepare_scaling, scaling_jobs
+
+        study = scaling_jobs(prepare_scaling(runs / "scaling", dataset, test_dataset, list(scaling), profile, seed,
+                                             epochs, force=force), reuse)
+    timings = _train_grid(runs, dataset, profile, seed, epochs, pretrained, progress, log, resources, study)
     evals = _evaluations(runs, dataset, test_dataset, closed_loop, grid_size(dataset, profile), log)
     comparisons = paired_claims(runs, evals)
     index: dict = {"profile": profile, "dataset": str(dataset), "test_dataset": str(test_dataset),
@@ -247,9 +258,8 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
     if scaling:
         from workbench.analysis.scaling import run_scaling
 
-        grid_n = grid_size(dataset, profile)
         sc = run_scaling(runs / "scaling", dataset, test_dataset, list(scaling), profile, seed, epochs, progress,
-                         log, reuse={grid_n: runs / "msrnet"} if grid_n else None)
+                         log, reuse=reuse)
         index["scaling"] = "scaling/scaling.json"
         index["train_wall_s"] |= {f"scaling_{r['demos_per_task']}": r["train_wall_s"] for r in sc["rows"]}
     index["wall_s_this_call"] = time.perf_counter() - t0

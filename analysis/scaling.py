@@ -9,6 +9,7 @@ held-out test set, beside the per-task-mean floor, with 95% Wilson intervals.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from workbench.analysis.evaluate import evaluate, load_results, write_results
 from workbench.analysis.floor import per_task_mean_results
@@ -16,6 +17,10 @@ from workbench.analysis.plan import check_plan, train_once
 from workbench.analysis.rates import percent_with_interval as pct
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
+
+if TYPE_CHECKING:
+    from workbench.analysis.scheduler import Job
+    from workbench.train.trainer import TrainConfig
 
 RADII = ("4.5", "2.25")
 
@@ -35,13 +40,10 @@ def check_counts(dataset: Path, counts: list[int], scenes: str = "simple") -> No
         raise WorkbenchError("scaling counts must be at least 2 demos per task")
 
 
-def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int], profile: str, seed: int = 0,
-                epochs: int | None = None, progress: bool = True, log=print, test_split: str = "all",
-                reuse: dict[int, Path] | None = None, force: bool = False) -> dict:
-    """Train (resumably) and evaluate one MSRnet per count; writes scaling.json, scaling.md, scaling.png.
-
-    `reuse` maps a count to a finished run folder of the same configuration (the grid's MSRnet), so it is
-    not trained twice."""
+def prepare_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int], profile: str, seed: int = 0,
+                    epochs: int | None = None, test_split: str = "all", force: bool = False) -> dict[int, TrainConfig]:
+    """Check the counts and the runs folder's plan (recording it); returns count -> the TrainConfig of its run.
+    `reproduce` calls this first, so that the study's trainings share its pool of workers with the grid's."""
     from workbench.train.profiles import get_profile
     from workbench.train.trainer import TrainConfig, dataset_fingerprint
 
@@ -52,11 +54,32 @@ def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int]
             "dataset": dataset_fingerprint(dataset), "test_dataset": dataset_fingerprint(test_dataset),
             "test_split": test_split}
     check_plan(runs, plan, force, [runs / f"msrnet_{n}" for n in counts])
+    return {n: TrainConfig(dataset=str(dataset), out=str(runs / f"msrnet_{n}"), scenes="simple", profile=profile,
+                           seed=seed, epochs=epochs, demos_per_task=n) for n in counts}
+
+
+def scaling_jobs(configs: dict[int, TrainConfig], reuse: dict[int, Path] | None = None) -> list[Job]:
+    """The study's trainings as the scheduler's jobs, the largest first (it takes longest); a count that reuses
+    another run (the grid's MSRnet) has none."""
+    from workbench.analysis.scheduler import Job
+
+    return [Job(f"scaling_{n}", cfg, what=f"MSRnet on {n} simple demos per task (scaling)")
+            for n, cfg in sorted(configs.items(), reverse=True) if n not in (reuse or {})]
+
+
+def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int], profile: str, seed: int = 0,
+                epochs: int | None = None, progress: bool = True, log=print, test_split: str = "all",
+                reuse: dict[int, Path] | None = None, force: bool = False) -> dict:
+    """Train (resumably; a finished run is kept) and evaluate one MSRnet per count; writes scaling.json,
+    scaling.md, scaling.png.
+
+    `reuse` maps a count to a finished run folder of the same configuration (the grid's MSRnet), so it is
+    not trained twice."""
+    configs = prepare_scaling(runs, dataset, test_dataset, counts, profile, seed, epochs, test_split, force)
     rows = []
-    for n in counts:
-        out = (reuse or {}).get(n) or runs / f"msrnet_{n}"
-        cfg = TrainConfig(dataset=str(dataset), out=str(out), scenes="simple", profile=profile, seed=seed,
-                          epochs=epochs, demos_per_task=n)
+    for n, cfg in configs.items():
+        out = (reuse or {}).get(n) or Path(cfg.out)
+        cfg.out = str(out)
         info = train_once(cfg, progress, log, starting=f"[scaling] training MSRnet on {n} simple demos per task")
         ev = out / "eval_heldout_simple" / "results.json"
         if not ev.exists():

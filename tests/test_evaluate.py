@@ -75,8 +75,10 @@ def test_task_specific_is_scored_on_its_own_task(train_dataset, tmp_path):
 def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dataset, small_dataset, tmp_path):
     runs = tmp_path / "runs"
     base = ["reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--test-dataset", str(small_dataset),
-            "--runs", str(runs), "--epochs", "1", "--cpus-per-run", "1", "--quiet"]
+            "--runs", str(runs), "--epochs", "1", "--cpus-per-run", "1", "--scaling", "2", "--quiet"]
     run_cli(*base, check=True)
+    scaling = json.loads((runs / "scaling" / "scaling.json").read_text())
+    assert [r["demos_per_task"] for r in scaling["rows"]] == [2] and (runs / "scaling" / "msrnet_2" / "done.json").exists()
     for name in ("tables.md", "table_1.png", "table_2.png", "table_3.png", "heatmap_msrnet.png", "reproduce.json",
                  "plan.json"):
         assert (runs / name).exists(), name
@@ -94,7 +96,7 @@ def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dat
             res = json.loads((runs / index["ceiling"][key][scenes]).read_text())
             assert all(res["overall"]["pre_rate"][r]["rate"] == 1.0 for r in ("4.5", "2.25")), (key, scenes)
     again = run_cli(*base, check=True)
-    assert again.stdout.count("done already") == 8         # resumable: nothing is trained twice
+    assert again.stdout.count("done already") == 9         # resumable: nothing is trained twice (8 + scaling)
     csv = run_cli("tables", "--runs", str(runs), "--format", "csv", "--no-figures", check=True).stdout
     tex = run_cli("tables", "--runs", str(runs), "--format", "tex", "--no-figures", check=True).stdout
     assert csv.count("\n") >= 30 and "\\begin{tabular}" in tex
@@ -106,7 +108,9 @@ def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dat
     on_ray = tmp_path / "ray"
     proc = run_cli(*[a if a != str(runs) else str(on_ray) for a in base], "--backend", "ray", "--parallel", "2",
                    check=True)
-    assert proc.stdout.count("as a Ray task") == 8 and (on_ray / "msrnet_finetune_complex" / "done.json").exists()
+    # the scaling study's training is one of the pool's tasks, beside the grid's eight
+    assert proc.stdout.count("as a Ray task") == 9 and (on_ray / "msrnet_finetune_complex" / "done.json").exists()
+    assert (on_ray / "scaling" / "msrnet_2" / "train.log").exists()
     assert (on_ray / "tables.md").read_text() == md
 
 

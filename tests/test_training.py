@@ -71,7 +71,7 @@ def test_resume_gives_the_same_weights_and_same_seed_same_weights(train_dataset,
 def test_recipe_round_trips_through_checkpoint_config_and_resume(train_dataset, tmp_path):
     kw = dict(epochs=3, optimizer="sgd", schedule="cosine", warmup=0.2, lr=0.003, momentum=0.8,
               weight_decay=1e-3, batch_size=4, backbone_lr_scale=0.5, init_std=0.02, bn_recalibrate=True,
-              clutter=0.5)
+              clutter=0.5, select="last")
     smoke(train_dataset, tmp_path / "run", stop_after=1, **kw)
     ck = load_checkpoint(tmp_path / "run" / "last.pt")
     recipe = ck["config"]["recipe"]
@@ -86,12 +86,14 @@ def test_recipe_round_trips_through_checkpoint_config_and_resume(train_dataset, 
     assert groups[1]["lr"] == pytest.approx(0.5 * groups[0]["lr"])
     smoke(train_dataset, tmp_path / "run", resume=True, **kw)
     assert load_checkpoint(tmp_path / "run" / "last.pt")["epoch"] == 3
+    assert load_checkpoint(tmp_path / "run" / "best.pt")["epoch"] == 3          # select="last": whatever validation says
     straight = smoke(train_dataset, tmp_path / "straight", **kw)
     assert straight["epochs"] == 3
     assert same_weights(load_checkpoint(tmp_path / "straight" / "last.pt")["model"],
                         load_checkpoint(tmp_path / "run" / "last.pt")["model"])
     # a resume that asks for another recipe or model is refused in one line
-    for change in ({"lr": 0.004}, {"optimizer": "adamw"}, {"variant": "msrnet-nossp"}, {"clutter": 0.0}):
+    for change in ({"lr": 0.004}, {"optimizer": "adamw"}, {"variant": "msrnet-nossp"}, {"clutter": 0.0},
+                   {"select": "best"}):
         with pytest.raises(WorkbenchError, match="cannot resume"):
             smoke(train_dataset, tmp_path / "run", resume=True, **(kw | change))
     proc = run_cli("train", "--dataset", str(train_dataset), "--profile", "smoke", "--out", str(tmp_path / "run"),
@@ -185,3 +187,19 @@ def test_bad_inputs(train_dataset, tmp_path):
     pickled = tmp_path / "pickled.pt"
     torch.save({"format": "workbench-checkpoint", "thing": Path("/")}, pickled)   # an object: refused
     assert "corrupt or not" in one_line_error(run_cli(*base, *out, "--init-from", str(pickled)))
+
+
+def test_a_run_from_before_a_recipe_field_existed_resumes_with_its_default(train_dataset, tmp_path):
+    """A last.pt whose recipe lacks a field added since (here `select`) ran with that field's default."""
+    smoke(train_dataset, tmp_path / "run", epochs=2, stop_after=1)
+    path = tmp_path / "run" / "last.pt"
+    ck = torch.load(path, weights_only=True)
+    del ck["config"]["recipe"]["select"]
+    torch.save(ck, path)
+    assert smoke(train_dataset, tmp_path / "run", epochs=2, resume=True)["epochs"] == 2
+    assert load_checkpoint(path)["epoch"] == 2
+    ck = torch.load(path, weights_only=True)
+    del ck["config"]["recipe"]["select"]
+    torch.save(ck, path)
+    with pytest.raises(WorkbenchError, match="select"):                      # but not as another value
+        smoke(train_dataset, tmp_path / "run", epochs=2, resume=True, select="last")

@@ -32,7 +32,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     from workbench.tasks import SCENE_CHOICES, TASK_NAMES
-    from workbench.train.profiles import OPTIMIZERS, PROFILE_NAMES, SCHEDULES
+    from workbench.train.profiles import OPTIMIZERS, PROFILE_NAMES, SCHEDULES, SELECTIONS
 
     top = _Parser(prog="workbench", description=__doc__)
     sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -89,6 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="recompute BatchNorm statistics on the training set before each validation")
     rec.add_argument("--clutter", type=nonneg_float, metavar="SHARE",
                      help="share of training images given painted distractor boxes (0 = none; README: profiles)")
+    rec.add_argument("--select", choices=SELECTIONS,
+                     help="best.pt holds the best validation epoch, or the last (fine-tunes: last)")
     t.add_argument("--seed", type=seed, default=0)
     t.add_argument("--pretrained", type=Path, help="torchvision ImageNet checkpoint file for the backbone")
     t.add_argument("--init-from", type=Path, help="workbench checkpoint to fine-tune from")
@@ -195,7 +197,7 @@ def cmd_train(args) -> int:
                       batch_size=args.batch_size, lr=args.lr, optimizer=args.optimizer, schedule=args.schedule,
                       warmup=args.warmup, momentum=args.momentum, weight_decay=args.weight_decay,
                       backbone_lr_scale=args.backbone_lr_scale, init_std=args.init_std,
-                      bn_recalibrate=args.bn_recalibrate, clutter=args.clutter, seed=args.seed,
+                      bn_recalibrate=args.bn_recalibrate, clutter=args.clutter, select=args.select, seed=args.seed,
                       pretrained=str(args.pretrained) if args.pretrained else None,
                       init_from=str(args.init_from) if args.init_from else None, resume=args.resume,
                       device=args.device, loader_workers=args.loader_workers,

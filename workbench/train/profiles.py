@@ -15,6 +15,7 @@ from workbench.errors import WorkbenchError
 
 OPTIMIZERS = ("sgd", "adamw")
 SCHEDULES = ("cosine", "onecycle", "constant")
+SELECTIONS = ("best", "last")
 
 
 @dataclass(frozen=True)
@@ -32,10 +33,13 @@ class Recipe:
     epochs: int = 40
     bn_recalibrate: bool = False     # recompute BatchNorm statistics on the training set before validating
     clutter: float = 0.0             # share of training images given synthetic clutter (augment.py); 0 = none
+    select: str = "best"             # best.pt: the best validation epoch, or the last (a validation too small to rank)
 
     def validate(self) -> None:
         if self.optimizer not in OPTIMIZERS:
             raise WorkbenchError(f"unknown optimizer {self.optimizer!r} (choose from {', '.join(OPTIMIZERS)})")
+        if self.select not in SELECTIONS:
+            raise WorkbenchError(f"unknown selection {self.select!r} (choose from {', '.join(SELECTIONS)})")
         if self.schedule not in SCHEDULES:
             raise WorkbenchError(f"unknown schedule {self.schedule!r} (choose from {', '.join(SCHEDULES)})")
         for name in ("lr", "init_std", "backbone_lr_scale"):
@@ -108,12 +112,15 @@ CPU_STUDY_EPOCHS = 60
 # Fine-tuning a trained model (Table II's last row): the profile's recipe at a twentieth of its learning rate,
 # decaying from the first step. At the full one-cycle peak (2e-3) the cpu fine-tune wrecks the model it starts
 # from (validation prediction loss 0.02 -> 145 by epoch 8); at 5e-4 it still loses what it knew.
+# It keeps its last epoch: the complex scenes' validation split holds 10 demos a task (80/10/10 of 100), too few
+# to rank epochs. Selecting on it kept epoch 1 of a 60-epoch fine-tune (86.7% on those 30 demos, 64.0% on the
+# 300 held-out ones) where the last epoch scores 80.0% there (docs/results.md).
 FINETUNE_LR_SCALE = 0.05
 
 
 def finetune_overrides(recipe: Recipe) -> dict:
     """The recipe options a fine-tune run changes (passed as TrainConfig fields)."""
-    return {"lr": recipe.lr * FINETUNE_LR_SCALE, "schedule": "cosine", "warmup": 0.0}
+    return {"lr": recipe.lr * FINETUNE_LR_SCALE, "schedule": "cosine", "warmup": 0.0, "select": "last"}
 
 PROFILES = {
     "paper": Profile("paper", (640, 480), 1.0, Recipe(), why="the paper's setting (a GPU)"),

@@ -64,6 +64,7 @@ class TrainConfig:
     init_std: float | None = None
     bn_recalibrate: bool | None = None
     clutter: float | None = None
+    select: str | None = None
     seed: int = 0
     pretrained: str | None = None
     init_from: str | None = None
@@ -80,7 +81,7 @@ class TrainConfig:
             optimizer=self.optimizer, lr=self.lr, schedule=self.schedule, warmup=self.warmup,
             momentum=self.momentum, weight_decay=self.weight_decay, batch_size=self.batch_size,
             backbone_lr_scale=self.backbone_lr_scale, init_std=self.init_std, epochs=self.epochs,
-            bn_recalibrate=self.bn_recalibrate, clutter=self.clutter)
+            bn_recalibrate=self.bn_recalibrate, clutter=self.clutter, select=self.select)
         r.validate()
         return r
 
@@ -145,6 +146,7 @@ def validation_metrics(pred: dict, samples, loss_cfg: LossConfig) -> dict:
 
 
 def _better(m: dict, best: dict | None) -> bool:
+    """Validation Pre-rate(4.5), ties broken by the prediction loss (the recipe's select="best")."""
     if best is None:
         return True
     return (m["pre_rate_4.5"], -m["prediction_loss"]) > (best["pre_rate_4.5"], -best["prediction_loss"])
@@ -279,6 +281,8 @@ def restore(s: Session) -> None:
     theirs = ck["config"]
     for key, sub in RESUME_KEYS.items():
         mine_v, theirs_v = s.config[key], theirs.get(key, {})
+        if key == "recipe":              # a field added since that run was made: it ran with the field's default
+            theirs_v = Recipe().to_dict() | theirs_v
         names = sub or sorted(set(mine_v) | set(theirs_v))
         diff = [n for n in names if mine_v.get(n) != theirs_v.get(n)]
         if diff:
@@ -364,7 +368,7 @@ def weights_finite(model: nn.Module) -> bool:
 def save(s: Session, epoch: int, metrics: dict) -> None:
     """`best.pt` at a new best validation, `last.pt` every epoch; both atomically, by rank 0 alone (every rank
     keeps the same `best`, since all see the same gathered validation)."""
-    improved = _better(metrics, s.best)
+    improved = s.recipe.select == "last" or _better(metrics, s.best)
     if improved:
         s.best = metrics
     if not s.ranks.main:

@@ -42,9 +42,10 @@ test: $(STAMP)
 collect: $(STAMP)
 	$(BIN)/workbench collect --out data/cm.hdf5
 
-# the paper's grid at the cpu profile, collection, held-out test set and data-scaling study included
+# the paper's grid at the cpu profile, collection, held-out test set and data-scaling study included; two
+# trainings side by side on one thread each (on 2 cores that finishes sooner than one after another on two)
 reproduce-cpu: $(STAMP)
-	$(BIN)/workbench reproduce --profile cpu --runs runs/reproduce-cpu
+	$(BIN)/workbench reproduce --profile cpu --runs runs/reproduce-cpu --parallel 2
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/collect_throughput.py

@@ -148,6 +148,11 @@ def test_task_specific_and_fine_tuning(train_dataset, tmp_path):
     r = smoke(train_dataset, tmp_path / "ft", epochs=1, scenes="complex",
               init_from=str(tmp_path / "simple" / "best.pt"))
     assert r["train_demos"] == 3
+    assert r["recipe"]["select"] == "last" and load_checkpoint(tmp_path / "simple" / "best.pt")["config"]["recipe"][
+        "select"] == "best"                                     # a fine-tune keeps its last epoch unless told
+    r = smoke(train_dataset, tmp_path / "ft-best", epochs=1, scenes="complex", select="best",
+              init_from=str(tmp_path / "simple" / "best.pt"))
+    assert r["recipe"]["select"] == "best"
 
 
 

@@ -90,7 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--clutter", type=nonneg_float, metavar="SHARE",
                      help="share of training images given painted distractor boxes (0 = none; README: profiles)")
     rec.add_argument("--select", choices=SELECTIONS,
-                     help="best.pt holds the best validation epoch, or the last (fine-tunes: last)")
+                     help="which epoch best.pt keeps: the best validation, or the last (default: best; last "
+                          "with --init-from, a fine-tune)")
     t.add_argument("--seed", type=seed, default=0)
     t.add_argument("--pretrained", type=Path, help="torchvision ImageNet checkpoint file for the backbone")
     t.add_argument("--init-from", type=Path, help="workbench checkpoint to fine-tune from")
@@ -216,7 +217,7 @@ def cmd_train(args) -> int:
     b = result["best"]
     rea = "n/a" if b["rea_rate"] is None else f"{b['rea_rate']:.3f}"
     print(f"trained {cfg.variant}/{cfg.backbone} in {result['wall_s']:.1f} s ({result['epochs']} epochs, "
-          f"{result['train_demos']} train demos): best valid Pre-rate(4.5) {b['pre_rate_4.5']:.3f}, "
+          f"{result['train_demos']} train demos): kept epoch's valid Pre-rate(4.5) {b['pre_rate_4.5']:.3f}, "
           f"Pre-rate(2.25) {b['pre_rate_2.25']:.3f}, Rea-rate {rea} (n={b['n']}); wrote {args.out}/best.pt")
     return 0
 

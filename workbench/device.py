@@ -38,7 +38,7 @@ def pick_device(name: str) -> torch.device:
 def fast_layout(model: torch.nn.Module) -> torch.nn.Module:
     """The model with channels-last convolution weights (its activations follow): the same fp32 arithmetic, and
     on an x86 CPU with oneDNN about 1.5x the training images/s of the default layout on one thread, 1.2x on two
-    (benchmarks/train_throughput.py). Parameter names and values are untouched, so checkpoints load either way."""
+    (benchmarks/memory_layout.py). Parameter names and values are untouched, so checkpoints load either way."""
     import torch
 
     return model.to(memory_format=torch.channels_last)

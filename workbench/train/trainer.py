@@ -2,7 +2,8 @@
 
 Validation reports the paper's rates: Rea-rate (task accuracy) and Pre-rate(4.5) (TCP through FK
 within 4.5 cm of the target, with the task's height rule). The checkpoint is written at every new
-best validation (`best.pt`) and at the end of every epoch (`last.pt`, for --resume).
+best validation (`best.pt`; every epoch under select="last", a fine-tune's default) and at the end of every
+epoch (`last.pt`, for --resume).
 """
 from __future__ import annotations
 
@@ -81,7 +82,8 @@ class TrainConfig:
             optimizer=self.optimizer, lr=self.lr, schedule=self.schedule, warmup=self.warmup,
             momentum=self.momentum, weight_decay=self.weight_decay, batch_size=self.batch_size,
             backbone_lr_scale=self.backbone_lr_scale, init_std=self.init_std, epochs=self.epochs,
-            bn_recalibrate=self.bn_recalibrate, clutter=self.clutter, select=self.select)
+            bn_recalibrate=self.bn_recalibrate, clutter=self.clutter,
+            select=self.select or ("last" if self.init_from else None))   # a fine-tune: see FINETUNE_LR_SCALE
         r.validate()
         return r
 
@@ -366,8 +368,8 @@ def weights_finite(model: nn.Module) -> bool:
 
 
 def save(s: Session, epoch: int, metrics: dict) -> None:
-    """`best.pt` at a new best validation, `last.pt` every epoch; both atomically, by rank 0 alone (every rank
-    keeps the same `best`, since all see the same gathered validation)."""
+    """`best.pt` at a new best validation (every epoch with select="last"), `last.pt` every epoch; both
+    atomically, by rank 0 alone (every rank keeps the same `best`, since all see the same gathered validation)."""
     improved = s.recipe.select == "last" or _better(metrics, s.best)
     if improved:
         s.best = metrics

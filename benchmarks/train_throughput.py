@@ -16,6 +16,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from workbench.arm import load_arm
+from workbench.device import fast_layout
 from workbench.models.backbones import make_backbone
 from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.tasks import TASK_NAMES
@@ -81,8 +82,9 @@ def main() -> None:
         prof = PROFILES[name]
         batch = prof.recipe.batch_size if name != "paper" else 2          # the paper size is slow on a CPU
         cfg = ModelConfig(width=prof.width, input_size=prof.input_size, joints=arm.names)
-        msr = step_rate(MSRnet(cfg), prof.input_size, batch, a.steps, True)
-        bare = step_rate(make_backbone("inception_v3", 3, prof.width), prof.input_size, batch, a.steps, False)
+        msr = step_rate(fast_layout(MSRnet(cfg)), prof.input_size, batch, a.steps, True)     # as training runs it
+        bare = step_rate(fast_layout(make_backbone("inception_v3", 3, prof.width)), prof.input_size, batch, a.steps,
+                         False)
         cold, warm = loader_rates(a.dataset, prof.input_size, prof.recipe.batch_size)
         rows.append({"profile": name, "input": list(prof.input_size), "width": prof.width, "batch": batch,
                      "msrnet_img_s": msr, "backbone_img_s": bare, "loader_cold_img_s": cold,

@@ -38,6 +38,7 @@ def training(cameras: tuple[str, ...], depth: bool, steps: int) -> float:
     from train_throughput import step_rate  # this folder's own benchmark: the same timed step
 
     from workbench.arm import load_arm
+    from workbench.device import fast_layout
     from workbench.models.msrnet import ModelConfig, MSRnet
     from workbench.train.profiles import PROFILES
 
@@ -50,7 +51,7 @@ def training(cameras: tuple[str, ...], depth: bool, steps: int) -> float:
     b, (w, h) = prof.recipe.batch_size, prof.input_size
     c = 4 if depth else 3
     x = torch.randn(b, c, h, w) if len(cameras) == 1 else torch.randn(b, len(cameras), c, h, w)
-    return step_rate(model, prof.input_size, b, steps, True, x)
+    return step_rate(fast_layout(model), prof.input_size, b, steps, True, x)
 
 
 def main() -> None:

@@ -28,6 +28,12 @@ from workbench.jsonio import write_json
 
 TEST_SEED_OFFSET = 1000        # the held-out test set's seed: the training collection's seed + this
 
+# Training time per demo and epoch relative to MSRnet on Inception V3 (one thread each, channels-last, the cpu
+# grid of 2026-12-14: vgg16 46 s an epoch, darknet53 26, MSRnet 13.5 on 726 demos). Only the order side by side
+# uses it: the costliest runs start first.
+BACKBONE_COST = {"inception_v3": 1.0, "darknet53": 1.9, "vgg16": 3.4}
+VARIANT_COST = {"msrnet": 1.0, "msrnet-nossp": 1.15, "task-specific": 0.7}
+
 
 @dataclass(frozen=True)
 class Run:
@@ -134,13 +140,15 @@ def grid_size(dataset: Path, profile: str) -> int | None:
 def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int | None,
                 pretrained: dict[str, Path], progress: bool, log, resources: Resources,
                 study: list[Job] | None = None) -> dict[str, float]:
-    """The grid's eight trainings and any `study` jobs (the scaling study's, placed first: the largest
-    takes longest), in one pool; returns name -> training wall time (s)."""
+    """The grid's eight trainings and any `study` jobs (the scaling study's) in one pool, each with its
+    estimated cost so that side by side the longest start first; returns name -> training wall time (s)."""
+    from workbench.train.data import slots_per_stratum
     from workbench.train.profiles import finetune_overrides, get_profile
     from workbench.train.trainer import TrainConfig
 
     grid_simple = grid_size(dataset, profile)
     tune = finetune_overrides(get_profile(profile).recipe)
+    held = {scenes: min(slots_per_stratum(dataset, scenes).values() or [0]) for scenes in ("simple", "complex")}
     jobs = []
     for run in RUNS:
         cfg = TrainConfig(dataset=str(dataset), out=str(runs / run.name), variant=run.variant, backbone=run.backbone,
@@ -151,7 +159,9 @@ def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int 
                           else str(pretrained[run.backbone]),
                           demos_per_task=grid_simple if run.scenes == "simple" else None)
         what = f"{run.name} ({run.variant}, {run.backbone}, scenes={run.scenes}" + (f", task={run.task}" if run.task else "")
-        jobs.append(Job(run.name, cfg, after=run.init_from, what=what + ")"))
+        demos = (grid_simple or held["simple"] if run.scenes == "simple" else held["complex"]) * (1 if run.task else 3)
+        cost = demos * BACKBONE_COST.get(run.backbone, 1.0) * VARIANT_COST.get(run.variant, 1.0)
+        jobs.append(Job(run.name, cfg, after=run.init_from, what=what + ")", cost=cost))
     return run_jobs(list(study or []) + jobs, resources, progress, log)
 
 

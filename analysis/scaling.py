@@ -63,7 +63,7 @@ def scaling_jobs(configs: dict[int, TrainConfig], reuse: dict[int, Path] | None 
     another run (the grid's MSRnet) has none."""
     from workbench.analysis.scheduler import Job
 
-    return [Job(f"scaling_{n}", cfg, what=f"MSRnet on {n} simple demos per task (scaling)")
+    return [Job(f"scaling_{n}", cfg, what=f"MSRnet on {n} simple demos per task (scaling)", cost=3 * n)
             for n, cfg in sorted(configs.items(), reverse=True) if n not in (reuse or {})]
 
 

@@ -28,6 +28,7 @@ class Job:
     cfg: object                    # a TrainConfig
     after: str | None = None       # the job whose best.pt this one starts from
     what: str = ""                 # how the log names it
+    cost: float = 1.0              # relative training time: side by side, the costliest ready job starts first
 
 
 @dataclass(frozen=True)
@@ -74,8 +75,11 @@ def _job_in_worker(job: Job, threads: int) -> dict:
 
 
 def _ready(jobs: list[Job], finished: set[str], started: set[str], failed: set[str]) -> list[Job]:
-    return [j for j in jobs if j.name not in started and (j.after is None or j.after in finished)
-            and j.after not in failed]
+    """The jobs that may start now, costliest first (longest-processing-time order: the long runs do not
+    end alone on one core while the others idle); equal costs keep the list's order."""
+    ready = [j for j in jobs if j.name not in started and (j.after is None or j.after in finished)
+             and j.after not in failed]
+    return sorted(ready, key=lambda j: -j.cost)
 
 
 def run_jobs(jobs: list[Job], res: Resources, progress: bool = True, log=print) -> dict[str, float]:

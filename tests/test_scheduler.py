@@ -48,3 +48,14 @@ def test_resources_are_checked():
                        (Resources(gpus_per_run=1), "needs --backend ray")):
         with pytest.raises(WorkbenchError, match=match):
             bad.validate()
+
+
+def test_the_costliest_ready_job_starts_first():
+    """Longest-processing-time order: side by side, a long run started last would end alone on one core."""
+    from workbench.analysis.scheduler import _ready
+
+    js = [Job("small", None, cost=1), Job("big", None, cost=9), Job("tie_a", None, cost=3),
+          Job("tie_b", None, cost=3), Job("waits", None, after="big", cost=100)]
+    assert [j.name for j in _ready(js, set(), set(), set())] == ["big", "tie_a", "tie_b", "small"]
+    assert [j.name for j in _ready(js, {"big"}, {"big"}, set())] == ["waits", "tie_a", "tie_b", "small"]
+    assert "waits" not in [j.name for j in _ready(js, set(), {"big"}, {"big"})]      # its start failed

@@ -105,8 +105,9 @@ class Profile:
 # of training on one core, docs/results.md "Longer training").
 CPU_RECIPE = Recipe(optimizer="adamw", lr=2e-3, schedule="onecycle", warmup=0.3, momentum=0.95,
                     weight_decay=0.05, batch_size=32, init_std=0.044, epochs=120, clutter=0.5)
-# `reproduce --profile cpu` trains its grid of ten models and the scaling study at half that, so that the
-# whole of it fits 90 minutes on 2 cores (60 epochs, 0.05: 92.0% / 71.7% simple, 64.0% complex).
+# `reproduce --profile cpu` trains its grid and the scaling study (eleven models) at half that, so that the whole
+# of it takes about 90 minutes on 2 cores (measured: 94 with the collection, before the costliest-first order).
+# 60 epochs at 0.05: 92.0% / 71.7% simple, 64.0% complex.
 CPU_STUDY_EPOCHS = 60
 
 # Fine-tuning a trained model (Table II's last row): the profile's recipe at a twentieth of its learning rate,
@@ -125,7 +126,7 @@ def finetune_overrides(recipe: Recipe) -> dict:
 PROFILES = {
     "paper": Profile("paper", (640, 480), 1.0, Recipe(), why="the paper's setting (a GPU)"),
     "cpu": Profile("cpu", (160, 120), 0.25, CPU_RECIPE, cache_images=True, collect_resolution=(160, 120),
-                   why="one model in under 30 minutes, the whole grid in 90, on 2 cores",
+                   why="one model in under 30 minutes, the whole grid in about 90, on 2 cores",
                    study_epochs=CPU_STUDY_EPOCHS),
     "smoke": Profile("smoke", (96, 80), 0.125, replace(CPU_RECIPE, batch_size=16, epochs=2), cache_images=True,
                      collect_resolution=(160, 120), why="seconds, for tests and the quickstart's grid"),

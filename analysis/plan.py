@@ -21,10 +21,10 @@ def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path]) -> None:
             old = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError):
             raise WorkbenchError(f"{path}: not JSON (corrupt?); pass --force to retrain") from None
-        if isinstance(old.get("recipe"), dict):   # a recipe field added since: that plan ran with its default
+        if isinstance(old.get("recipe"), dict):
             from workbench.train.profiles import Recipe
 
-            old["recipe"] = Recipe().to_dict() | old["recipe"]
+            old["recipe"] = Recipe.completed(old["recipe"])
         diff = [k for k in sorted(set(plan) | set(old)) if plan.get(k) != old.get(k)]
         reason = (f"was made with {diff[0]}={old.get(diff[0])!r}, this call asks {plan.get(diff[0])!r}"
                   if diff else None)

@@ -59,12 +59,12 @@ def prepare_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[
 
 
 def scaling_jobs(configs: dict[int, TrainConfig], reuse: dict[int, Path] | None = None) -> list[Job]:
-    """The study's trainings as the scheduler's jobs, the largest first (it takes longest); a count that reuses
-    another run (the grid's MSRnet) has none."""
+    """The study's trainings as the scheduler's jobs, each costing its demos (the scheduler starts the costliest
+    first); a count that reuses another run (the grid's MSRnet) has none."""
     from workbench.analysis.scheduler import Job
 
     return [Job(f"scaling_{n}", cfg, what=f"MSRnet on {n} simple demos per task (scaling)", cost=3 * n)
-            for n, cfg in sorted(configs.items(), reverse=True) if n not in (reuse or {})]
+            for n, cfg in configs.items() if n not in (reuse or {})]
 
 
 def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int], profile: str, seed: int = 0,

@@ -71,6 +71,12 @@ class Recipe:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    @classmethod
+    def completed(cls, recorded: dict) -> dict:
+        """A recipe recorded by an older version (a checkpoint, a plan), with every field added since at its
+        default: that run ran with the default."""
+        return cls().to_dict() | recorded
+
 
 @dataclass(frozen=True)
 class Profile:

@@ -283,8 +283,8 @@ def restore(s: Session) -> None:
     theirs = ck["config"]
     for key, sub in RESUME_KEYS.items():
         mine_v, theirs_v = s.config[key], theirs.get(key, {})
-        if key == "recipe":              # a field added since that run was made: it ran with the field's default
-            theirs_v = Recipe().to_dict() | theirs_v
+        if key == "recipe":
+            theirs_v = Recipe.completed(theirs_v)
         names = sub or sorted(set(mine_v) | set(theirs_v))
         diff = [n for n in names if mine_v.get(n) != theirs_v.get(n)]
         if diff:

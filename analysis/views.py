@@ -39,17 +39,19 @@ class ViewModel:
     name: str
     cameras: tuple[str, ...]
     depth: bool = False
+    cost: float = 1.0          # training time relative to agentview alone: side by side, the costliest starts first
 
     @property
     def label(self) -> str:
         return "+".join(self.cameras) + (" + depth" if self.depth else "")
 
 
+# costs: the cpu profile's measured training times, 545 / 549 / 842 / 1132 s (docs/results.md, views)
 MODELS = (
     ViewModel(BASE, ("agentview",)),
-    ViewModel("agentview_depth", ("agentview",), depth=True),
-    ViewModel("agentview_sideview", ("agentview", "sideview")),
-    ViewModel("all_three", ("agentview", "sideview", "topview")),
+    ViewModel("agentview_depth", ("agentview",), depth=True, cost=1.0),
+    ViewModel("agentview_sideview", ("agentview", "sideview"), cost=1.55),
+    ViewModel("all_three", ("agentview", "sideview", "topview"), cost=2.1),
 )
 STUDY_CAMERAS = ("agentview", "sideview", "topview")
 
@@ -139,7 +141,7 @@ def run_views(runs: Path, profile: str, dataset: Path | None = None, test_datase
     jobs = [Job(folders[m.name, k].name,
                 TrainConfig(dataset=str(dataset), out=str(folders[m.name, k]), cameras=m.cameras, depth=m.depth,
                             scenes="simple", profile=profile, seed=seed + k, epochs=epochs),
-                what=f"{m.name} (MSRnet on {m.label}, simple scenes, seed {seed + k})")
+                what=f"{m.name} (MSRnet on {m.label}, simple scenes, seed {seed + k})", cost=m.cost)
             for k in range(train_seeds) for m in MODELS]
     run_jobs(jobs, resources, progress, log)
     results: dict[str, list[dict]] = {m.name: [] for m in MODELS}

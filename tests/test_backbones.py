@@ -107,3 +107,22 @@ def test_pretrained_file_loads_strictly_and_bad_names_are_refused(tmp_path):
     junk.write_bytes(b"not a checkpoint")
     with pytest.raises(WorkbenchError, match="not a readable"):
         load_imagenet("vgg16", junk)
+
+
+
+def test_vgg16_at_init_tells_images_apart():
+    """VGG16 has no BatchNorm to rescale its signal: under PyTorch's default init every image gave the same
+    features (spread across images 1e-5 of their size) and a VGG16 trained from scratch learnt the per-task mean."""
+    torch.manual_seed(0)
+    model = make_backbone("vgg16", 3, width=0.25).eval()
+    with torch.no_grad():
+        feats, _ = model.body(model.stem(torch.randn(4, 3, 120, 160)))
+    assert feats.std(dim=0).mean() > 1e-2 * feats.abs().mean()
+
+
+def test_vgg16_convolutions_start_as_torchvision_initialises_them():
+    torch.manual_seed(0)
+    conv = make_backbone("vgg16", 3).features[2]                    # 64 -> 64, 3x3
+    expected = (2.0 / (conv.out_channels * 9)) ** 0.5               # Kaiming normal, fan_out, ReLU
+    assert abs(conv.weight.std().item() / expected - 1) < 0.05
+    assert not conv.bias.any()

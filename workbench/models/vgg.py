@@ -33,6 +33,19 @@ class VGG16(nn.Module):
             nn.Linear(hidden, num_classes))
         self.num_features = hidden
         self.stem_channels = scaled(128, width)
+        self._initialize_weights()
+
+    def _initialize_weights(self) -> None:
+        """torchvision's VGG initialisation. Without BatchNorm, PyTorch's default (Kaiming-uniform, a = sqrt(5))
+        shrinks the signal at each of the 13 convolutions: at init every image gave the same features (spread
+        across images 1e-7), and a VGG16 trained from scratch predicted the per-task mean."""
+        for m in self.modules():
+            if isinstance(m, nn.Conv2d):
+                nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
+                nn.init.zeros_(m.bias)
+            elif isinstance(m, nn.Linear):
+                nn.init.normal_(m.weight, 0.0, 0.01)
+                nn.init.zeros_(m.bias)
 
     def stem(self, x: torch.Tensor) -> torch.Tensor:
         return self.features[:STEM_LAYERS](x)

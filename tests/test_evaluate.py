@@ -111,7 +111,7 @@ def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dat
     # the scaling study's training is one of the pool's tasks, beside the grid's eight
     assert proc.stdout.count("as a Ray task") == 9 and (on_ray / "msrnet_finetune_complex" / "done.json").exists()
     assert (on_ray / "scaling" / "msrnet_2" / "train.log").exists()
-    assert (on_ray / "tables.md").read_text() == md
+    assert _without_wall_times(on_ray / "tables.md") == _without_wall_times(runs / "tables.md")
 
 
 def test_bad_inputs(checkpoint, train_dataset, tmp_path):
@@ -163,3 +163,11 @@ def test_a_closed_pipe_is_not_a_traceback(train_dataset):
               f"sys.exit(c.main(['info', {str(train_dataset)!r}]))\n")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 141 and proc.stderr == "", proc.stderr
+
+
+def _without_wall_times(tables: Path) -> str:
+    """The tables less the scaling table's last column, its trainings' wall time (a busy machine moves it)."""
+    rows = tables.read_text().splitlines()
+    start = next(i for i, line in enumerate(rows) if "| training (s) |" in line)
+    return "\n".join(row.rsplit("|", 2)[0] if i >= start and row.startswith("|") else row
+                     for i, row in enumerate(rows))

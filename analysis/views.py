@@ -49,7 +49,7 @@ class ViewModel:
 # costs: the cpu profile's measured training times, 545 / 549 / 842 / 1132 s (docs/results.md, views)
 MODELS = (
     ViewModel(BASE, ("agentview",)),
-    ViewModel("agentview_depth", ("agentview",), depth=True, cost=1.0),
+    ViewModel("agentview_depth", ("agentview",), depth=True),
     ViewModel("agentview_sideview", ("agentview", "sideview"), cost=1.55),
     ViewModel("all_three", ("agentview", "sideview", "topview"), cost=2.1),
 )

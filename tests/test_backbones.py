@@ -109,10 +109,9 @@ def test_pretrained_file_loads_strictly_and_bad_names_are_refused(tmp_path):
         load_imagenet("vgg16", junk)
 
 
-
 def test_vgg16_at_init_tells_images_apart():
     """VGG16 has no BatchNorm to rescale its signal: under PyTorch's default init every image gave the same
-    features (spread across images 1e-5 of their size) and a VGG16 trained from scratch learnt the per-task mean."""
+    features (spread across images 1e-5 of their size) and a VGG16 trained from scratch learnt the global mean."""
     torch.manual_seed(0)
     model = make_backbone("vgg16", 3, width=0.25).eval()
     with torch.no_grad():

@@ -38,7 +38,7 @@ class VGG16(nn.Module):
     def _initialize_weights(self) -> None:
         """torchvision's VGG initialisation. Without BatchNorm, PyTorch's default (Kaiming-uniform, a = sqrt(5))
         shrinks the signal at each of the 13 convolutions: at init every image gave the same features (spread
-        across images 1e-7), and a VGG16 trained from scratch predicted the per-task mean."""
+        across images 1e-7), and a VGG16 trained from scratch predicted the global mean, its task at chance."""
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")

@@ -112,7 +112,7 @@ class Profile:
 CPU_RECIPE = Recipe(optimizer="adamw", lr=2e-3, schedule="onecycle", warmup=0.3, momentum=0.95,
                     weight_decay=0.05, batch_size=32, init_std=0.044, epochs=120, clutter=0.5)
 # `reproduce --profile cpu` trains its grid and the scaling study (eleven models) at half that, so that the whole
-# of it takes about 90 minutes on 2 cores (measured: 94 with the collection, before the costliest-first order).
+# of it fits 90 minutes on 2 cores (measured: 85 with the collection, docs/results.md).
 # 60 epochs at 0.05: 92.0% / 71.7% simple, 64.0% complex.
 CPU_STUDY_EPOCHS = 60
 

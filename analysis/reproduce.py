@@ -5,10 +5,12 @@
     Table III VGG16, Darknet53, Inception V3 without SSP, Inception V3 with SSP        (simple scenes)
 
 VGG16 and Darknet53 are MSRnet without SSP on that backbone (Table III's Inception row without SSP
-is Table I's MSRnet without SSP). Every row is scored twice: on the dataset's own 80/10/10 test split
-(the paper's size: the faithful row) and on a held-out test set collected with another seed, large enough
-for intervals of about +-5 points, on which the paper's claims are tested as paired comparisons. Each
-table also carries its floor (the per-task-mean predictor) and its ceiling (the labels in closed loop).
+is Table I's MSRnet without SSP); a profile may train another backbone in a row (the cpu profile's VGG16 row
+has BatchNorm: `Profile.table_backbones`), recorded in the plan and in the row's config.json. Every row is
+scored twice: on the dataset's own 80/10/10 test split (the paper's size: the faithful row) and on a held-out
+test set collected with another seed, large enough for intervals of about +-5 points, on which the paper's
+claims are tested as paired comparisons. Each table also carries its floor (the per-task-mean predictor) and
+its ceiling (the labels in closed loop).
 A finished run (its `done.json`) and a written evaluation are not repeated, so an interrupted reproduce
 run continues where it stopped; one whose plan differs from what is asked is refused.
 """
@@ -23,6 +25,7 @@ from workbench.analysis.evaluate import evaluate, load_results, write_results
 from workbench.analysis.floor import per_task_mean_results
 from workbench.analysis.plan import check_plan
 from workbench.analysis.scheduler import Job, Resources, run_jobs
+from workbench.analysis.tables import row_label
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 
@@ -31,7 +34,7 @@ TEST_SEED_OFFSET = 1000        # the held-out test set's seed: the training coll
 # Training time per demo and epoch relative to MSRnet on Inception V3 (one thread each, channels-last, the cpu
 # grid of 2026-12-14: vgg16 46 s an epoch, darknet53 26, MSRnet 13.5 on 726 demos). Only the order side by side
 # uses it: the costliest runs start first.
-BACKBONE_COST = {"inception_v3": 1.0, "darknet53": 1.9, "vgg16": 3.4}
+BACKBONE_COST = {"inception_v3": 1.0, "darknet53": 1.9, "vgg16": 3.4, "vgg16_bn": 3.4}
 VARIANT_COST = {"msrnet": 1.0, "msrnet-nossp": 1.15, "task-specific": 0.7}
 
 
@@ -151,16 +154,17 @@ def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int 
     held = {scenes: min(slots_per_stratum(dataset, scenes).values() or [0]) for scenes in ("simple", "complex")}
     jobs = []
     for run in RUNS:
-        cfg = TrainConfig(dataset=str(dataset), out=str(runs / run.name), variant=run.variant, backbone=run.backbone,
+        backbone = get_profile(profile).table_backbone(run.backbone)
+        cfg = TrainConfig(dataset=str(dataset), out=str(runs / run.name), variant=run.variant, backbone=backbone,
                           **(tune if run.init_from else {}), task=run.task, scenes=run.scenes, profile=profile,
                           epochs=epochs, seed=seed,
                           init_from=str(runs / run.init_from / "best.pt") if run.init_from else None,
-                          pretrained=None if run.init_from or run.backbone not in pretrained
-                          else str(pretrained[run.backbone]),
+                          pretrained=None if run.init_from or backbone not in pretrained
+                          else str(pretrained[backbone]),
                           demos_per_task=grid_simple if run.scenes == "simple" else None)
-        what = f"{run.name} ({run.variant}, {run.backbone}, scenes={run.scenes}" + (f", task={run.task}" if run.task else "")
+        what = f"{run.name} ({run.variant}, {backbone}, scenes={run.scenes}" + (f", task={run.task}" if run.task else "")
         demos = (grid_simple or held["simple"] if run.scenes == "simple" else held["complex"]) * (1 if run.task else 3)
-        cost = demos * BACKBONE_COST.get(run.backbone, 1.0) * VARIANT_COST.get(run.variant, 1.0)
+        cost = demos * BACKBONE_COST.get(backbone, 1.0) * VARIANT_COST.get(run.variant, 1.0)
         jobs.append(Job(run.name, cfg, after=run.init_from, what=what + ")", cost=cost))
     return run_jobs(list(study or []) + jobs, resources, progress, log)
 
@@ -209,7 +213,7 @@ def paired_claims(runs: Path, evals: dict, key: str = "heldout") -> list[dict]:
 
         a, b = results(runs_a), results(runs_b)
         for radius in ("4.5", "2.25"):
-            rows.append(compare(a, b, radius, label_a, label_b))
+            rows.append(compare(a, b, radius, row_label(label_a, a), row_label(label_b, b)))
     return rows
 
 
@@ -246,7 +250,8 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
             "dataset": dataset_fingerprint(dataset), "test_dataset": dataset_fingerprint(test_dataset),
             "pretrained": {k: str(v) for k, v in sorted(pretrained.items())},
             "grid_simple": grid_size(dataset, profile),       # the scaling study checks its own plan
-            "finetune": finetune_overrides(get_profile(profile).recipe)}
+            "finetune": finetune_overrides(get_profile(profile).recipe),
+            **({"backbones": subs} if (subs := get_profile(profile).table_backbones) else {})}
     check_plan(runs, plan, force, [runs / r.name for r in RUNS] + [runs / n for n in ("scaling", "floor", "ceiling")])
     grid_n = grid_size(dataset, profile)
     reuse = {grid_n: runs / "msrnet"} if grid_n else None

@@ -19,6 +19,14 @@ COLUMNS = {"pre_rate_4.5": ("Pre-rate(4.5)", "4.5"), "pre_rate_2.25": ("Pre-rate
            "rea_rate": ("Rea-rate", None)}
 TEST_SETS = {"heldout": "held-out test set", "cm": "the collection's own test split (80/10/10, as the paper's CM)"}
 FLOOR, CEILING = "per-task mean (floor)", "labels, closed loop (ceiling)"
+# a row trained on another backbone than the paper's (a profile's substitute) says so beside the paper's label
+SUBSTITUTE_LABELS = {"vgg16_bn": "BatchNorm, pooled"}
+
+
+def row_label(label: str, res: dict) -> str:
+    """The paper's row label, with what the row's model substitutes for the paper's backbone, if anything."""
+    sub = SUBSTITUTE_LABELS.get((res.get("model") or {}).get("backbone"))
+    return f"{label} ({sub})" if sub else label
 
 
 def paper_tables() -> dict:
@@ -67,7 +75,7 @@ def collect_rows(runs: Path) -> dict:
                 res = load_results(runs / rel)
                 scenes_seen.append(res["scenes"])
                 pvals = dict(zip(cols, ptab["rows"].get(label, [None] * len(cols))))
-                block["rows"].append({"label": label, "test_set": _test_set(res), "n": res["overall"]["n"],
+                block["rows"].append({"label": row_label(label, res), "test_set": _test_set(res), "n": res["overall"]["n"],
                                       "ours": _ours(res, cols), "paper": pvals})
             for name, label in (("floor", FLOOR), ("ceiling", CEILING)):
                 for scenes in dict.fromkeys(scenes_seen):

@@ -87,6 +87,9 @@ def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dat
                   "InceptionV3 + SSP", "per-task mean (floor)", "labels, closed loop (ceiling)",
                   "held-out test set", "own test split", "small.hdf5 all/simple", "train.hdf5 test/simple"):
         assert label in md, label
+    vgg = json.loads((runs / "vgg16" / "config.json").read_text())["model"]
+    assert "Vgg16 (BatchNorm, pooled)" in md and "InceptionV3 vs Vgg16 (BatchNorm, pooled)" in md
+    assert vgg["backbone"] == "vgg16_bn" and json.loads((runs / "plan.json").read_text())["backbones"] == {"vgg16": "vgg16_bn"}
     assert "83.3" in md                                     # the paper's numbers, in percent as the paper prints them
     assert "McNemar" in md and "multi-task MSRnet vs task-specific 1-3" in md
     # the ceiling row is 100% at both radii on every test set

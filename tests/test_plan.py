@@ -21,3 +21,12 @@ def test_a_plan_from_before_a_recipe_field_existed_is_the_same_plan(tmp_path):
         check_plan(tmp_path, {"recipe": recipe | {"select": "last"}, "seed": 0}, False, [])
     with pytest.raises(WorkbenchError, match="seed"):
         check_plan(tmp_path, {"recipe": recipe, "seed": 1}, False, [])
+
+
+def test_profiles_substitute_a_backbone_only_where_they_say_so():
+    """The paper profile's grid trains the paper's backbones; the cpu and smoke profiles train VGG16 with
+    BatchNorm in Table III's VGG16 row (the plain one does not train from scratch there) and record it in the plan."""
+    assert [get_profile("paper").table_backbone(b) for b in ("vgg16", "darknet53")] == ["vgg16", "darknet53"]
+    for name in ("cpu", "smoke"):
+        assert get_profile(name).table_backbone("vgg16") == "vgg16_bn"
+        assert get_profile(name).table_backbone("inception_v3") == "inception_v3"

@@ -10,9 +10,17 @@ from workbench.errors import WorkbenchError
 from workbench.models.darknet import Darknet53
 from workbench.models.inception import STEM as INCEPTION_STEM
 from workbench.models.inception import Inception3
-from workbench.models.vgg import STEM_LAYERS, VGG16
+from workbench.models.vgg import VGG16, stem_layers
 
-BACKBONES = ("inception_v3", "vgg16", "darknet53")
+BACKBONES = ("inception_v3", "vgg16", "vgg16_bn", "darknet53")
+# `vgg16_bn`: torchvision's VGG16 with BatchNorm (its `features` names), read out by global average pooling of
+# the last convolution as Inception V3 and Darknet53 are, with no fully connected fc6/fc7. The plain VGG16 does
+# not train from scratch on a CPU (docs/results.md, "VGG16 from scratch"); the cpu profile's Table III uses this.
+VGG = ("vgg16", "vgg16_bn")
+
+
+def is_vgg(name: str) -> bool:
+    return name in VGG
 
 
 def make_backbone(name: str, num_classes: int, width: float = 1.0, aux: bool = False,
@@ -20,19 +28,33 @@ def make_backbone(name: str, num_classes: int, width: float = 1.0, aux: bool = F
     """A backbone by name; `in_channels` 4 for RGB-D (only the first convolution's shape changes)."""
     if name == "inception_v3":
         return Inception3(num_classes=num_classes, aux_logits=aux, width=width, in_channels=in_channels)
-    if name == "vgg16":
-        return VGG16(num_classes=num_classes, width=width, in_channels=in_channels)
+    if is_vgg(name):
+        bn = name == "vgg16_bn"
+        return VGG16(num_classes=num_classes, width=width, in_channels=in_channels, batch_norm=bn, pooled=bn)
     if name == "darknet53":
         return Darknet53(num_classes=num_classes, width=width, in_channels=in_channels)
     raise WorkbenchError(f"unknown backbone {name!r} (choose from {', '.join(BACKBONES)})")
+
+
+def head_prefix(name: str) -> str:
+    """The state-dict prefix of a backbone's classifier head (task-sized in MSRnet)."""
+    return "classifier.6." if name == "vgg16" else "fc."
+
+
+def torchvision_reference(name: str) -> nn.Module:
+    """The backbone as torchvision ships it, at full width with 1000 classes: what an ImageNet file must fit.
+    For `vgg16_bn` that is torchvision's whole vgg16_bn; its fully connected layers are not carried over."""
+    if name == "vgg16_bn":
+        return VGG16(num_classes=1000, width=1.0, batch_norm=True, pooled=False)
+    return make_backbone(name, 1000, 1.0, aux=(name == "inception_v3"))
 
 
 def stem_prefixes(name: str) -> tuple[str, ...]:
     """State-dict prefixes of a backbone's stem: the shallow layers that SSP shares."""
     if name == "inception_v3":
         return tuple(f"{m}." for m in INCEPTION_STEM)
-    if name == "vgg16":
-        return tuple(f"features.{i}." for i in range(STEM_LAYERS))
+    if is_vgg(name):
+        return tuple(f"features.{i}." for i in range(stem_layers(name == "vgg16_bn")))
     return ("conv0.", "stage1.")
 
 
@@ -41,8 +63,8 @@ def drop_stem(backbone: nn.Module, name: str) -> None:
     if name == "inception_v3":
         for m in INCEPTION_STEM:
             delattr(backbone, m)
-    elif name == "vgg16":
-        for i in range(STEM_LAYERS):
+    elif is_vgg(name):
+        for i in range(backbone.stem_layers):
             backbone.features[i] = nn.Identity()
     else:
         backbone.conv0 = nn.Identity()
@@ -59,7 +81,7 @@ def load_imagenet(name: str, path: Path) -> dict[str, torch.Tensor]:
         raise WorkbenchError(f"{path}: not a readable torch checkpoint ({exc.__class__.__name__})") from None
     if isinstance(state, dict) and "model" in state and isinstance(state["model"], dict):
         state = state["model"]
-    reference = make_backbone(name, 1000, 1.0, aux=(name == "inception_v3"))
+    reference = torchvision_reference(name)
     try:
         reference.load_state_dict(state, strict=True)
     except (RuntimeError, TypeError) as exc:

@@ -20,7 +20,7 @@ import torch
 from torch import nn
 
 from workbench.errors import WorkbenchError
-from workbench.models.backbones import BACKBONES, drop_stem, make_backbone
+from workbench.models.backbones import BACKBONES, drop_stem, head_prefix, is_vgg, make_backbone
 from workbench.tasks import TASK_NAMES
 
 VARIANTS = ("msrnet", "msrnet-nossp", "task-specific")
@@ -114,13 +114,13 @@ class MSRnet(nn.Module):
         """Parameter-name prefixes of the new, task-sized heads (trained at the new layers' rate)."""
         if not self.reasoning:
             return ()
-        head = "classifier.6." if self.cfg.backbone == "vgg16" else "fc."
+        head = head_prefix(self.cfg.backbone)
         aux = ("reasoning_branch.AuxLogits.fc.",) if self.cfg.backbone == "inception_v3" else ()
         return (f"reasoning_branch.{head}", *aux)
 
     def _reasoning_head(self) -> nn.Module:
         b = self.reasoning_branch
-        return b.classifier[6] if self.cfg.backbone == "vgg16" else b.fc
+        return b.head if is_vgg(self.cfg.backbone) else b.fc
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor | None]:
         """x: (B, C, H, W), or (B, V, C, H, W) for V views -> joints (B, 6, normalised to [-1, 1]),

@@ -1,7 +1,10 @@
-"""VGG16 with torchvision's parameter names (`features.N`, `classifier.N`), with a channel `width`.
+"""VGG16 with torchvision's parameter names (`features.N`, `classifier.N`), with a channel `width`, plain
+(torchvision's `vgg16`) or with BatchNorm after every convolution (torchvision's `vgg16_bn`).
 
-Stem: the first two convolution blocks (features.0-9, to the second max-pool), the shallow layers that
-SSP shares; body: the remaining blocks, pooled to a feature vector.
+Stem: the first two convolution blocks (to the second max-pool: features.0-9 plain, 0-13 with BatchNorm), the
+shallow layers that SSP shares; body: the remaining blocks, read out as VGG features are (through the fully
+connected fc6 and fc7, the penultimate 4096-d vector) or, `pooled`, as Inception V3's and Darknet53's are: the
+last convolution globally average-pooled, with no fully connected layers and a head `fc`.
 """
 from __future__ import annotations
 
@@ -11,27 +14,43 @@ from torch import nn
 from workbench.models.inception import scaled
 
 CFG = [64, 64, "M", 128, 128, "M", 256, 256, 256, "M", 512, 512, 512, "M", 512, 512, 512, "M"]
-STEM_LAYERS = 10            # features.0 .. features.9
+
+
+def stem_layers(batch_norm: bool) -> int:
+    """How many `features` entries the stem holds: up to and including the second max-pool."""
+    per_conv = 3 if batch_norm else 2
+    return 4 * per_conv + 2
 
 
 class VGG16(nn.Module):
-    def __init__(self, num_classes: int = 1000, width: float = 1.0, dropout: float = 0.5, in_channels: int = 3):
+    def __init__(self, num_classes: int = 1000, width: float = 1.0, dropout: float = 0.5, in_channels: int = 3,
+                 batch_norm: bool = False, pooled: bool = False):
         super().__init__()
         layers, cin = [], in_channels
         for v in CFG:
             if v == "M":
                 layers.append(nn.MaxPool2d(kernel_size=2, stride=2))
             else:
-                layers += [nn.Conv2d(cin, scaled(v, width), kernel_size=3, padding=1), nn.ReLU(inplace=True)]
+                layers.append(nn.Conv2d(cin, scaled(v, width), kernel_size=3, padding=1))
+                if batch_norm:
+                    layers.append(nn.BatchNorm2d(scaled(v, width)))
+                layers.append(nn.ReLU(inplace=True))
                 cin = scaled(v, width)
+        self.stem_layers = stem_layers(batch_norm)
         self.features = nn.Sequential(*layers)
-        self.avgpool = nn.AdaptiveAvgPool2d((7, 7))
-        hidden = scaled(4096, width)
-        self.classifier = nn.Sequential(
-            nn.Linear(cin * 7 * 7, hidden), nn.ReLU(True), nn.Dropout(p=dropout),
-            nn.Linear(hidden, hidden), nn.ReLU(True), nn.Dropout(p=dropout),
-            nn.Linear(hidden, num_classes))
-        self.num_features = hidden
+        self.pooled = pooled
+        if pooled:
+            self.avgpool = nn.AdaptiveAvgPool2d(1)
+            self.fc = nn.Linear(cin, num_classes)
+            self.num_features = cin
+        else:
+            self.avgpool = nn.AdaptiveAvgPool2d((7, 7))
+            hidden = scaled(4096, width)
+            self.classifier = nn.Sequential(
+                nn.Linear(cin * 7 * 7, hidden), nn.ReLU(True), nn.Dropout(p=dropout),
+                nn.Linear(hidden, hidden), nn.ReLU(True), nn.Dropout(p=dropout),
+                nn.Linear(hidden, num_classes))
+            self.num_features = hidden
         self.stem_channels = scaled(128, width)
         self._initialize_weights()
 
@@ -43,18 +62,26 @@ class VGG16(nn.Module):
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
                 nn.init.zeros_(m.bias)
+            elif isinstance(m, nn.BatchNorm2d):
+                nn.init.ones_(m.weight)
+                nn.init.zeros_(m.bias)
             elif isinstance(m, nn.Linear):
                 nn.init.normal_(m.weight, 0.0, 0.01)
                 nn.init.zeros_(m.bias)
 
     def stem(self, x: torch.Tensor) -> torch.Tensor:
-        return self.features[:STEM_LAYERS](x)
+        return self.features[:self.stem_layers](x)
+
+    @property
+    def head(self) -> nn.Linear:
+        """The classifier's last layer (a task-sized head in MSRnet's reasoning branch)."""
+        return self.fc if self.pooled else self.classifier[6]
 
     def body(self, x: torch.Tensor) -> tuple[torch.Tensor, None]:
-        """Stem features -> the penultimate 4096-d (scaled) vector, as VGG features are used."""
-        x = torch.flatten(self.avgpool(self.features[STEM_LAYERS:](x)), 1)
-        return self.classifier[:6](x), None
+        """Stem features -> the feature vector: fc7's 4096-d (scaled), or the pooled last convolution."""
+        x = torch.flatten(self.avgpool(self.features[self.stem_layers:](x)), 1)
+        return (x if self.pooled else self.classifier[:6](x)), None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         feats, _ = self.body(self.stem(x))
-        return self.classifier[6](feats)
+        return self.head(feats)

@@ -9,7 +9,7 @@ N(0, 0.044)): with the paper's recipe every model stays at its per-task mean joi
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 from workbench.errors import WorkbenchError
 
@@ -88,6 +88,12 @@ class Profile:
     collect_resolution: tuple[int, int] = (640, 480)   # what `reproduce` collects at for this profile
     why: str = ""
     study_epochs: int | None = None  # each training of `reproduce` (grid, scaling, views); None = the recipe's
+    table_backbones: dict[str, str] = field(default_factory=dict)   # the paper's backbone -> the one `reproduce` trains
+
+    def table_backbone(self, paper_backbone: str) -> str:
+        """The backbone `reproduce` trains for a row of the paper's: the paper's own unless this profile
+        substitutes one (and says why, in the README's profile table)."""
+        return self.table_backbones.get(paper_backbone, paper_backbone)
 
     def epochs_for_study(self, given: int | None) -> int | None:
         """A study trains ten models or more on one time budget, where `workbench train` trains one: the
@@ -125,6 +131,15 @@ CPU_STUDY_EPOCHS = 60
 FINETUNE_LR_SCALE = 0.05
 
 
+# From scratch the plain VGG16 never gets below the per-task mean joints at this profile: at lr 2e-3 it reaches
+# that loss by epoch 6, sits there and diverges at the one-cycle peak; at 5e-4 or 2e-4, or without dropout, it
+# sits there still. With BatchNorm after each convolution but read through the fully connected fc6/fc7 it sits
+# there for 20 epochs, then learns slowly and unsteadily (25% by epoch 30, the task lost twice). With BatchNorm
+# and read out as Inception V3's and Darknet53's features are (the last convolution globally average-pooled) it
+# learns as they do (docs/results.md, "VGG16 from scratch"): `vgg16_bn`, the cpu profile's VGG16 row of Table III.
+CPU_TABLE_BACKBONES = {"vgg16": "vgg16_bn"}
+
+
 def finetune_overrides(recipe: Recipe) -> dict:
     """The recipe options a fine-tune run changes (passed as TrainConfig fields)."""
     return {"lr": recipe.lr * FINETUNE_LR_SCALE, "schedule": "cosine", "warmup": 0.0, "select": "last"}
@@ -133,9 +148,10 @@ PROFILES = {
     "paper": Profile("paper", (640, 480), 1.0, Recipe(), why="the paper's setting (a GPU)"),
     "cpu": Profile("cpu", (160, 120), 0.25, CPU_RECIPE, cache_images=True, collect_resolution=(160, 120),
                    why="one model in under 30 minutes, the whole grid in about 90, on 2 cores",
-                   study_epochs=CPU_STUDY_EPOCHS),
+                   study_epochs=CPU_STUDY_EPOCHS, table_backbones=CPU_TABLE_BACKBONES),
     "smoke": Profile("smoke", (96, 80), 0.125, replace(CPU_RECIPE, batch_size=16, epochs=2), cache_images=True,
-                     collect_resolution=(160, 120), why="seconds, for tests and the quickstart's grid"),
+                     collect_resolution=(160, 120), why="seconds, for tests and the quickstart's grid",
+                     table_backbones=CPU_TABLE_BACKBONES),
 }
 PROFILE_NAMES = tuple(PROFILES)
 

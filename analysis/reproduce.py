@@ -32,8 +32,8 @@ from workbench.jsonio import write_json
 TEST_SEED_OFFSET = 1000        # the held-out test set's seed: the training collection's seed + this
 
 # Training time per demo and epoch relative to MSRnet on Inception V3 (one thread each, channels-last, the cpu
-# grid of 2026-12-14: vgg16 46 s an epoch, darknet53 26, MSRnet 13.5 on 726 demos). Only the order side by side
-# uses it: the costliest runs start first.
+# grid of 2026-12-14: vgg16 46 s an epoch, vgg16_bn 41-44, darknet53 26, MSRnet 13.5 on 726 demos). Only the
+# order side by side uses it: the costliest runs start first.
 BACKBONE_COST = {"inception_v3": 1.0, "darknet53": 1.9, "vgg16": 3.4, "vgg16_bn": 3.4}
 VARIANT_COST = {"msrnet": 1.0, "msrnet-nossp": 1.15, "task-specific": 0.7}
 

@@ -65,7 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train MSRnet or a baseline on a dataset")
     t.add_argument("--dataset", type=Path, required=True)
     t.add_argument("--variant", default="msrnet", help="msrnet | msrnet-nossp | task-specific")
-    t.add_argument("--backbone", default="inception_v3", help="inception_v3 | vgg16 | vgg16_bn (VGG16 with BatchNorm, pooled) | darknet53")
+    t.add_argument("--backbone", default="inception_v3",
+                   help="inception_v3 | vgg16 | vgg16_bn (VGG16 with BatchNorm, pooled) | darknet53")
     t.add_argument("--task", choices=TASK_NAMES, help="the task of a task-specific model")
     t.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
     t.add_argument("--profile", default="cpu", choices=PROFILE_NAMES,

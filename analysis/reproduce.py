@@ -6,7 +6,7 @@
 
 VGG16 and Darknet53 are MSRnet without SSP on that backbone (Table III's Inception row without SSP
 is Table I's MSRnet without SSP); a profile may train another backbone in a row (the cpu profile's VGG16 row
-has BatchNorm: `Profile.table_backbones`), recorded in the plan and in the row's config.json. Every row is
+is pooled, with BatchNorm: `Profile.table_backbones`), recorded in the plan and in the row's config.json. Every row is
 scored twice: on the dataset's own 80/10/10 test split (the paper's size: the faithful row) and on a held-out
 test set collected with another seed, large enough for intervals of about +-5 points, on which the paper's
 claims are tested as paired comparisons. Each table also carries its floor (the per-task-mean predictor) and

@@ -149,12 +149,13 @@ def _train_grid(runs: Path, dataset: Path, profile: str, seed: int, epochs: int 
     from workbench.train.profiles import finetune_overrides, get_profile
     from workbench.train.trainer import TrainConfig
 
+    prof = get_profile(profile)
     grid_simple = grid_size(dataset, profile)
-    tune = finetune_overrides(get_profile(profile).recipe)
+    tune = finetune_overrides(prof.recipe)
     held = {scenes: min(slots_per_stratum(dataset, scenes).values() or [0]) for scenes in ("simple", "complex")}
     jobs = []
     for run in RUNS:
-        backbone = get_profile(profile).table_backbone(run.backbone)
+        backbone = prof.table_backbone(run.backbone)
         cfg = TrainConfig(dataset=str(dataset), out=str(runs / run.name), variant=run.variant, backbone=backbone,
                           **(tune if run.init_from else {}), task=run.task, scenes=run.scenes, profile=profile,
                           epochs=epochs, seed=seed,

@@ -16,7 +16,7 @@ BACKBONES = ("inception_v3", "vgg16", "vgg16_bn", "darknet53")
 # `vgg16_bn`: torchvision's VGG16 with BatchNorm (its `features` names), read out by global average pooling of
 # the last convolution as Inception V3 and Darknet53 are, with no fully connected fc6/fc7. The plain VGG16 does
 # not train from scratch on a CPU (docs/results.md, "VGG16 from scratch"); the cpu profile's Table III uses this.
-VGG = ("vgg16", "vgg16_bn")
+VGG = {"vgg16": {"batch_norm": False, "pooled": False}, "vgg16_bn": {"batch_norm": True, "pooled": True}}
 
 
 def is_vgg(name: str) -> bool:
@@ -29,8 +29,7 @@ def make_backbone(name: str, num_classes: int, width: float = 1.0, aux: bool = F
     if name == "inception_v3":
         return Inception3(num_classes=num_classes, aux_logits=aux, width=width, in_channels=in_channels)
     if is_vgg(name):
-        bn = name == "vgg16_bn"
-        return VGG16(num_classes=num_classes, width=width, in_channels=in_channels, batch_norm=bn, pooled=bn)
+        return VGG16(num_classes=num_classes, width=width, in_channels=in_channels, **VGG[name])
     if name == "darknet53":
         return Darknet53(num_classes=num_classes, width=width, in_channels=in_channels)
     raise WorkbenchError(f"unknown backbone {name!r} (choose from {', '.join(BACKBONES)})")
@@ -38,14 +37,14 @@ def make_backbone(name: str, num_classes: int, width: float = 1.0, aux: bool = F
 
 def head_prefix(name: str) -> str:
     """The state-dict prefix of a backbone's classifier head (task-sized in MSRnet)."""
-    return "classifier.6." if name == "vgg16" else "fc."
+    return "classifier.6." if is_vgg(name) and not VGG[name]["pooled"] else "fc."
 
 
 def torchvision_reference(name: str) -> nn.Module:
     """The backbone as torchvision ships it, at full width with 1000 classes: what an ImageNet file must fit.
     For `vgg16_bn` that is torchvision's whole vgg16_bn; its fully connected layers are not carried over."""
-    if name == "vgg16_bn":
-        return VGG16(num_classes=1000, width=1.0, batch_norm=True, pooled=False)
+    if is_vgg(name):
+        return VGG16(num_classes=1000, width=1.0, batch_norm=VGG[name]["batch_norm"], pooled=False)
     return make_backbone(name, 1000, 1.0, aux=(name == "inception_v3"))
 
 
@@ -54,7 +53,7 @@ def stem_prefixes(name: str) -> tuple[str, ...]:
     if name == "inception_v3":
         return tuple(f"{m}." for m in INCEPTION_STEM)
     if is_vgg(name):
-        return tuple(f"features.{i}." for i in range(stem_layers(name == "vgg16_bn")))
+        return tuple(f"features.{i}." for i in range(stem_layers(VGG[name]["batch_norm"])))
     return ("conv0.", "stage1.")
 
 

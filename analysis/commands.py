@@ -54,6 +54,9 @@ def register(sub) -> dict:
     r.add_argument("--train-seeds", type=positive(int), default=1, metavar="K",
                    help="views: train every model K times (seeds SEED .. SEED+K-1, the same data) and compare the "
                         "means, with intervals over runs and demos; a larger K later trains only the new seeds")
+    r.add_argument("--fusion", default="concat", metavar="NAMES",
+                   help="views: also train the multi-view models with these fusions, comma-separated, beside "
+                        "concatenation (concat | attention; README: views)")
     r.add_argument("--workers", type=positive(int), help="collection workers (default: all cores)")
     r.add_argument("--closed-loop", action="store_true")
     r.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
@@ -155,6 +158,8 @@ def cmd_reproduce(args) -> int:
         return _views(args, resources)
     if args.train_seeds != 1:
         raise WorkbenchError("--train-seeds belongs to --study views (the grid trains one seed a row)")
+    if args.fusion != "concat":
+        raise WorkbenchError("--fusion belongs to --study views (the grid's models see one camera)")
     runs = args.runs or Path("runs") / f"reproduce-{args.profile}"
     index = reproduce(runs, args.profile, args.dataset, args.workers or default_workers(), args.seed, args.epochs,
                       args.closed_loop, progress=not args.quiet, pretrained=pretrained,
@@ -174,7 +179,8 @@ def _views(args, resources) -> int:
     runs = args.runs or Path("runs") / f"views-{args.profile}"
     index = run_views(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
                       args.workers or default_workers(), progress=not args.quiet, force=args.force,
-                      resources=resources, train_seeds=args.train_seeds)
+                      resources=resources, train_seeds=args.train_seeds,
+                      fusions=tuple(f.strip() for f in args.fusion.split(",") if f.strip()))
     print(format_views(index), end="")
     print(f"wrote {runs / 'views.json'}, {runs / 'views.md'}, {', '.join(index['wrote'])} "
           f"({index['wall_s_this_call']:.0f} s this call)")

@@ -12,9 +12,18 @@ from workbench.jsonio import write_json
 PLAN = "plan.json"
 
 
-def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path]) -> None:
+def _grown(new, old) -> bool:
+    """Whether one list extends the other: a study asked for more (or fewer) models of the same kind."""
+    if not (isinstance(new, list) and isinstance(old, list)):
+        return False
+    short, long = sorted((new, old), key=len)
+    return long[:len(short)] == short
+
+
+def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path], grows: tuple[str, ...] = ()) -> None:
     """Refuse (or, with `force`, clear `owned`) a runs folder made with another plan, or with none recorded
-    while it already holds runs (made before plans were recorded); then record this plan."""
+    while it already holds runs (made before plans were recorded); then record this plan. A key in `grows`
+    may differ by models added at the end (or left off): the runs both plans share were made the same way."""
     path = runs / PLAN
     if path.exists():
         try:
@@ -25,7 +34,8 @@ def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path]) -> None:
             from workbench.train.profiles import Recipe
 
             old["recipe"] = Recipe.completed(old["recipe"])
-        diff = [k for k in sorted(set(plan) | set(old)) if plan.get(k) != old.get(k)]
+        diff = [k for k in sorted(set(plan) | set(old))
+                if plan.get(k) != old.get(k) and not (k in grows and _grown(plan.get(k), old.get(k)))]
         reason = (f"was made with {diff[0]}={old.get(diff[0])!r}, this call asks {plan.get(diff[0])!r}"
                   if diff else None)
     else:

@@ -3,7 +3,8 @@
 The paper's failure analysis (IV, Fig. 5) finds table cells where the one camera cannot place the cup: two
 positions along its line of sight look alike. Here MSRnet is trained, on the same demos, with agentview
 alone, agentview + its depth, agentview + sideview (looking across agentview's line of sight) and all three
-cameras (late fusion, msrnet.py); each is scored on one held-out test set, compared paired with agentview
+cameras (late fusion, msrnet.py; with `--fusion attention` the two multi-view models again with attention
+across their views, models/fusion.py); each is scored on one held-out test set, compared paired with agentview
 alone (difference, 95% interval, exact McNemar p), and drawn on one heatmap grid with its cameras. "Where
 agentview fails most" is measured, not eyeballed: the cells of that grid (with enough test demos) where
 agentview-only misses most often at 2.25 cm, and every model's misses counted in the same cells.
@@ -11,7 +12,7 @@ agentview-only misses most often at 2.25 cm, and every model's misses counted in
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -40,10 +41,17 @@ class ViewModel:
     cameras: tuple[str, ...]
     depth: bool = False
     cost: float = 1.0          # training time relative to agentview alone: side by side, the costliest starts first
+    fusion: str = "concat"
 
     @property
     def label(self) -> str:
-        return "+".join(self.cameras) + (" + depth" if self.depth else "")
+        return "+".join(self.cameras) + (" + depth" if self.depth else "") + (
+            f" ({self.fusion})" if self.fusion != "concat" else "")
+
+    @property
+    def planned(self) -> list:
+        """Its entry in plan.json (a concatenation model's as it was before fusions had a choice)."""
+        return [self.name, list(self.cameras), self.depth] + ([self.fusion] if self.fusion != "concat" else [])
 
 
 # costs: the cpu profile's measured training times, 545 / 549 / 842 / 1132 s (docs/results.md, views)
@@ -54,6 +62,21 @@ MODELS = (
     ViewModel("all_three", ("agentview", "sideview", "topview"), cost=2.1),
 )
 STUDY_CAMERAS = ("agentview", "sideview", "topview")
+
+
+def study_models(fusions: tuple[str, ...] = ()) -> tuple[ViewModel, ...]:
+    """The four models, then each multi-view one again with every other fusion asked for (one view has
+    nothing to fuse), named <model>_<fusion>."""
+    extra = [replace(m, name=f"{m.name}_{f}", fusion=f) for f in dict.fromkeys(fusions) if f != "concat"
+             for m in MODELS if len(m.cameras) > 1]
+    return MODELS + tuple(extra)
+
+
+def fusion_partner(model: ViewModel, models: tuple[ViewModel, ...]) -> ViewModel | None:
+    """The concatenation model with the same cameras as a model of another fusion."""
+    if model.fusion == "concat":
+        return None
+    return next(m for m in models if m.fusion == "concat" and (m.cameras, m.depth) == (model.cameras, model.depth))
 
 
 @dataclass(frozen=True)
@@ -117,16 +140,24 @@ def run_folder(runs: Path, model: ViewModel, seed: int, k: int) -> Path:
 
 def run_views(runs: Path, profile: str, dataset: Path | None = None, test_dataset: Path | None = None,
               seed: int = 0, epochs: int | None = None, workers: int = 1, progress: bool = True, log=print,
-              force: bool = False, resources: Resources | None = None, train_seeds: int = 1) -> dict:
-    """Train (resumably) and evaluate the four view models, each with `train_seeds` training seeds (seed,
-    seed + 1, ...; the data are the same); writes views.json, views.md and the heatmaps. Asking for more seeds
-    than a finished study has trains only the new ones."""
+              force: bool = False, resources: Resources | None = None, train_seeds: int = 1,
+              fusions: tuple[str, ...] = ()) -> dict:
+    """Train (resumably) and evaluate the four view models (and the multi-view ones with each of `fusions`),
+    each with `train_seeds` training seeds (seed, seed + 1, ...; the data are the same); writes views.json,
+    views.md and the heatmaps. Asking for more seeds or fusions than a finished study has trains only the new
+    runs."""
     from workbench.train.profiles import get_profile
     from workbench.train.trainer import TrainConfig, dataset_fingerprint
 
     epochs = get_profile(profile).epochs_for_study(epochs)
     if train_seeds < 1:
         raise WorkbenchError(f"--train-seeds must be at least 1, got {train_seeds}")
+    from workbench.models.fusion import FUSIONS
+
+    for f in fusions:
+        if f not in FUSIONS:
+            raise WorkbenchError(f"unknown fusion {f!r} (choose from {', '.join(FUSIONS)})")
+    models = study_models(fusions)
     resources = resources or Resources()
     resources.validate()
     runs.mkdir(parents=True, exist_ok=True)
@@ -134,18 +165,18 @@ def run_views(runs: Path, profile: str, dataset: Path | None = None, test_datase
     dataset, test_dataset = ensure_view_datasets(runs, dataset, test_dataset, profile, seed, workers, progress)
     plan = {"study": "views", "profile": profile, "recipe": get_profile(profile).recipe.to_dict(), "epochs": epochs,
             "seed": seed, "dataset": dataset_fingerprint(dataset), "test_dataset": dataset_fingerprint(test_dataset),
-            "models": [[m.name, list(m.cameras), m.depth] for m in MODELS]}
-    owned = [runs / m.name for m in MODELS] + [p for m in MODELS for p in runs.glob(f"{m.name}-seed*")]
-    check_plan(runs, plan, force, owned + [runs / "floor"])
-    folders = {(m.name, k): run_folder(runs, m, seed, k) for m in MODELS for k in range(train_seeds)}
+            "models": [m.planned for m in models]}
+    owned = [runs / m.name for m in models] + [p for m in models for p in runs.glob(f"{m.name}-seed*")]
+    check_plan(runs, plan, force, owned + [runs / "floor"], grows=("models",))
+    folders = {(m.name, k): run_folder(runs, m, seed, k) for m in models for k in range(train_seeds)}
     jobs = [Job(folders[m.name, k].name,
                 TrainConfig(dataset=str(dataset), out=str(folders[m.name, k]), cameras=m.cameras, depth=m.depth,
-                            scenes="simple", profile=profile, seed=seed + k, epochs=epochs),
+                            fusion=m.fusion, scenes="simple", profile=profile, seed=seed + k, epochs=epochs),
                 what=f"{m.name} (MSRnet on {m.label}, simple scenes, seed {seed + k})", cost=m.cost)
-            for k in range(train_seeds) for m in MODELS]
+            for k in range(train_seeds) for m in models]
     run_jobs(jobs, resources, progress, log)
-    results: dict[str, list[dict]] = {m.name: [] for m in MODELS}
-    for m in MODELS:
+    results: dict[str, list[dict]] = {m.name: [] for m in models}
+    for m in models:
         for k in range(train_seeds):
             folder = folders[m.name, k] / "eval_heldout_simple"
             if not (folder / "results.json").exists():
@@ -156,11 +187,11 @@ def run_views(runs: Path, profile: str, dataset: Path | None = None, test_datase
     if not (floor_dir / "results.json").exists():
         write_results(per_task_mean_results(dataset, "simple", test_dataset, "all", "simple"), floor_dir)
     floor = load_results(floor_dir / "results.json")
-    index = summarise(runs, results, floor, profile, dataset, test_dataset, folders)
+    index = summarise(runs, results, floor, profile, dataset, test_dataset, folders, models)
     index["wall_s_this_call"] = time.perf_counter() - t0
     write_json(runs / "views.json", index)
     (runs / "views.md").write_text(format_views(index))
-    index["wrote"] = write_figures(runs, results)
+    index["wrote"] = write_figures(runs, results, models)
     return index
 
 
@@ -170,11 +201,12 @@ def _share(miss: int, seeds: int, base_miss: int, base_seeds: int) -> float | No
 
 
 def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: str, dataset: Path,
-              test_dataset: Path, folders: dict[tuple[str, int], Path]) -> dict:
+              test_dataset: Path, folders: dict[tuple[str, int], Path], models: tuple[ViewModel, ...] = MODELS) -> dict:
     """Rates (over the training seeds), paired differences against agentview alone, and misses in agentview's
     worst cells: chosen from and counted over all seeds, and (with several seeds) chosen on the first seed and
     counted on the others, which the choice has not seen (the pooled count favours every other model a little:
-    agentview's worst cells are partly its bad luck)."""
+    agentview's worst cells are partly its bad luck). A model of another fusion is also compared with the
+    concatenation model of its cameras, seed against seed: at a seed both start from the same weights."""
     import json
 
     seeds = len(results[BASE])
@@ -184,7 +216,7 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
     held = worst_cells(results[BASE][0]) if seeds > 1 else []
     base_held = misses_in(pooled(results[BASE][1:]), held)[0] if seeds > 1 else 0
     rows = []
-    for m in MODELS:
+    for m in models:
         runs_m = results[m.name]
         dones = [json.loads((folders[m.name, k] / DONE).read_text()) for k in range(len(runs_m))
                  if (folders[m.name, k] / DONE).exists()]
@@ -198,7 +230,7 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
                             for r in RADII},
                "rea_rate": runs_m[0]["overall"]["rea_rate"] if seeds == 1 else seed_rea_rate(runs_m),
                "worst_cells": {"misses": miss, "n": n, "share_of_agentview": _share(miss, len(runs_m), base_miss, seeds)},
-               "train_wall_s": wall, "train_demos": demos,
+               "fusion": m.fusion, "train_wall_s": wall, "train_demos": demos,
                "train_samples_per_s": (epochs * demos / wall) if wall and epochs and demos else None,
                "results": [str((folders[m.name, k] / "eval_heldout_simple" / "results.json").relative_to(runs))
                            for k in range(len(runs_m))]}
@@ -207,8 +239,9 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
             row["worst_cells_held_out"] = {"misses": hm, "n": hn,
                                            "share_of_agentview": _share(hm, len(runs_m) - 1, base_held, seeds - 1)}
         rows.append(row)
-    first = [compare(results[m.name][0], results[BASE][0], r, m.label, "agentview only")
-             for m in MODELS[1:] for r in RADII]
+    pairs = [(m.name, m.label, BASE, "agentview only") for m in models[1:]]
+    pairs += [(m.name, m.label, p.name, p.label) for m in models if (p := fusion_partner(m, models))]
+    first = [compare(results[a][0], results[b][0], r, la, lb) for a, la, b, lb in pairs for r in RADII]
     index = {"study": "views", "profile": profile, "dataset": str(dataset), "test_dataset": str(test_dataset),
              "train_seeds": seeds,
              "worst_cells": {"radius": "2.25", "cells": [list(c) for c in chosen], "grid": CELLS,
@@ -216,14 +249,18 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
              "rows": rows, "floor": {r: floor["overall"]["pre_rate"][r] for r in RADII}, "comparisons": first}
     if seeds > 1:
         index["worst_cells_held_out"] = {"cells": [list(c) for c in held], "agentview_misses": base_held}
-        index["seed_comparisons"] = [seed_difference(results[m.name], results[BASE], r, m.label, "agentview only")
-                                     for m in MODELS[1:] for r in RADII]
+        index["seed_comparisons"] = [seed_difference(results[a], results[b], r, la, lb)
+                                     for a, la, b, lb in pairs for r in RADII]
     return index
+
+
+_AND_FUSIONS = " (and each model of another fusion against the concatenation of its cameras, seed against seed)"
 
 
 def format_views(index: dict) -> str:
     n = index["rows"][0]["pre_rate"]["4.5"]["n"] if index["rows"] else 0
     seeds = index.get("train_seeds", 1)
+    fused = any(r.get("fusion", "concat") != "concat" for r in index["rows"])
     wc = index["worst_cells"]
     cells = ", ".join(f"({i},{j})" for i, j in wc["cells"])
     over = (f", each model trained with {seeds} seeds: rates are the mean over seeds, intervals resample the runs "
@@ -255,12 +292,13 @@ def format_views(index: dict) -> str:
     lines.append(f"| per-task-mean floor | {pct(fl['4.5'])} | {pct(fl['2.25'])} | " + " | ".join(
         ["-"] * (len(cols) - 3)) + " |")
     if seeds > 1:
-        lines += ["", f"Against agentview alone over the {seeds} training seeds (the same test demos; the interval "
-                  "resamples each model's runs and the demos, so it holds for the recipe, not one run):", "",
+        lines += ["", f"Against agentview alone{_AND_FUSIONS if fused else ''} over the {seeds} training seeds (the "
+                  "same test demos; the interval resamples each model's runs and the demos, so it holds for the "
+                  "recipe, not one run):", "",
                   format_seed_differences(index["seed_comparisons"]), "",
                   "The first seed alone, paired on the same test demos (McNemar counts the demos' chance only):"]
     else:
-        lines += ["", "Paired against agentview alone, on the same test demos:"]
+        lines += ["", f"Paired against agentview alone{_AND_FUSIONS if fused else ''}, on the same test demos:"]
     lines += ["", format_comparisons(index["comparisons"])]
     if seeds > 1:
         lines += ["", "Per seed, Pre-rate(2.25) %: " + "; ".join(
@@ -269,13 +307,13 @@ def format_views(index: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_figures(runs: Path, results: dict[str, list[dict]]) -> list[str]:
+def write_figures(runs: Path, results: dict[str, list[dict]], models: tuple[ViewModel, ...] = MODELS) -> list[str]:
     """One heatmap per model (both radii; its first seed) and the side-by-side panels on one grid (all seeds'
     tries pooled in each cell)."""
     out = []
-    for m in MODELS:
+    for m in models:
         out.append(heatmap(runs / m.name / "eval_heldout_simple" / "results.json", runs / f"heatmap_{m.name}.png"))
     seeds = len(results[BASE])
-    labels = [m.label + (f" ({seeds} seeds)" if seeds > 1 else "") for m in MODELS]
-    out.append(heatmap_panels([pooled(results[m.name]) for m in MODELS], labels, runs / "views_heatmaps.png"))
+    labels = [m.label + (f" ({seeds} seeds)" if seeds > 1 else "") for m in models]
+    out.append(heatmap_panels([pooled(results[m.name]) for m in models], labels, runs / "views_heatmaps.png"))
     return [str(p) for p in out]

@@ -1,4 +1,5 @@
-"""A runs folder's plan: another plan is refused, a plan written before a recipe field existed is not."""
+"""A runs folder's plan: another plan is refused, a plan written before a recipe field existed is not, nor one
+that adds models to a study."""
 from __future__ import annotations
 
 import json
@@ -21,6 +22,18 @@ def test_a_plan_from_before_a_recipe_field_existed_is_the_same_plan(tmp_path):
         check_plan(tmp_path, {"recipe": recipe | {"select": "last"}, "seed": 0}, False, [])
     with pytest.raises(WorkbenchError, match="seed"):
         check_plan(tmp_path, {"recipe": recipe, "seed": 1}, False, [])
+
+
+def test_a_study_may_add_models_at_the_end_but_not_change_them(tmp_path):
+    """`grows`: models added after (or left off the end of) those a folder has; another model list is refused."""
+    check_plan(tmp_path, {"models": [["a"], ["b"]], "seed": 0}, False, [], grows=("models",))
+    check_plan(tmp_path, {"models": [["a"], ["b"], ["c"]], "seed": 0}, False, [], grows=("models",))
+    check_plan(tmp_path, {"models": [["a"], ["b"]], "seed": 0}, False, [], grows=("models",))
+    for models in ([["a"], ["c"]], [["b"], ["a"]]):
+        with pytest.raises(WorkbenchError, match="models"):
+            check_plan(tmp_path, {"models": models, "seed": 0}, False, [], grows=("models",))
+    with pytest.raises(WorkbenchError, match="models"):                # only the keys named grow
+        check_plan(tmp_path, {"models": [["a"], ["b"], ["c"]], "seed": 0}, False, [])
 
 
 def test_profiles_substitute_a_backbone_only_where_they_say_so():

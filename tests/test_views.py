@@ -118,11 +118,11 @@ def test_parse_cameras():
             parse_cameras(bad, CAT)
 
 
-def _model(cameras=("agentview",), depth=False, variant="msrnet", init_std=0.01) -> MSRnet:
+def _model(cameras=("agentview",), depth=False, variant="msrnet", init_std=0.01, fusion="concat") -> MSRnet:
     arm = load_arm()
     return MSRnet(ModelConfig(variant=variant, width=0.0625, input_size=(96, 80), joints=arm.names,
                               joint_low=tuple(arm.lower.tolist()), joint_high=tuple(arm.upper.tolist()),
-                              control_hidden=(32,), cameras=cameras, depth=depth, init_std=init_std))
+                              control_hidden=(32,), cameras=cameras, depth=depth, init_std=init_std, fusion=fusion))
 
 
 def test_one_view_rgb_model_is_the_papers():
@@ -152,6 +152,40 @@ def test_fusion_joins_the_views_and_depth_is_a_fourth_channel():
     assert (out["joints"] - again["joints"]).abs().max() > 1e-3
     with pytest.raises(WorkbenchError, match="fuses 2 views"):
         m(torch.randn(2, 3, 80, 96))
+
+
+def test_attention_fusion_starts_as_the_concatenation_model_of_its_seed():
+    """At a seed, an attention model has the concatenation model's weights and outputs (its layer adds zero at
+    first, drawn aside from the global generator), and the generator is left where concatenation leaves it;
+    once its layer is nonzero the views mix. One view has nothing to fuse."""
+    two = ("agentview", "sideview")
+    made = {}
+    for fusion in ("concat", "attention"):
+        torch.manual_seed(0)
+        made[fusion] = (_model(two, variant="msrnet-nossp", init_std=0.5, fusion=fusion).train(), torch.rand(3))
+    (cat, after_cat), (att, after_att) = made["concat"], made["attention"]
+    assert torch.equal(after_cat, after_att)
+    extra = {k for k in att.state_dict() if k not in cat.state_dict()}
+    assert extra and all(k.startswith("fusion.") for k in extra)
+    assert all(torch.equal(v, att.state_dict()[k]) for k, v in cat.state_dict().items())
+    x = torch.randn(2, 2, 3, 80, 96)
+    with torch.no_grad():
+        assert torch.equal(cat(x)["joints"], att(x)["joints"])
+        torch.nn.init.normal_(att.fusion.attn.out_proj.weight, 0.0, 0.5)
+        mixed = att(x)["joints"]
+        assert (mixed - cat(x)["joints"]).abs().max() > 1e-4
+        # attention lets the first view's token take in the second: changing sideview alone moves the output
+        # of a control module that reads only agentview's part of the fused vector
+        y = x.clone()
+        y[:, 1] = torch.randn(2, 3, 80, 96)
+        fa = att.fusion(att.feature_branch.body(att.feature_branch.stem(x.flatten(0, 1)))[0].reshape(2, 2, -1))
+        fb = att.fusion(att.feature_branch.body(att.feature_branch.stem(y.flatten(0, 1)))[0].reshape(2, 2, -1))
+    width = fa.shape[1] // 2
+    assert (fa[:, :width] - fb[:, :width]).abs().max() > 1e-4
+    with pytest.raises(WorkbenchError, match="several views"):
+        _model(fusion="attention")
+    with pytest.raises(WorkbenchError, match="unknown fusion"):
+        _model(two, fusion="gated")
 
 
 def test_clutter_paints_each_view_and_leaves_depth():
@@ -227,6 +261,9 @@ def test_a_camera_the_dataset_lacks_is_one_line(train_dataset, views_dataset, tm
     line = one_line_error(run_cli("train", "--dataset", str(views_dataset), "--cameras", "agentview,nosuch",
                                   "--out", str(tmp_path / "r")))
     assert "nosuch" in line
+    line = one_line_error(run_cli("train", "--dataset", str(views_dataset), "--profile", "smoke", "--fusion",
+                                  "attention", "--out", str(tmp_path / "r")))
+    assert "--fusion attention" in line and "--cameras" in line
     run_cli("train", "--dataset", str(views_dataset), "--profile", "smoke", "--epochs", "1", "--cameras",
             "agentview,topview", "--out", str(tmp_path / "mv"), "--quiet", check=True)
     line = one_line_error(run_cli("evaluate", "--checkpoint", str(tmp_path / "mv" / "best.pt"),
@@ -273,6 +310,25 @@ def test_views_study_smoke(views_dataset, tmp_path):
     assert len(two["seed_comparisons"]) == 6 and "held-out cells" in (runs / "views.md").read_text()
     assert "belongs to --study views" in one_line_error(run_cli("reproduce", "--train-seeds", "2", "--runs",
                                                                 str(tmp_path / "grid")))
+    # attention fusion beside concatenation: only its two multi-view models train (both seeds), each is also
+    # compared with the concatenation model of its cameras, and a later call without it keeps its runs
+    fused = run_cli(*args, "--train-seeds", "2", "--fusion", "attention", check=True)
+    assert fused.stdout.count("[reproduce] training") == 4
+    att = json.loads((runs / "views.json").read_text())
+    assert [r["model"] for r in att["rows"]][4:] == ["agentview_sideview_attention", "all_three_attention"]
+    assert load_checkpoint_config(runs / "all_three_attention-seed1" / "best.pt")["fusion"] == "attention"
+    pairs = {(c["a"], c["b"]) for c in att["seed_comparisons"]}
+    assert ("agentview+sideview (attention)", "agentview+sideview") in pairs and len(att["seed_comparisons"]) == 14
+    assert "agentview+sideview (attention)" in (runs / "views.md").read_text()
+    assert "[reproduce] training" not in run_cli(*args, "--train-seeds", "2", check=True).stdout
+    assert (runs / "all_three_attention" / "best.pt").exists()
+    assert "unknown fusion" in one_line_error(run_cli(*args, "--fusion", "gated"))
+
+
+def load_checkpoint_config(path: Path) -> dict:
+    from workbench.train.checkpoint import load_checkpoint
+
+    return load_checkpoint(path)["config"]["model"]
 
 
 def _runs(*rows: list[int]) -> list[dict]:

@@ -74,6 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--cameras", default="agentview", metavar="NAMES",
                    help="views the model sees, comma-separated, agentview first (late fusion; README: views)")
     t.add_argument("--depth", action="store_true", help="give each view its depth as a fourth input channel")
+    t.add_argument("--fusion", default="concat",
+                   help="concat | attention: how several views are joined (attention mixes them before joining)")
     rec = t.add_argument_group("recipe (default: the profile's)")
     rec.add_argument("--epochs", type=positive(int))
     rec.add_argument("--batch-size", type=positive(int))
@@ -194,8 +196,8 @@ def cmd_train(args) -> int:
     from workbench.scenes.catalogue import load_catalogue
 
     cfg = TrainConfig(dataset=str(args.dataset), out=str(args.out), variant=args.variant, backbone=args.backbone,
-                      cameras=parse_cameras(args.cameras, load_catalogue()), depth=args.depth, task=args.task,
-                      scenes=args.scenes, profile=args.profile, epochs=args.epochs,
+                      cameras=parse_cameras(args.cameras, load_catalogue()), depth=args.depth, fusion=args.fusion,
+                      task=args.task, scenes=args.scenes, profile=args.profile, epochs=args.epochs,
                       batch_size=args.batch_size, lr=args.lr, optimizer=args.optimizer, schedule=args.schedule,
                       warmup=args.warmup, momentum=args.momentum, weight_decay=args.weight_decay,
                       backbone_lr_scale=args.backbone_lr_scale, init_std=args.init_std,

@@ -8,9 +8,10 @@ Variants: `msrnet` (SSP: one stem feeds both bodies), `msrnet-nossp` (each branc
 `task-specific` (one backbone, no reasoning branch; trained on one task's data).
 
 Views (beyond the paper): with several cameras every view goes through the same stem and feature body, and
-their fea-embeddings are joined (late fusion: concatenated, in camera order) before the control module; the
-reasoning branch sees the first view (agentview) only, which already names the task. With depth, each view
-is RGB-D: a fourth input channel. A one-view RGB model is exactly the paper's, parameter names and shapes.
+their fea-embeddings are joined (late fusion: concatenated, in camera order, or first mixed by attention
+across the views: fusion.py) before the control module; the reasoning branch sees the first view (agentview)
+only, which already names the task. With depth, each view is RGB-D: a fourth input channel. A one-view RGB
+model is exactly the paper's, parameter names and shapes.
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from torch import nn
 
 from workbench.errors import WorkbenchError
 from workbench.models.backbones import BACKBONES, drop_stem, head_prefix, is_vgg, make_backbone
+from workbench.models.fusion import FUSIONS, ViewAttention
 from workbench.tasks import TASK_NAMES
 
 VARIANTS = ("msrnet", "msrnet-nossp", "task-specific")
@@ -43,6 +45,7 @@ class ModelConfig:
     init_std: float = 0.01                       # the paper's N(0, 0.01) for new layers
     cameras: tuple[str, ...] = ("agentview",)    # the views, fused late; a checkpoint from before has one
     depth: bool = False                          # RGB-D input: depth as a fourth channel of every view
+    fusion: str = "concat"                       # how several views are joined (fusion.py)
 
     @property
     def views(self) -> int:
@@ -61,6 +64,10 @@ class ModelConfig:
             raise WorkbenchError(f"a task-specific model needs --task, one of {', '.join(self.tasks)}")
         if not self.cameras or len(set(self.cameras)) != len(self.cameras):
             raise WorkbenchError(f"a model needs distinct cameras, got {list(self.cameras)}")
+        if self.fusion not in FUSIONS:
+            raise WorkbenchError(f"unknown fusion {self.fusion!r} (choose from {', '.join(FUSIONS)})")
+        if self.fusion != "concat" and self.views == 1:
+            raise WorkbenchError(f"--fusion {self.fusion} joins several views; give --cameras two or more")
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -105,6 +112,11 @@ class MSRnet(nn.Module):
         layers.append(nn.Linear(cin, n_joints))
         self.control = nn.Sequential(*layers)
         _normal_init(self.control, cfg.init_std)
+        if cfg.fusion == "attention":
+            # drawn aside from the global generator: a seed gives the same backbone, control module and batches
+            # as the concatenation model of that seed, which the attention layer (zero at the start) then extends
+            with torch.random.fork_rng(devices=[]):
+                self.fusion = ViewAttention(self.feature_branch.num_features, cfg.views)
 
     @property
     def ssp(self) -> bool:
@@ -138,7 +150,8 @@ class MSRnet(nn.Module):
         shared = self.feature_branch.stem(x)
         fea, _ = self.feature_branch.body(shared)
         if views > 1:
-            fea = fea.reshape(b, -1)                             # (B, V * F), camera order
+            fea = fea.reshape(b, views, -1)                      # (B, V, F), camera order
+            fea = self.fusion(fea) if self.cfg.fusion == "attention" else fea.flatten(1)
             first = slice(None, None, views)                     # each sample's agentview
             x, shared = x[first], shared[first]
         if not self.reasoning:

@@ -50,6 +50,7 @@ class TrainConfig:
     backbone: str = "inception_v3"
     cameras: tuple[str, ...] = DEFAULT_CAMERAS       # the views the model fuses (agentview: the paper's)
     depth: bool = False                              # RGB-D views
+    fusion: str = "concat"                           # how several views are joined (models/fusion.py)
     task: str | None = None
     scenes: str = "all"
     profile: str = "cpu"
@@ -117,7 +118,8 @@ def model_config(cfg: TrainConfig, recipe: Recipe | None = None) -> ModelConfig:
     return ModelConfig(variant=cfg.variant, backbone=cfg.backbone, width=prof.width, input_size=prof.input_size,
                        tasks=TASKS, joints=arm.names, joint_low=tuple(arm.lower.tolist()),
                        joint_high=tuple(arm.upper.tolist()), task=cfg.task if cfg.variant == "task-specific" else None,
-                       init_std=recipe.init_std, cameras=tuple(cfg.cameras), depth=bool(cfg.depth))
+                       init_std=recipe.init_std, cameras=tuple(cfg.cameras), depth=bool(cfg.depth),
+                       fusion=cfg.fusion)
 
 
 def load_pretrained(model: MSRnet, path: Path) -> int:

@@ -2,7 +2,8 @@
 
 Collection: the same demos (same seeds) collected with 2 workers for every camera set; a recorded frame
 renders once per camera. Training: optimiser steps of the cpu-profile MSRnet (batch 32, random input) with
-1, 2 and 3 views and with depth. Ratios are to agentview alone, measured in this one run (issue: views).
+1, 2 and 3 views and with depth, and the multi-view ones again with attention fusion (its collection is the
+same data). Ratios are to agentview alone, measured in this one run (issue: views).
 
     python benchmarks/views_cost.py [--demos 4] [--steps 3] [--resolution 160x120] [--json out.json]
 """
@@ -17,6 +18,7 @@ import torch
 
 SETS = ((("agentview",), False), (("agentview",), True), (("agentview", "sideview"), False),
         (("agentview", "sideview", "topview"), False), (("agentview", "sideview", "topview"), True))
+FUSED = ((("agentview", "sideview"), "attention"), (("agentview", "sideview", "topview"), "attention"))
 
 
 def label(cameras: tuple[str, ...], depth: bool) -> str:
@@ -33,7 +35,7 @@ def collection(cameras: tuple[str, ...], depth: bool, demos: int, size: tuple[in
             "renders_per_s": s["frames"] * len(cameras) / s["collect_s"], "bytes": s["size_bytes"]}
 
 
-def training(cameras: tuple[str, ...], depth: bool, steps: int) -> float:
+def training(cameras: tuple[str, ...], depth: bool, steps: int, fusion: str = "concat") -> float:
     """Samples/s of optimiser steps (forward, backward, update) of the cpu-profile MSRnet on random input."""
     from train_throughput import step_rate  # this folder's own benchmark: the same timed step
 
@@ -47,7 +49,7 @@ def training(cameras: tuple[str, ...], depth: bool, steps: int) -> float:
     torch.manual_seed(0)
     model = MSRnet(ModelConfig(width=prof.width, input_size=prof.input_size, joints=arm.names,
                                joint_low=tuple(arm.lower.tolist()), joint_high=tuple(arm.upper.tolist()),
-                               cameras=cameras, depth=depth))
+                               cameras=cameras, depth=depth, fusion=fusion))
     b, (w, h) = prof.recipe.batch_size, prof.input_size
     c = 4 if depth else 3
     x = torch.randn(b, c, h, w) if len(cameras) == 1 else torch.randn(b, len(cameras), c, h, w)
@@ -68,13 +70,20 @@ def main() -> None:
         coll = collection(cameras, depth, a.demos, size, a.workers)
         rows.append({"views": label(cameras, depth), "cameras": list(cameras), "depth": depth, **coll,
                      "train_samples_per_s": training(cameras, depth, a.steps)})
+    for cameras, fusion in FUSED:
+        rows.append({"views": f"{label(cameras, False)} ({fusion})", "cameras": list(cameras), "depth": False,
+                     "fusion": fusion, "train_samples_per_s": training(cameras, False, a.steps, fusion)})
     base = rows[0]
     print(f"{'views':>34} {'frames/s':>9} {'x':>6} {'renders/s':>10} {'MiB':>6} {'train samples/s':>16} {'x':>6}")
     for r in rows:
-        r["frames_ratio"] = r["frames_per_s"] / base["frames_per_s"]
         r["train_ratio"] = r["train_samples_per_s"] / base["train_samples_per_s"]
-        print(f"{r['views']:>34} {r['frames_per_s']:>9.1f} {r['frames_ratio']:>5.2f}x {r['renders_per_s']:>10.1f} "
-              f"{r['bytes'] / 2**20:>6.1f} {r['train_samples_per_s']:>16.1f} {r['train_ratio']:>5.2f}x")
+        if "frames_per_s" in r:
+            r["frames_ratio"] = r["frames_per_s"] / base["frames_per_s"]
+            coll = (f"{r['frames_per_s']:>9.1f} {r['frames_ratio']:>5.2f}x {r['renders_per_s']:>10.1f} "
+                    f"{r['bytes'] / 2**20:>6.1f}")
+        else:
+            coll = f"{'(same data)':>34}"
+        print(f"{r['views']:>34} {coll} {r['train_samples_per_s']:>16.1f} {r['train_ratio']:>5.2f}x")
     if a.json:
         a.json.write_text(json.dumps({"resolution": list(size), "workers": a.workers, "rows": rows}, indent=2))
 

@@ -33,6 +33,7 @@ BASE = "agentview"
 CELLS = 5                      # the heatmap grid (5 x 5 over the table)
 WORST_CELLS = 3                # how many of agentview-only's worst cells are scored
 MIN_CELL_N = 5                 # a cell needs this many test demos to be called a worst cell
+AGREEMENT_MIN_N = 20           # cells of at least this many demos enter the seeds' agreement on where misses are
 
 
 @dataclass(frozen=True)
@@ -131,6 +132,37 @@ def misses_in(results: dict, chosen: list[tuple[int, int]], radius: str = "2.25"
     where = cell_of(np.array([s["target_xyz"] for s in samples]), cells)
     inside = [i for i, w in enumerate(where) if tuple(w) in set(chosen)]
     return sum(not samples[i]["success"][radius] for i in inside), len(inside)
+
+
+def cell_miss_rates(results: dict, radius: str = "2.25", min_n: int = AGREEMENT_MIN_N,
+                    cells: int = CELLS) -> dict[tuple[int, int], float]:
+    """Each cell's share of misses, over the cells holding at least `min_n` test demos."""
+    samples = results["samples"]
+    where = cell_of(np.array([s["target_xyz"] for s in samples]), cells)
+    miss = np.array([not s["success"][radius] for s in samples])
+    rates = {}
+    for cell in sorted({(int(w[0]), int(w[1])) for w in where if w[0] >= 0}):
+        m = (where[:, 0] == cell[0]) & (where[:, 1] == cell[1])
+        if m.sum() >= min_n:
+            rates[cell] = float(miss[m].mean())
+    return rates
+
+
+def seed_agreement(runs_m: list[dict], radius: str = "2.25") -> float | None:
+    """Whether a model's failures have a place: the mean, over pairs of training seeds, of the correlation
+    between their cells' miss rates (the same test demos). Near 1, every seed fails in the same cells (a
+    failure region); near 0, where a run misses is its own draw, and "its worst cells" name no region."""
+    if len(runs_m) < 2:
+        return None
+    grids = [cell_miss_rates(r, radius) for r in runs_m]
+    shared = sorted(set.intersection(*(set(g) for g in grids)))
+    rs = []
+    for a in range(len(grids)):
+        for b in range(a + 1, len(grids)):
+            x, y = np.array([grids[a][c] for c in shared]), np.array([grids[b][c] for c in shared])
+            if len(shared) > 2 and x.std() > 0 and y.std() > 0:
+                rs.append(float(np.corrcoef(x, y)[0, 1]))
+    return float(np.mean(rs)) if rs else None
 
 
 def run_folder(runs: Path, model: ViewModel, seed: int, k: int) -> Path:
@@ -238,6 +270,7 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
             hm, hn = misses_in(pooled(runs_m[1:]), held)
             row["worst_cells_held_out"] = {"misses": hm, "n": hn,
                                            "share_of_agentview": _share(hm, len(runs_m) - 1, base_held, seeds - 1)}
+            row["seed_agreement"] = seed_agreement(runs_m)
         rows.append(row)
     pairs = [(m.name, m.label, BASE, "agentview only") for m in models[1:]]
     pairs += [(m.name, m.label, p.name, p.label) for m in models if (p := fusion_partner(m, models))]
@@ -274,10 +307,13 @@ def format_views(index: dict) -> str:
     if held:
         lines.append(f"Held-out cells: chosen on agentview's first seed alone, "
                      f"{', '.join(f'({i},{j})' for i, j in held['cells'])}, and counted on the other seeds only.")
+        lines.append(f"Seeds agree on where: the mean correlation, over pairs of seeds, of the miss rates (2.25 cm) "
+                     f"of the cells with at least {AGREEMENT_MIN_N} test demos; near 0, a run's worst cells are its "
+                     "own draw, not a failure region.")
     head = "| model | Pre-rate(4.5) % | Pre-rate(2.25) % | Rea-rate % | misses in the worst cells (2.25) | vs agentview's |"
     rule = "|---|---|---|---|---|---|"
     if held:
-        head, rule = head + " held-out cells | vs agentview's |", rule + "---|---|"
+        head, rule = head + " held-out cells | vs agentview's | seeds agree on where (r) |", rule + "---|---|---:|"
     lines += ["", head + " training (s) | training samples/s |", rule + "---|---|"]
     for r in index["rows"]:
         cols = [r["label"], pct(r["pre_rate"]["4.5"]), pct(r["pre_rate"]["2.25"]), pct(r["rea_rate"])]
@@ -285,6 +321,8 @@ def format_views(index: dict) -> str:
             w = r[key]
             cols += [f"{w['misses']}/{w['n']}",
                      "-" if w["share_of_agentview"] is None else f"{w['share_of_agentview']:.2f}x"]
+        if held:
+            cols.append("-" if r.get("seed_agreement") is None else f"{r['seed_agreement']:+.2f}")
         cols += ["-" if r["train_wall_s"] is None else f"{r['train_wall_s']:.0f}",
                  "-" if r["train_samples_per_s"] is None else f"{r['train_samples_per_s']:.1f}"]
         lines.append("| " + " | ".join(cols) + " |")

@@ -308,6 +308,7 @@ def test_views_study_smoke(views_dataset, tmp_path):
         assert r["results"][1].startswith(f"{r['model']}-seed1/")
         assert r["pre_rate"]["2.25"]["rate"] == pytest.approx(np.mean(per))
     assert len(two["seed_comparisons"]) == 6 and "held-out cells" in (runs / "views.md").read_text()
+    assert "seeds agree on where" in (runs / "views.md").read_text() and all("seed_agreement" in r for r in two["rows"])
     assert "belongs to --study views" in one_line_error(run_cli("reproduce", "--train-seeds", "2", "--runs",
                                                                 str(tmp_path / "grid")))
     # attention fusion beside concatenation: only its two multi-view models train (both seeds), each is also
@@ -384,6 +385,24 @@ def test_worst_cells_and_misses():
     assert json.loads(json.dumps(worst_cells(base))) == [[0, 0], [4, 4]]      # numpy ints would not serialise
     assert misses_in(base, [(0, 0)]) == (4, 5)
     assert misses_in(base, [(0, 0), (4, 4)]) == (5, 10)
+
+
+def test_seed_agreement_tells_a_failure_region_from_chance():
+    """Seeds that miss in the same cells agree (r = 1), seeds whose misses trade places do not (r < 0); cells
+    with too few demos are left out, and one seed has nothing to agree with."""
+    from workbench.analysis.views import cell_miss_rates, seed_agreement
+
+    xs = (0.10, 0.21, 0.32)                       # three cells along x (y = 0), 20 demos each
+
+    def run(misses: tuple[int, int, int], small_cell_missed: bool = False) -> dict:
+        s = [{"target_xyz": [x, 0.0, 0.0], "success": {"2.25": i >= m}} for x, m in zip(xs, misses) for i in range(20)]
+        return {"samples": s + [{"target_xyz": [0.10, 0.27, 0.0], "success": {"2.25": not small_cell_missed}}] * 3}
+
+    region = run((15, 2, 5))
+    assert cell_miss_rates(region) == {(0, 2): 0.75, (2, 2): 0.1, (4, 2): 0.25}      # the 3-demo cell left out
+    assert seed_agreement([region, run((15, 2, 5), small_cell_missed=True)]) == pytest.approx(1.0)
+    assert seed_agreement([region, run((2, 15, 5))]) < 0
+    assert seed_agreement([region]) is None
 
 
 def test_the_header_remembers_the_cameras():

@@ -112,18 +112,25 @@ def ensure_view_datasets(runs: Path, dataset: Path | None, test_dataset: Path | 
     return dataset, test_dataset
 
 
+def cell_misses(results: dict, radius: str = "2.25", min_n: int = MIN_CELL_N,
+                cells: int = CELLS) -> dict[tuple[int, int], tuple[int, int]]:
+    """(misses, demos) of each cell of the grid that holds at least `min_n` test demos."""
+    samples = results["samples"]
+    where = cell_of(np.array([s["target_xyz"] for s in samples]), cells)
+    miss = np.array([not s["success"][radius] for s in samples])
+    out = {}
+    for cell in sorted({(int(w[0]), int(w[1])) for w in where if w[0] >= 0}):      # plain ints: they go into JSON
+        m = (where[:, 0] == cell[0]) & (where[:, 1] == cell[1])
+        if m.sum() >= min_n:
+            out[cell] = (int(miss[m].sum()), int(m.sum()))
+    return out
+
+
 def worst_cells(results: dict, radius: str = "2.25", k: int = WORST_CELLS, min_n: int = MIN_CELL_N,
                 cells: int = CELLS) -> list[tuple[int, int]]:
     """The `k` cells where this model misses most often (ties: more misses first), of those with `min_n` demos."""
-    samples = results["samples"]
-    where = cell_of(np.array([s["target_xyz"] for s in samples]), cells)
-    stats = []
-    for cell in {(int(w[0]), int(w[1])) for w in where if w[0] >= 0}:      # plain ints: they go into JSON
-        m = (where[:, 0] == cell[0]) & (where[:, 1] == cell[1])
-        if m.sum() >= min_n:
-            miss = int(sum(not samples[i]["success"][radius] for i in np.flatnonzero(m)))
-            stats.append((-miss / m.sum(), -miss, cell))
-    return [c for _, _, c in sorted(stats)[:k]]
+    stats = sorted((-miss / n, -miss, cell) for cell, (miss, n) in cell_misses(results, radius, min_n, cells).items())
+    return [c for _, _, c in stats[:k]]
 
 
 def misses_in(results: dict, chosen: list[tuple[int, int]], radius: str = "2.25", cells: int = CELLS) -> tuple[int, int]:
@@ -134,27 +141,13 @@ def misses_in(results: dict, chosen: list[tuple[int, int]], radius: str = "2.25"
     return sum(not samples[i]["success"][radius] for i in inside), len(inside)
 
 
-def cell_miss_rates(results: dict, radius: str = "2.25", min_n: int = AGREEMENT_MIN_N,
-                    cells: int = CELLS) -> dict[tuple[int, int], float]:
-    """Each cell's share of misses, over the cells holding at least `min_n` test demos."""
-    samples = results["samples"]
-    where = cell_of(np.array([s["target_xyz"] for s in samples]), cells)
-    miss = np.array([not s["success"][radius] for s in samples])
-    rates = {}
-    for cell in sorted({(int(w[0]), int(w[1])) for w in where if w[0] >= 0}):
-        m = (where[:, 0] == cell[0]) & (where[:, 1] == cell[1])
-        if m.sum() >= min_n:
-            rates[cell] = float(miss[m].mean())
-    return rates
-
-
 def seed_agreement(runs_m: list[dict], radius: str = "2.25") -> float | None:
     """Whether a model's failures have a place: the mean, over pairs of training seeds, of the correlation
     between their cells' miss rates (the same test demos). Near 1, every seed fails in the same cells (a
     failure region); near 0, where a run misses is its own draw, and "its worst cells" name no region."""
     if len(runs_m) < 2:
         return None
-    grids = [cell_miss_rates(r, radius) for r in runs_m]
+    grids = [{c: miss / n for c, (miss, n) in cell_misses(r, radius, AGREEMENT_MIN_N).items()} for r in runs_m]
     shared = sorted(set.intersection(*(set(g) for g in grids)))
     rs = []
     for a in range(len(grids)):

@@ -390,7 +390,7 @@ def test_worst_cells_and_misses():
 def test_seed_agreement_tells_a_failure_region_from_chance():
     """Seeds that miss in the same cells agree (r = 1), seeds whose misses trade places do not (r < 0); cells
     with too few demos are left out, and one seed has nothing to agree with."""
-    from workbench.analysis.views import cell_miss_rates, seed_agreement
+    from workbench.analysis.views import cell_misses, seed_agreement
 
     xs = (0.10, 0.21, 0.32)                       # three cells along x (y = 0), 20 demos each
 
@@ -399,7 +399,7 @@ def test_seed_agreement_tells_a_failure_region_from_chance():
         return {"samples": s + [{"target_xyz": [0.10, 0.27, 0.0], "success": {"2.25": not small_cell_missed}}] * 3}
 
     region = run((15, 2, 5))
-    assert cell_miss_rates(region) == {(0, 2): 0.75, (2, 2): 0.1, (4, 2): 0.25}      # the 3-demo cell left out
+    assert cell_misses(region, min_n=20) == {(0, 2): (15, 20), (2, 2): (2, 20), (4, 2): (5, 20)}   # not the 3-demo cell
     assert seed_agreement([region, run((15, 2, 5), small_cell_missed=True)]) == pytest.approx(1.0)
     assert seed_agreement([region, run((2, 15, 5))]) < 0
     assert seed_agreement([region]) is None

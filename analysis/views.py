@@ -20,7 +20,7 @@ import numpy as np
 from workbench.analysis.compare import compare, format_comparisons
 from workbench.analysis.evaluate import evaluate, load_results, write_results
 from workbench.analysis.floor import per_task_mean_results
-from workbench.analysis.heatmap import cell_of, heatmap, heatmap_panels
+from workbench.analysis.heatmap import cell_of, heatmap, heatmap_panels, result_cameras
 from workbench.analysis.plan import DONE, check_plan
 from workbench.analysis.rates import percent_with_interval as pct
 from workbench.analysis.scheduler import Job, Resources, run_jobs
@@ -158,6 +158,18 @@ def seed_agreement(runs_m: list[dict], radius: str = "2.25") -> float | None:
     return float(np.mean(rs)) if rs else None
 
 
+def sight_errors(results: dict, eye_xy: np.ndarray) -> dict[str, float]:
+    """The paper's account of one camera's failure, measured: the RMS of each prediction's table-plane error
+    (cm) along the line of sight from the camera (its eye's ground point to the target) and across it. Two cup
+    positions that look alike from a camera lie along its line of sight, so a model that fails that way errs
+    along it more than across; a crossing view should shrink the along part most."""
+    t = np.array([s["target_xyz"][:2] for s in results["samples"]], dtype=float)
+    e = np.array([s["pred_tcp_xyz"][:2] for s in results["samples"]], dtype=float) - t
+    u = (t - eye_xy) / np.linalg.norm(t - eye_xy, axis=1, keepdims=True)
+    along, across = (e * u).sum(1), e[:, 0] * -u[:, 1] + e[:, 1] * u[:, 0]
+    return {"along_cm": float(100 * np.sqrt((along ** 2).mean())), "across_cm": float(100 * np.sqrt((across ** 2).mean()))}
+
+
 def run_folder(runs: Path, model: ViewModel, seed: int, k: int) -> Path:
     """Where training seed `seed + k` of a model lives: the first seed in runs/<model>, as before there were seeds."""
     return runs / (model.name if k == 0 else f"{model.name}-seed{seed + k}")
@@ -239,6 +251,7 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
     chosen = worst_cells(base_all)
     base_miss, _ = misses_in(base_all, chosen)
     held = worst_cells(results[BASE][0]) if seeds > 1 else []
+    eye = np.array(next(c for c in result_cameras(results[BASE][0]) if c["name"] == BASE)["eye"][:2], dtype=float)
     base_held = misses_in(pooled(results[BASE][1:]), held)[0] if seeds > 1 else 0
     rows = []
     for m in models:
@@ -255,7 +268,7 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
                             for r in RADII},
                "rea_rate": runs_m[0]["overall"]["rea_rate"] if seeds == 1 else seed_rea_rate(runs_m),
                "worst_cells": {"misses": miss, "n": n, "share_of_agentview": _share(miss, len(runs_m), base_miss, seeds)},
-               "fusion": m.fusion, "train_wall_s": wall, "train_demos": demos,
+               "fusion": m.fusion, "sight_errors": sight_errors(pooled(runs_m), eye), "train_wall_s": wall, "train_demos": demos,
                "train_samples_per_s": (epochs * demos / wall) if wall and epochs and demos else None,
                "results": [str((folders[m.name, k] / "eval_heldout_simple" / "results.json").relative_to(runs))
                            for k in range(len(runs_m))]}
@@ -303,11 +316,15 @@ def format_views(index: dict) -> str:
         lines.append(f"Seeds agree on where: the mean correlation, over pairs of seeds, of the miss rates (2.25 cm) "
                      f"of the cells with at least {AGREEMENT_MIN_N} test demos; near 0, a run's worst cells are its "
                      "own draw, not a failure region.")
+    lines.append("Error along / across agentview's sight: the RMS of the predictions' table-plane error along the line "
+                 "from agentview's eye to each target and across it (the paper's failure, two cup positions on one "
+                 "line of sight, is error along it).")
     head = "| model | Pre-rate(4.5) % | Pre-rate(2.25) % | Rea-rate % | misses in the worst cells (2.25) | vs agentview's |"
     rule = "|---|---|---|---|---|---|"
     if held:
         head, rule = head + " held-out cells | vs agentview's | seeds agree on where (r) |", rule + "---|---|---:|"
-    lines += ["", head + " training (s) | training samples/s |", rule + "---|---|"]
+    lines += ["", head + " error along / across agentview's sight (RMS cm) | training (s) | training samples/s |",
+              rule + "---|---|---|"]
     for r in index["rows"]:
         cols = [r["label"], pct(r["pre_rate"]["4.5"]), pct(r["pre_rate"]["2.25"]), pct(r["rea_rate"])]
         for key in ("worst_cells", "worst_cells_held_out")[:2 if held else 1]:
@@ -316,7 +333,9 @@ def format_views(index: dict) -> str:
                      "-" if w["share_of_agentview"] is None else f"{w['share_of_agentview']:.2f}x"]
         if held:
             cols.append("-" if r.get("seed_agreement") is None else f"{r['seed_agreement']:+.2f}")
-        cols += ["-" if r["train_wall_s"] is None else f"{r['train_wall_s']:.0f}",
+        se = r.get("sight_errors")
+        cols += ["-" if not se else f"{se['along_cm']:.2f} / {se['across_cm']:.2f}",
+                 "-" if r["train_wall_s"] is None else f"{r['train_wall_s']:.0f}",
                  "-" if r["train_samples_per_s"] is None else f"{r['train_samples_per_s']:.1f}"]
         lines.append("| " + " | ".join(cols) + " |")
     fl = index["floor"]

@@ -309,6 +309,7 @@ def test_views_study_smoke(views_dataset, tmp_path):
         assert r["pre_rate"]["2.25"]["rate"] == pytest.approx(np.mean(per))
     assert len(two["seed_comparisons"]) == 6 and "held-out cells" in (runs / "views.md").read_text()
     assert "seeds agree on where" in (runs / "views.md").read_text() and all("seed_agreement" in r for r in two["rows"])
+    assert all(r["sight_errors"]["along_cm"] > 0 for r in two["rows"])
     assert "belongs to --study views" in one_line_error(run_cli("reproduce", "--train-seeds", "2", "--runs",
                                                                 str(tmp_path / "grid")))
     # attention fusion beside concatenation: only its two multi-view models train (both seeds), each is also
@@ -403,6 +404,22 @@ def test_seed_agreement_tells_a_failure_region_from_chance():
     assert seed_agreement([region, run((15, 2, 5), small_cell_missed=True)]) == pytest.approx(1.0)
     assert seed_agreement([region, run((2, 15, 5))]) < 0
     assert seed_agreement([region]) is None
+
+
+def test_sight_errors_split_the_error_along_and_across_the_line_of_sight():
+    """A camera whose eye stands at the origin: an error pointing away from it is along its sight, one at right
+    angles is across, wherever the target stands."""
+    from workbench.analysis.views import sight_errors
+
+    def sample(target, error):
+        t = np.array(target, dtype=float)
+        return {"target_xyz": [*t, 0.08], "pred_tcp_xyz": [*(t + np.array(error)), 0.2]}
+
+    out = sight_errors({"samples": [sample((0.3, 0.0), (0.03, 0.0)), sample((0.0, 0.2), (0.04, 0.0)),
+                                    sample((0.2, 0.2), (0.0, 0.0))]}, np.zeros(2))
+    assert out["along_cm"] == pytest.approx(np.sqrt(9 / 3)) and out["across_cm"] == pytest.approx(np.sqrt(16 / 3))
+    diag = sight_errors({"samples": [sample((0.2, 0.2), (0.01, 0.01))]}, np.zeros(2))
+    assert diag["along_cm"] == pytest.approx(np.sqrt(2)) and diag["across_cm"] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_the_header_remembers_the_cameras():

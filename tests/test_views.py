@@ -155,9 +155,9 @@ def test_fusion_joins_the_views_and_depth_is_a_fourth_channel():
 
 
 def test_attention_fusion_starts_as_the_concatenation_model_of_its_seed():
-    """At a seed, an attention model has the concatenation model's weights and outputs (its layer adds zero at
-    first, drawn aside from the global generator), and the generator is left where concatenation leaves it;
-    once its layer is nonzero the views mix. One view has nothing to fuse."""
+    """At a seed, an attention model has the concatenation model's weights and outputs (its gate is zero at
+    first, its layer drawn aside from the global generator), and the generator is left where concatenation
+    leaves it; once its gate opens the views mix, never beyond their own range. One view has nothing to fuse."""
     two = ("agentview", "sideview")
     made = {}
     for fusion in ("concat", "attention"):
@@ -171,7 +171,7 @@ def test_attention_fusion_starts_as_the_concatenation_model_of_its_seed():
     x = torch.randn(2, 2, 3, 80, 96)
     with torch.no_grad():
         assert torch.equal(cat(x)["joints"], att(x)["joints"])
-        torch.nn.init.normal_(att.fusion.attn.out_proj.weight, 0.0, 0.5)
+        att.fusion.gate.fill_(0.5)
         mixed = att(x)["joints"]
         assert (mixed - cat(x)["joints"]).abs().max() > 1e-4
         # attention lets the first view's token take in the second: changing sideview alone moves the output
@@ -182,6 +182,20 @@ def test_attention_fusion_starts_as_the_concatenation_model_of_its_seed():
         fb = att.fusion(att.feature_branch.body(att.feature_branch.stem(y.flatten(0, 1)))[0].reshape(2, 2, -1))
     width = fa.shape[1] // 2
     assert (fa[:, :width] - fb[:, :width]).abs().max() > 1e-4
+    # however large its weights grow, the fused vector stays within the views' own embeddings (a convex mix):
+    # the first, additive attention layer outgrew them 8x and collapsed its training
+    from workbench.models.fusion import ViewAttention
+
+    layer = ViewAttention(16, 3, heads=4)
+    tokens = torch.randn(5, 3, 16)
+    with torch.no_grad():
+        for w in (layer.query.weight, layer.key.weight):
+            w.normal_(0.0, 30.0)
+        layer.gate.fill_(7.0)                                  # clamped to 1: all mixture
+        out = layer(tokens).view(5, 3, 16)
+    lo, hi = tokens.min(dim=1, keepdim=True).values, tokens.max(dim=1, keepdim=True).values
+    assert bool(((out >= lo - 1e-5) & (out <= hi + 1e-5)).all())
+    assert not torch.allclose(out, tokens)
     with pytest.raises(WorkbenchError, match="several views"):
         _model(fusion="attention")
     with pytest.raises(WorkbenchError, match="unknown fusion"):

@@ -1,11 +1,16 @@
 """How several views' fea-embeddings become the control module's one input (beyond the paper).
 
 `concat` (the default) is late fusion: the embeddings joined in camera order, so the control module knows
-which camera saw what and can triangulate. `attention` first lets every view's embedding look at the others
-(one self-attention layer over the view tokens, each tagged with a learned camera embedding), then joins them
-the same way: where one view is ambiguous along its line of sight, its token can take in what a crossing view
-sees before the control module reads it. Its output projection starts at zero, so an attention model starts
-as exactly the concatenation model and learns only what helps.
+which camera saw what and can triangulate. `attention` first lets every view's embedding take in the others:
+per head, each view's query (from its normalised embedding and a learned camera embedding) weighs the views'
+keys, and the view's channels move towards that weighted mixture of the views' own embeddings by a learned
+gate in [0, 1], then the views are joined as in `concat`. Its gate starts at zero, so an attention model
+starts as exactly the concatenation model.
+
+Why the values are the embeddings themselves, mixed convexly: the first version, a standard multi-head layer
+adding a projected output (zero at the start), made every view's embedding collapse at the cpu recipe's peak
+learning rate (2e-3): its output grew to 8x the embeddings, the control module's units died and both seeds fell
+to the per-task mean (docs/results.md, views). A convex mixture is never larger than the embeddings it mixes.
 """
 from __future__ import annotations
 
@@ -18,18 +23,26 @@ CAMERA_EMBEDDING_STD = 0.02
 
 
 class ViewAttention(nn.Module):
-    """Pre-norm multi-head self-attention over the V view tokens, residual; (B, V, F) -> (B, V * F)."""
+    """(B, V, F) view embeddings -> (B, V * F): each view's channels gated towards an attention-weighted
+    mixture of all views' channels (per head), then joined in camera order."""
 
     def __init__(self, dim: int, views: int, heads: int = ATTENTION_HEADS):
         super().__init__()
-        heads = heads if dim % heads == 0 else 1
+        self.heads = heads if dim % heads == 0 else 1
         self.camera = nn.Parameter(torch.randn(views, dim) * CAMERA_EMBEDDING_STD)
         self.norm = nn.LayerNorm(dim)
-        self.attn = nn.MultiheadAttention(dim, heads, batch_first=True)
-        nn.init.zeros_(self.attn.out_proj.weight)      # starts as concatenation: the residual passes through
-        nn.init.zeros_(self.attn.out_proj.bias)
+        self.query = nn.Linear(dim, dim)
+        self.key = nn.Linear(dim, dim)
+        self.gate = nn.Parameter(torch.zeros(views, dim))     # 0: concatenation; clamped to [0, 1]
 
     def forward(self, tokens: torch.Tensor) -> torch.Tensor:
-        q = self.norm(tokens + self.camera)
-        mixed, _ = self.attn(q, q, q, need_weights=False)
-        return (tokens + mixed).flatten(1)
+        b, v, f = tokens.shape
+        h = self.heads
+        z = self.norm(tokens + self.camera)
+        q = self.query(z).view(b, v, h, f // h).transpose(1, 2)            # (B, H, V, F/H)
+        k = self.key(z).view(b, v, h, f // h).transpose(1, 2)
+        weights = torch.softmax(q @ k.transpose(-1, -2) / (f // h) ** 0.5, dim=-1)   # (B, H, V, V)
+        values = tokens.view(b, v, h, f // h).transpose(1, 2)
+        mixed = (weights @ values).transpose(1, 2).reshape(b, v, f)
+        g = self.gate.clamp(0.0, 1.0)
+        return (tokens + g * (mixed - tokens)).flatten(1)

@@ -114,7 +114,7 @@ class MSRnet(nn.Module):
         _normal_init(self.control, cfg.init_std)
         if cfg.fusion == "attention":
             # drawn aside from the global generator: a seed gives the same backbone, control module and batches
-            # as the concatenation model of that seed, which the attention layer (zero at the start) then extends
+            # as the concatenation model of that seed, which the attention layer (its gate shut at first) then extends
             with torch.random.fork_rng(devices=[]):
                 self.fusion = ViewAttention(self.feature_branch.num_features, cfg.views)
 

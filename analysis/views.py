@@ -189,11 +189,10 @@ def run_views(runs: Path, profile: str, dataset: Path | None = None, test_datase
     epochs = get_profile(profile).epochs_for_study(epochs)
     if train_seeds < 1:
         raise WorkbenchError(f"--train-seeds must be at least 1, got {train_seeds}")
-    from workbench.models.fusion import FUSIONS
+    from workbench.models.fusion import check_fusion
 
     for f in fusions:
-        if f not in FUSIONS:
-            raise WorkbenchError(f"unknown fusion {f!r} (choose from {', '.join(FUSIONS)})")
+        check_fusion(f)
     models = study_models(fusions)
     resources = resources or Resources()
     resources.validate()

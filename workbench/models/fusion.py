@@ -17,9 +17,17 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from workbench.errors import WorkbenchError
+
 FUSIONS = ("concat", "attention")
 ATTENTION_HEADS = 4
 CAMERA_EMBEDDING_STD = 0.02
+
+
+def check_fusion(name: str) -> None:
+    """One line for a fusion that does not exist, wherever it is asked for (a model, a study)."""
+    if name not in FUSIONS:
+        raise WorkbenchError(f"unknown fusion {name!r} (choose from {', '.join(FUSIONS)})")
 
 
 class ViewAttention(nn.Module):

@@ -22,7 +22,7 @@ from torch import nn
 
 from workbench.errors import WorkbenchError
 from workbench.models.backbones import BACKBONES, drop_stem, head_prefix, is_vgg, make_backbone
-from workbench.models.fusion import FUSIONS, ViewAttention
+from workbench.models.fusion import ViewAttention, check_fusion
 from workbench.tasks import TASK_NAMES
 
 VARIANTS = ("msrnet", "msrnet-nossp", "task-specific")
@@ -64,8 +64,7 @@ class ModelConfig:
             raise WorkbenchError(f"a task-specific model needs --task, one of {', '.join(self.tasks)}")
         if not self.cameras or len(set(self.cameras)) != len(self.cameras):
             raise WorkbenchError(f"a model needs distinct cameras, got {list(self.cameras)}")
-        if self.fusion not in FUSIONS:
-            raise WorkbenchError(f"unknown fusion {self.fusion!r} (choose from {', '.join(FUSIONS)})")
+        check_fusion(self.fusion)
         if self.fusion != "concat" and self.views == 1:
             raise WorkbenchError(f"--fusion {self.fusion} joins several views; give --cameras two or more")
 

@@ -135,10 +135,9 @@ def worst_cells(results: dict, radius: str = "2.25", k: int = WORST_CELLS, min_n
 
 def misses_in(results: dict, chosen: list[tuple[int, int]], radius: str = "2.25", cells: int = CELLS) -> tuple[int, int]:
     """(misses, demos) of a model in the given cells."""
-    samples = results["samples"]
-    where = cell_of(np.array([s["target_xyz"] for s in samples]), cells)
-    inside = [i for i, w in enumerate(where) if tuple(w) in set(chosen)]
-    return sum(not samples[i]["success"][radius] for i in inside), len(inside)
+    counts = cell_misses(results, radius, 1, cells)
+    inside = [counts.get(tuple(c), (0, 0)) for c in set(map(tuple, chosen))]
+    return sum(m for m, _ in inside), sum(n for _, n in inside)
 
 
 def seed_agreement(runs_m: list[dict], radius: str = "2.25") -> float | None:
@@ -258,7 +257,8 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
         dones = [json.loads((folders[m.name, k] / DONE).read_text()) for k in range(len(runs_m))
                  if (folders[m.name, k] / DONE).exists()]
         epochs = (runs_m[0]["model"].get("recipe") or {}).get("epochs")
-        miss, n = misses_in(pooled(runs_m), chosen)
+        all_m = pooled(runs_m)
+        miss, n = misses_in(all_m, chosen)
         walls = [d["wall_s"] for d in dones if d.get("wall_s")]
         wall = float(np.mean(walls)) if walls else None
         demos = dones[0].get("train_demos") if dones else None
@@ -267,7 +267,7 @@ def summarise(runs: Path, results: dict[str, list[dict]], floor: dict, profile: 
                             for r in RADII},
                "rea_rate": runs_m[0]["overall"]["rea_rate"] if seeds == 1 else seed_rea_rate(runs_m),
                "worst_cells": {"misses": miss, "n": n, "share_of_agentview": _share(miss, len(runs_m), base_miss, seeds)},
-               "fusion": m.fusion, "sight_errors": sight_errors(pooled(runs_m), eye), "train_wall_s": wall, "train_demos": demos,
+               "fusion": m.fusion, "sight_errors": sight_errors(all_m, eye), "train_wall_s": wall, "train_demos": demos,
                "train_samples_per_s": (epochs * demos / wall) if wall and epochs and demos else None,
                "results": [str((folders[m.name, k] / "eval_heldout_simple" / "results.json").relative_to(runs))
                            for k in range(len(runs_m))]}

@@ -1,6 +1,9 @@
 """The workbench's URDF files, found wherever the project is installed or checked out."""
 from __future__ import annotations
 
+if __name__ != "workbench.urdf":     # reachable as a top-level `urdf` from the repository root too: one name only
+    raise ImportError("this folder is the subpackage workbench.urdf: import it by that name")
+
 from importlib import resources
 from pathlib import Path
 

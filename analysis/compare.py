@@ -37,7 +37,7 @@ def _phi(both: int, a_only: int, b_only: int, neither: int) -> float:
     margins = (both + a_only) * (b_only + neither) * (both + b_only) * (a_only + neither)
     if margins == 0:
         return 0.0
-    num = both * neither - a_only * b_only
+    num: float = both * neither - a_only * b_only
     if num > 0:
         num = max(num - n / 2, 0.0)
     return num / math.sqrt(margins)

@@ -11,13 +11,17 @@ from __future__ import annotations
 import contextlib
 import multiprocessing as mp
 import traceback
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from workbench.analysis.plan import DONE, train_once
 from workbench.errors import WorkbenchError, first_line
 from workbench.ray_backend import check_backend
+
+if TYPE_CHECKING:                  # the trainer (torch) is imported by the workers alone
+    from workbench.train.trainer import TrainConfig
 
 LOG = "train.log"
 
@@ -25,7 +29,7 @@ LOG = "train.log"
 @dataclass(frozen=True)
 class Job:
     name: str
-    cfg: object                    # a TrainConfig
+    cfg: TrainConfig
     after: str | None = None       # the job whose best.pt this one starts from
     what: str = ""                 # how the log names it
     cost: float = 1.0              # relative training time: side by side, the costliest ready job starts first
@@ -126,7 +130,7 @@ def _settle(job: Job, outcome: dict, records: dict, failures: dict, log) -> None
 def _run_pool(todo: list[Job], res: Resources, finished: set[str], records: dict, failures: dict, log) -> None:
     started: set[str] = set()
     with ProcessPoolExecutor(max_workers=res.parallel, mp_context=mp.get_context("spawn")) as pool:
-        running = {}
+        running: dict[Future[dict], Job] = {}
         while True:
             for j in _ready(todo, finished | set(records), started, set(failures)):
                 if len(running) >= res.parallel:

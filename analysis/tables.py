@@ -25,7 +25,8 @@ SUBSTITUTE_LABELS = {"vgg16_bn": "BatchNorm, pooled"}
 
 def row_label(label: str, res: dict) -> str:
     """The paper's row label, with what the row's model substitutes for the paper's backbone, if anything."""
-    sub = SUBSTITUTE_LABELS.get((res.get("model") or {}).get("backbone"))
+    backbone = (res.get("model") or {}).get("backbone")
+    sub = SUBSTITUTE_LABELS.get(backbone) if backbone is not None else None
     return f"{label} ({sub})" if sub else label
 
 

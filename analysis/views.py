@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -101,7 +102,7 @@ def ensure_view_datasets(runs: Path, dataset: Path | None, test_dataset: Path | 
     for given in (dataset, test_dataset):
         if given is not None and not given.exists():
             raise WorkbenchError(f"{given}: no such file")
-    views = {"cameras": STUDY_CAMERAS, "depth": True, "resolution": res}
+    views: dict[str, Any] = {"cameras": STUDY_CAMERAS, "depth": True, "resolution": res}
     if dataset is None:
         dataset = runs / "views.hdf5"
         collect(CollectConfig(counts=(("simple", c.simple),), seed=seed, **views), dataset, workers, progress=progress)
@@ -136,7 +137,8 @@ def worst_cells(results: dict, radius: str = "2.25", k: int = WORST_CELLS, min_n
 def misses_in(results: dict, chosen: list[tuple[int, int]], radius: str = "2.25", cells: int = CELLS) -> tuple[int, int]:
     """(misses, demos) of a model in the given cells."""
     counts = cell_misses(results, radius, 1, cells)
-    inside = [counts.get(tuple(c), (0, 0)) for c in set(map(tuple, chosen))]
+    # tuple(): cells given as lists (as JSON holds them) count too; cast: mypy's tuple() of a pair loses its length
+    inside = [counts.get(cast("tuple[int, int]", c), (0, 0)) for c in set(map(tuple, chosen))]
     return sum(m for m, _ in inside), sum(n for _, n in inside)
 
 

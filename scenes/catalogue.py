@@ -2,11 +2,15 @@
 from __future__ import annotations
 
 import hashlib
+import sys
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-import tomllib
+if sys.version_info >= (3, 11):
+    import tomllib
+else:                              # Python 3.10: tomli, the package tomllib was made from (a dependency there)
+    import tomli as tomllib
 
 CATALOGUE_FILE = "catalogue.toml"
 PAPER_CAMERA = "agentview"         # the paper's one fixed camera: the default view of every command

@@ -102,16 +102,32 @@ def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + s * k + (1 - c) * (k @ k)
 
 
+def _attr(el: ET.Element | None, key: str) -> str:
+    """An attribute the arm's URDF always carries (urdf/build.py writes each joint's name, type, links and xyz)."""
+    assert el is not None, f"arm URDF: no element for {key!r}"
+    value = el.get(key)
+    assert value is not None, f"arm URDF: <{el.tag}> lacks {key!r}"
+    return value
+
+
+def _vec3(text: str) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in text.split())
+    return x, y, z
+
+
 def _parse_joint(el: ET.Element) -> Joint:
     origin = el.find("origin")
     if origin is not None and origin.get("rpy", "0 0 0").split() != ["0", "0", "0"]:
         raise ValueError(f"joint {el.get('name')}: the arm's joint origins carry no rotation")
-    xyz = tuple(float(v) for v in (origin.get("xyz") if origin is not None else "0 0 0").split())
+    xyz = _vec3(_attr(origin, "xyz") if origin is not None else "0 0 0")
     axis_el = el.find("axis")
-    axis = tuple(float(v) for v in axis_el.get("xyz").split()) if axis_el is not None else (1.0, 0.0, 0.0)
+    axis = _vec3(_attr(axis_el, "xyz")) if axis_el is not None else (1.0, 0.0, 0.0)
     lim = el.find("limit")
-    get = (lambda k, d: float(lim.get(k, d))) if lim is not None else (lambda k, d: d)
-    return Joint(el.get("name"), el.find("parent").get("link"), el.find("child").get("link"), el.get("type"),
+
+    def get(k: str, d: float) -> float:
+        return float(lim.get(k, d)) if lim is not None else d
+
+    return Joint(_attr(el, "name"), _attr(el.find("parent"), "link"), _attr(el.find("child"), "link"), _attr(el, "type"),
                  xyz, axis, get("lower", 0.0), get("upper", 0.0), get("effort", 0.0), get("velocity", 0.0))
 
 

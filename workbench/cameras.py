@@ -111,7 +111,7 @@ def back_project(u: np.ndarray, v: np.ndarray, z: np.ndarray, record: dict) -> n
     return (t @ cam)[:3].T
 
 
-def project(points: np.ndarray, record: dict) -> np.ndarray:
+def project(points: np.ndarray, record: dict) -> tuple[np.ndarray, np.ndarray]:
     """Pixel coordinates (N, 2: u, v, continuous) and depth (N,) of world points, from a camera record."""
     k = np.asarray(record["intrinsics"], dtype=np.float64)
     t = np.linalg.inv(np.asarray(record["world_from_camera"], dtype=np.float64))

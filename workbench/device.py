@@ -41,4 +41,4 @@ def fast_layout(model: torch.nn.Module) -> torch.nn.Module:
     (benchmarks/memory_layout.py). Parameter names and values are untouched, so checkpoints load either way."""
     import torch
 
-    return model.to(memory_format=torch.channels_last)
+    return model.to(memory_format=torch.channels_last)  # type: ignore[call-overload]  # torch's stubs lack the memory_format overload

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TypeAlias
 
 import torch
 from torch import nn
@@ -17,6 +18,8 @@ BACKBONES = ("inception_v3", "vgg16", "vgg16_bn", "darknet53")
 # the last convolution as Inception V3 and Darknet53 are, with no fully connected fc6/fc7. The plain VGG16 does
 # not train from scratch on a CPU (docs/results.md, "VGG16 from scratch"); the cpu profile's Table III uses this.
 VGG = {"vgg16": {"batch_norm": False, "pooled": False}, "vgg16_bn": {"batch_norm": True, "pooled": True}}
+# what make_backbone builds: each has `stem`, `body`, `num_features` and `fc` (a VGG16 its `head`)
+Backbone: TypeAlias = "Inception3 | VGG16 | Darknet53"
 
 
 def is_vgg(name: str) -> bool:
@@ -24,7 +27,7 @@ def is_vgg(name: str) -> bool:
 
 
 def make_backbone(name: str, num_classes: int, width: float = 1.0, aux: bool = False,
-                  in_channels: int = 3) -> nn.Module:
+                  in_channels: int = 3) -> Backbone:
     """A backbone by name; `in_channels` 4 for RGB-D (only the first convolution's shape changes)."""
     if name == "inception_v3":
         return Inception3(num_classes=num_classes, aux_logits=aux, width=width, in_channels=in_channels)
@@ -63,6 +66,7 @@ def drop_stem(backbone: nn.Module, name: str) -> None:
         for m in INCEPTION_STEM:
             delattr(backbone, m)
     elif is_vgg(name):
+        assert isinstance(backbone, VGG16), f"{name}: make_backbone builds a VGG16"
         for i in range(backbone.stem_layers):
             backbone.features[i] = nn.Identity()
     else:

@@ -16,13 +16,15 @@ model is exactly the paper's, parameter names and shapes.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import torch
 from torch import nn
 
 from workbench.errors import WorkbenchError
-from workbench.models.backbones import BACKBONES, drop_stem, head_prefix, is_vgg, make_backbone
+from workbench.models.backbones import BACKBONES, drop_stem, head_prefix, make_backbone
 from workbench.models.fusion import ViewAttention, check_fusion
+from workbench.models.vgg import VGG16
 from workbench.tasks import TASK_NAMES
 
 VARIANTS = ("msrnet", "msrnet-nossp", "task-specific")
@@ -74,7 +76,7 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
-        known = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k in cls.__dataclass_fields__}
+        known: dict[str, Any] = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k in cls.__dataclass_fields__}
         return cls(**known)
 
 
@@ -131,7 +133,7 @@ class MSRnet(nn.Module):
 
     def _reasoning_head(self) -> nn.Module:
         b = self.reasoning_branch
-        return b.head if is_vgg(self.cfg.backbone) else b.fc
+        return b.head if isinstance(b, VGG16) else b.fc          # a VGG16 just where is_vgg(cfg.backbone)
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor | None]:
         """x: (B, C, H, W), or (B, V, C, H, W) for V views -> joints (B, 6, normalised to [-1, 1]),

@@ -8,12 +8,14 @@ last convolution globally average-pooled, with no fully connected layers and a h
 """
 from __future__ import annotations
 
+from typing import cast
+
 import torch
 from torch import nn
 
 from workbench.models.inception import scaled
 
-CFG = [64, 64, "M", 128, 128, "M", 256, 256, 256, "M", 512, 512, 512, "M", 512, 512, 512, "M"]
+CFG: list[int | str] = [64, 64, "M", 128, 128, "M", 256, 256, 256, "M", 512, 512, 512, "M", 512, 512, 512, "M"]
 
 
 def stem_layers(batch_norm: bool) -> int:
@@ -26,9 +28,10 @@ class VGG16(nn.Module):
     def __init__(self, num_classes: int = 1000, width: float = 1.0, dropout: float = 0.5, in_channels: int = 3,
                  batch_norm: bool = False, pooled: bool = False):
         super().__init__()
-        layers, cin = [], in_channels
+        layers: list[nn.Module] = []
+        cin = in_channels
         for v in CFG:
-            if v == "M":
+            if isinstance(v, str):                          # "M", the one string in CFG
                 layers.append(nn.MaxPool2d(kernel_size=2, stride=2))
             else:
                 layers.append(nn.Conv2d(cin, scaled(v, width), kernel_size=3, padding=1))
@@ -61,6 +64,7 @@ class VGG16(nn.Module):
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
+                assert m.bias is not None                   # every convolution here has its bias
                 nn.init.zeros_(m.bias)
             elif isinstance(m, nn.BatchNorm2d):
                 nn.init.ones_(m.weight)
@@ -75,7 +79,7 @@ class VGG16(nn.Module):
     @property
     def head(self) -> nn.Linear:
         """The classifier's last layer (a task-sized head in MSRnet's reasoning branch)."""
-        return self.fc if self.pooled else self.classifier[6]
+        return self.fc if self.pooled else cast(nn.Linear, self.classifier[6])    # the Sequential's last entry
 
     def body(self, x: torch.Tensor) -> tuple[torch.Tensor, None]:
         """Stem features -> the feature vector: fc7's 4096-d (scaled), or the pooled last convolution."""

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -48,7 +50,7 @@ class SceneSpec:
     @classmethod
     def from_meta(cls, meta: dict) -> "SceneSpec":
         """Rebuild the spec a demo was recorded from (its `ep_meta`), to restore the scene."""
-        tup = lambda d: {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+        tup: Callable[[dict], dict[str, Any]] = lambda d: {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
         held = meta.get("held")
         return cls(meta["task"], meta["scene"], int(meta["seed"]), tuple(Placed(**tup(o)) for o in meta["objects"]),
                    Held(**tup(held)) if held else None, tuple(meta["home_joints"]), tuple(meta["target_xyz"]),
@@ -198,7 +200,9 @@ class Task(ABC):
         for f in PRE_POSE_FRACTIONS:
             above = tcp + [0.0, 0.0, f * d.offset]
             pre = ik.solve_near(above, pitches, roll, gripper)
-            down = line(ik, above, tcp, pitches, roll, gripper, n=d.steps) if pre is not None else None
+            if pre is None:
+                continue
+            down = line(ik, above, tcp, pitches, roll, gripper, n=d.steps)
             if down is not None:
                 return [Segment("approach", [pre], d.reach_s), Segment("descend", down, d.descend_s)]
         return None

@@ -51,6 +51,7 @@ class Pour(Task):
 
     def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
         d = self.descent
+        assert spec.held is not None                 # a pour scene starts with its cup in the gripper (`held`)
         goal = np.array(spec.target_xyz) + [0, 0, _lift(cat, spec.held)]
         pre = ik.solve_near(goal + [0, 0, d.offset], PITCHES, 0.0, 0.0)
         down = line(ik, goal + [0, 0, d.offset], goal, PITCHES, 0.0, 0.0, n=d.steps)

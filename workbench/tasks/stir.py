@@ -58,10 +58,11 @@ class Stir(Task):
         angles = np.linspace(0, 2 * math.pi * TURNS, 12 * TURNS + 1)[1:]
         circle = [ik.solve_near(goal + CIRCLE * np.array([math.sin(a), 1 - math.cos(a), 0]), GOAL_PITCHES)
                   for a in angles]
-        if q_pre is None or down is None or any(c is None for c in circle):
+        reached = [c for c in circle if c is not None]
+        if q_pre is None or down is None or len(reached) < len(circle):
             return None
         return Plan([Segment("approach", [q_pre], d.reach_s), Segment("lower", down, d.descend_s),
-                     *self.finish(down[-1], down[-1]), Segment("stir", circle, 1.0),
+                     *self.finish(down[-1], down[-1]), Segment("stir", reached, 1.0),
                      Segment("centre", [down[-1]], 0.15)])
 
     def finish(self, goal: np.ndarray, last: np.ndarray) -> list[Segment]:

@@ -93,7 +93,7 @@ def gather_predictions(pred: dict, ranks: Ranks) -> dict:
         return pred
     parts: list = [None] * ranks.world
     dist.all_gather_object(parts, pred)
-    out = {}
+    out: dict[str, np.ndarray | None] = {}
     for key in pred:
         if pred[key] is None:
             out[key] = None

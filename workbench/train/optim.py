@@ -17,7 +17,8 @@ def parameter_groups(model: nn.Module, recipe: Recipe) -> list[dict]:
     """[new layers at lr, backbones at lr * backbone_lr_scale]; empty groups are left out."""
     new_prefixes = ("control.",)
     heads = getattr(model, "head_prefixes", lambda: ())()
-    new, backbone = [], []
+    new: list[nn.Parameter] = []
+    backbone: list[nn.Parameter] = []
     for name, p in model.named_parameters():
         (new if name.startswith(new_prefixes + tuple(heads)) else backbone).append(p)
     groups = [{"params": new, "lr": recipe.lr, "name": "new_layers"},

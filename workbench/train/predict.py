@@ -1,7 +1,8 @@
 """Batched prediction over a loader: validation and evaluation share it."""
 from __future__ import annotations
 
-import numpy as np
+from typing import Any
+
 import torch
 from torch.utils.data import DataLoader
 
@@ -9,7 +10,8 @@ from workbench.models.msrnet import MSRnet
 
 
 @torch.no_grad()
-def predict(model: MSRnet, loader: DataLoader, device: torch.device) -> dict[str, np.ndarray]:
+def predict(model: MSRnet, loader: DataLoader, device: torch.device) -> dict[str, Any]:
+    """joints, logits, true_joints, true_task: arrays, but `logits` None for a model with no reasoning branch."""
     model.eval()
     joints, logits, true_j, true_t = [], [], [], []
     for x, j, t in loader:

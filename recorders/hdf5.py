@@ -49,6 +49,8 @@ def open_dataset(path: str | os.PathLike, mode: str = "r") -> Iterator[h5py.File
     path = Path(path)
     if mode == "r" and not path.exists():
         raise WorkbenchError(f"{path}: no such file")
+    if path.is_dir():
+        raise WorkbenchError(f"{path}: a folder, not an HDF5 file")
     try:
         f = h5py.File(path, mode)
     except OSError as exc:
@@ -191,17 +193,21 @@ def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: d
     if dup:
         raise WorkbenchError(f"demo {dup[0]} appears in more than one source")
     _require_planned([n for _, n, _ in names], planned)
-    with h5py.File(tmp, "w") as dst:
-        data = dst.create_group("data")
-        for k, v in header.items():
-            data.attrs[k] = v
-        _copy_demos(names, data)
-        data.attrs["total"] = int(sum(int(data[n].attrs["num_samples"]) for _, n, _ in names))
-        data.attrs[PLANNED_ATTR] = len(planned)
-        present = {n for _, n, _ in names}
-        for key, demos in masks.items():
-            kept = [d for d in demos if d in present]
-            dst.create_dataset(f"mask/{key}", data=np.array(kept, dtype="S"))
+    try:
+        with h5py.File(tmp, "w") as dst:
+            data = dst.create_group("data")
+            for k, v in header.items():
+                data.attrs[k] = v
+            _copy_demos(names, data)
+            data.attrs["total"] = int(sum(int(data[n].attrs["num_samples"]) for _, n, _ in names))
+            data.attrs[PLANNED_ATTR] = len(planned)
+            present = {n for _, n, _ in names}
+            for key, demos in masks.items():
+                kept = [d for d in demos if d in present]
+                dst.create_dataset(f"mask/{key}", data=np.array(kept, dtype="S"))
+    except BaseException:
+        tmp.unlink(missing_ok=True)           # a failed assembly leaves no half-written file beside `out`
+        raise
     os.replace(tmp, out)
     return len(names)
 
@@ -234,9 +240,39 @@ def _copy_demos(names: list[tuple[int, str, Path]], data: h5py.Group) -> None:
 
 
 def mask_names(f: h5py.File, key: str) -> list[str]:
+    """The demos a mask names ([] when there is no such mask); ValueError (a READ_ERROR) for a mask that is not
+    a list of names, so a hand-made or damaged one is a one-line error, not an AttributeError."""
     if f"mask/{key}" not in f:
         return []
-    return [n.decode() for n in f[f"mask/{key}"][()]]
+    ds = f[f"mask/{key}"]
+    if not isinstance(ds, h5py.Dataset) or ds.ndim != 1 or ds.dtype.kind not in "SOU":
+        raise ValueError(f"mask/{key} (not a list of demo names)")            # `_why` says what is in the brackets
+    return [n.decode() if isinstance(n, bytes) else str(n) for n in ds[()]]
+
+
+def split_leaks(f: h5py.File) -> list[str]:
+    """Demos named by two of mask/train, mask/valid and mask/test: a model selected or scored on demos it was
+    trained (or selected) on would report a rate as if they were unseen. One line per pair of splits sharing
+    demos (naming the first few), [] when the splits are disjoint; for `verify` and the training loader alike."""
+    try:
+        splits = {k: set(mask_names(f, k)) for k in SPLITS}
+    except READ_ERRORS as exc:
+        return [f"masks unreadable ({_why(exc)})"]
+    out = []
+    for i, a in enumerate(SPLITS):
+        for b in SPLITS[i + 1:]:
+            shared = sorted(splits[a] & splits[b], key=_demo_order)
+            if shared:
+                out.append(f"split leak: mask/{a} and mask/{b} share {_some(shared)}")
+    return out
+
+
+def _some(names: list[str], shown: int = 3) -> str:
+    """`demo_3`, or `2 demos (demo_1, demo_4)`, or `5 demos (demo_1, demo_2, demo_3 and 2 more)`."""
+    if len(names) == 1:
+        return names[0]
+    more = f" and {len(names) - shown} more" if len(names) > shown else ""
+    return f"{len(names)} demos ({', '.join(names[:shown])}{more})"
 
 
 # --- integrity: what a file must hold, and whether it does ------------------------------------------
@@ -313,15 +349,17 @@ class Integrity:
 
 def check_dataset(f: h5py.File, checksums: bool = True) -> Integrity:
     """Every planned demo present with its datasets and attributes, lengths agreeing with `num_samples`, masks
-    naming only present demos; with `checksums`, every demo's data read back and hashed. Reads, never writes."""
+    naming only present demos and no demo in two splits; with `checksums`, every demo's data read back and hashed.
+    A file counts as made before checksums (structure only) when neither its `num_demos` nor any demo's digest is
+    there: one deleted attribute must not turn every checksum off. Reads, never writes."""
     try:
         head = read_header(f)
         data = f["data"]
         present = set(data)
         planned = planned_demos(head)
         views = frame_keys(*recorded_views(json.loads(head.get("env_args", "{}")).get("env_kwargs", {})))
-        legacy = PLANNED_ATTR not in data.attrs
-        recorded = None if legacy else int(data.attrs[PLANNED_ATTR])
+        recorded = int(data.attrs[PLANNED_ATTR]) if PLANNED_ATTR in data.attrs else None
+        legacy = recorded is None and not any(has_digest(data, n) for n in present)
         total = int(data.attrs["total"]) if "total" in data.attrs else None
     except READ_ERRORS as exc:
         raise WorkbenchError(f"{f.filename}: damaged: its header or demo index is unreadable ({_why(exc)})") from None
@@ -334,11 +372,37 @@ def check_dataset(f: h5py.File, checksums: bool = True) -> Integrity:
             rep.bad[name] = why
     rep.problems += [f"{n} is not in the job's plan" for n in sorted(present - set(expected), key=_demo_order)]
     rep.problems += _mask_problems(f, present | set(rep.bad))
+    rep.problems += [p for p in split_leaks(f) if p not in rep.problems]      # an unreadable mask is said once
     if recorded is not None and recorded != len(expected):
         rep.problems.append(f"num_demos {recorded} but the job plans {len(expected)}")
     if not rep.bad and total is not None and total != rep.frames:
         rep.problems.append(f"total {total} but the demos hold {rep.frames} frames")
     return rep
+
+
+def has_digest(data: h5py.Group, name: str) -> bool:
+    """Whether demo `name` carries its checksum; a demo whose header does not read counts as not (it is named
+    as unreadable by its own check)."""
+    try:
+        return CHECKSUM_ATTR in data[name].attrs
+    except READ_ERRORS:
+        return False
+
+
+def demo_identity(group: h5py.Group) -> str:
+    """What identifies a demo's content without reading its data: its stored digest, or for a demo from before
+    checksums a hash of its attributes (seed, slot, task, scene, ...) and its datasets' paths, dtypes and shapes.
+    For fingerprints and for telling whether two files hold the same demos."""
+    want = group.attrs.get(CHECKSUM_ATTR)
+    if want is not None:
+        return want.decode() if isinstance(want, bytes) else str(want)
+    found: list[str] = []
+    if isinstance(group, h5py.Group):
+        group.visititems(lambda k, obj: found.append(f"{k}\0{obj.dtype.str}\0{obj.shape}")
+                         if isinstance(obj, h5py.Dataset) else None)
+    attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in group.attrs.items()}
+    text = json.dumps(attrs, sort_keys=True, default=str) + "\0" + "\0".join(sorted(found))
+    return "attrs:" + hashlib.sha256(text.encode()).hexdigest()
 
 
 def _demo_problem(data: h5py.Group, name: str, views: tuple[str, ...], checksums: bool) -> tuple[str | None, int]:

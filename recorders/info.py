@@ -47,7 +47,8 @@ def dataset_info(path: Path) -> dict:
             "job": json.loads(head["job"]),
             "demo_schema": schema,
             "image_compression": first[IMAGE_KEY].compression if first is not None else None,
-            "checksums": PLANNED_ATTR in data.attrs and all(CHECKSUM_ATTR in data[d].attrs for d in demos),
+            # as `verify` decides: a file with any digest (or its num_demos) is checked, every demo against its own
+            "checksums": PLANNED_ATTR in data.attrs or any(CHECKSUM_ATTR in data[d].attrs for d in demos),
         }
 
 

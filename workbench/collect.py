@@ -12,6 +12,7 @@ import multiprocessing as mp
 import os
 import shlex
 import shutil
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +37,6 @@ from workbench.recorders.hdf5 import (
     open_dataset,
     planned_demos,
     read_header,
-    require_structure,
     write_part,
 )
 from workbench.scenes.catalogue import Catalogue, load_catalogue
@@ -184,6 +184,25 @@ def make_demo(s: Slot) -> dict:
 
 
 # --- the job -----------------------------------------------------------------------------------
+def resolve_out(out: Path) -> Path:
+    """The file an --out that is a symlink names, resolved once before anything is written: the parts folder,
+    the lock and the final rename then happen beside the real file, so the link is kept and its target written
+    (a rename onto the link itself would replace the link with a regular file). A link into a folder that is
+    not there (an unmounted disk, a moved tree) or a loop is refused in one line: nothing to write through to."""
+    if not out.is_symlink():
+        return out
+    try:
+        target = out.resolve(strict=False)
+    except (RuntimeError, OSError):                  # Python 3.11 raises RuntimeError on a loop, 3.13 OSError
+        target = None
+    if target is None or target.is_symlink():
+        raise WorkbenchError(f"{out}: a symlink loop; point it at a file or remove it")
+    if not target.parent.is_dir():
+        raise WorkbenchError(f"{out}: a dangling symlink to {target}, whose folder {target.parent} does not exist; "
+                             "mount or make that folder, or point the link elsewhere")
+    return target
+
+
 def parts_dir(out: Path) -> Path:
     return out.with_name(out.name + ".parts")
 
@@ -222,6 +241,7 @@ def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] 
     from workbench.ray_backend import check_backend
 
     check_backend(backend, address)
+    out = resolve_out(out)
     cat = load_catalogue()
     head = header(cfg, cat, shard)
     if out.exists() and not repair:
@@ -389,26 +409,61 @@ def config_from_header(head: dict) -> CollectConfig:
 
 
 def merge_shards(shards: list[Path], out: Path) -> int:
-    """Join the shard files of one collection (`--shard K/N`) into one dataset with global masks."""
-    if out.exists():
+    """Join the shard files of one collection (`--shard K/N`) into one dataset with global masks. Every shard is
+    checked whole first (structure and checksums): a damaged demo is named with its shard before anything is
+    written, not found later in the merged file where only remaking everything would mend it."""
+    target = resolve_out(out)
+    if target.exists():
         raise WorkbenchError(f"{out}: exists; choose another --out")
-    heads = []
-    for path in shards:
-        with open_dataset(path) as f:
-            heads.append(read_header(f))
-            require_structure(f, path)
+    _require_folder(target)
+    heads = [_shard_header(path) for path in shards]          # the cheap checks first: one collection, all there
     base = {k: v for k, v in heads[0].items() if k != "shard"}
     for path, h in zip(shards, heads):
         if {k: v for k, v in h.items() if k != "shard"} != base:
             raise WorkbenchError(f"{path}: belongs to another collection than {shards[0]}")
+    present: set[str] = set()
+    for path, h in zip(shards, heads):
+        present |= _whole_shard(path, h)
     cfg = config_from_header(heads[0])
     expected = {demo_name(s.index) for s in plan_slots(cfg)}
-    present: set[str] = set()
-    for path in shards:
-        with open_dataset(path) as f:
-            present |= set(f["data"])
     if expected - present:
         raise WorkbenchError(f"{len(expected - present)} demos missing (e.g. {sorted(expected - present)[0]}): "
                              "are all shards given and finished?")
     head = base | {"shard": json.dumps(None)}
-    return merge(list(shards), out, split_masks(cfg, plan_slots(cfg)), head, [demo_name(s.index) for s in plan_slots(cfg)])
+    return merge(list(shards), target, split_masks(cfg, plan_slots(cfg)), head,
+                 [demo_name(s.index) for s in plan_slots(cfg)])
+
+
+def _require_folder(out: Path) -> None:
+    """The folder the merged file goes to must be there and take a new file, said before the shards are checked
+    (a probe file, not os.access: root passes that test where sysfs still refuses)."""
+    folder = out.parent
+    if not folder.is_dir():
+        raise WorkbenchError(f"{out}: the folder {folder} does not exist")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".workbench-probe-"):
+            pass
+    except OSError as exc:
+        raise WorkbenchError(f"{out}: cannot write there ({exc.strerror or exc})") from None
+
+
+def _shard_header(path: Path) -> dict:
+    """A shard's header; a file that no `collect` job made (no job to plan its demos from) is refused."""
+    with open_dataset(path) as f:
+        head = read_header(f)
+    try:
+        config_from_header(head)
+    except (KeyError, TypeError, ValueError):
+        raise WorkbenchError(f"{path}: not a file of a `workbench collect` job (its header names no job)") from None
+    return head
+
+
+def _whole_shard(path: Path, head: dict) -> set[str]:
+    """The demos of a shard in which every demo is present and matches its checksum; else one line naming the
+    shard and its damaged demos, and how to make that shard again."""
+    with open_dataset(path) as f:
+        report = check_dataset(f, checksums=True)
+        names = set(f["data"]) if report.ok else set()
+    if not report.ok:
+        raise WorkbenchError(f"{report.line(path)}; nothing was merged; {recovery_hint(head, path)}")
+    return names

@@ -9,7 +9,9 @@ import argparse
 import errno
 import json
 import os
+import shlex
 import sys
+import time
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -100,6 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--init-from", type=Path, help="workbench checkpoint to fine-tune from")
     t.add_argument("--out", type=Path, default=Path("runs/msrnet"))
     t.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
+    t.add_argument("--overwrite", action="store_true",
+                   help="replace the run in --out (its best.pt, last.pt, metrics.jsonl, config.json); without it, or "
+                        "--resume, an --out that holds a run is refused")
     t.add_argument("--device", default="auto")
     t.add_argument("--loader-workers", type=nonneg_int, default=0)
     t.add_argument("--nproc", type=bounded(int, 1, 64), default=1, metavar="N",
@@ -203,7 +208,7 @@ def cmd_train(args) -> int:
                       backbone_lr_scale=args.backbone_lr_scale, init_std=args.init_std,
                       bn_recalibrate=args.bn_recalibrate, clutter=args.clutter, select=args.select, seed=args.seed,
                       pretrained=str(args.pretrained) if args.pretrained else None,
-                      init_from=str(args.init_from) if args.init_from else None, resume=args.resume,
+                      init_from=str(args.init_from) if args.init_from else None, resume=args.resume, overwrite=args.overwrite,
                       device=args.device, loader_workers=args.loader_workers,
                       stop_after=args.stop_after, demos_per_task=args.demos_per_task, loss=loss)
     if args.nproc > 1:
@@ -264,7 +269,23 @@ def cmd_show(args) -> int:
     return 0
 
 
+def interrupted_hint(args, argv: list[str], started: float) -> str:
+    """What to run after Ctrl-C. `train` goes on only with --resume, from a last.pt this run (or the run it
+    resumed) wrote; before its first epoch ends nothing is kept, and the same command starts again."""
+    if args.command != "train":
+        return "run the same command again to resume"
+    last = Path(args.out) / "last.pt"
+    if args.resume:
+        return f"resume with the same command: workbench {shlex.join(argv)}"
+    if last.is_file() and last.stat().st_mtime >= started:
+        words = [a for a in argv if not (a.startswith("--ov") and "--overwrite".startswith(a))] + ["--resume"]
+        return f"resume with: workbench {shlex.join(words)}"
+    return "no epoch had ended, so nothing was kept: run the same command again to start over"
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    started = time.time()
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
@@ -283,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
               "is kept", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"workbench {args.command}: interrupted; run the same command again to resume", file=sys.stderr)
+        print(f"workbench {args.command}: interrupted; {interrupted_hint(args, argv, started)}", file=sys.stderr)
         return 130
 
 

@@ -1,6 +1,7 @@
 """Checkpoints in the fixed format (README: Checkpoint): plain tensors, numbers and strings, written atomically.
 
 `torch.load(path, weights_only=True)` reads them, so a checkpoint from a stranger cannot run code.
+`seen` records what the model was trained on (see `seen_record`), so that evaluation can refuse or label it.
 """
 from __future__ import annotations
 
@@ -13,6 +14,26 @@ from workbench.errors import WorkbenchError
 
 FORMAT = "workbench-checkpoint"
 VERSION = 1
+SEEN = "seen"        # {"fingerprint": str, "seed": int | None, "digests": [str], "keys": [str]}, one entry per demo
+
+
+def seen_record(fingerprint: str, seed: int | None, demos: list[tuple[str, str]]) -> dict:
+    """The demos a model learnt from or was selected on, as plain strings (weights_only reads them): each one's
+    (digest, key) from `workbench.train.data.seen_identity`, in order, "" where a demo carries none."""
+    return {"fingerprint": str(fingerprint), "seed": None if seed is None else int(seed),
+            "digests": [str(d) for d, _ in demos], "keys": [str(k) for _, k in demos]}
+
+
+def _seen_fault(seen) -> str | None:
+    """Why a checkpoint's `seen` record cannot be used (hand-edited, or foreign), else None."""
+    if not isinstance(seen, dict) or set(seen) != {"fingerprint", "seed", "digests", "keys"}:
+        return "is not a record of fingerprint, seed, digests and keys"
+    if not isinstance(seen["fingerprint"], str) or not (seen["seed"] is None or isinstance(seen["seed"], int)):
+        return "has a fingerprint or seed of the wrong kind"
+    lists = (seen["digests"], seen["keys"])
+    if not all(isinstance(x, list) and all(isinstance(v, str) for v in x) for x in lists) or len(lists[0]) != len(lists[1]):
+        return "needs digests and keys as lists of strings, one of each per demo"
+    return None
 
 
 def save_checkpoint(path: Path, payload: dict) -> None:
@@ -40,4 +61,6 @@ def load_checkpoint(path: Path) -> dict:
     for key in ("model", "config", "epoch"):
         if key not in ck:
             raise WorkbenchError(f"{path}: checkpoint lacks {key!r}")
+    if SEEN in ck and (why := _seen_fault(ck[SEEN])):          # absent in checkpoints made before it existed
+        raise WorkbenchError(f"{path}: its record of the demos it was trained on ({SEEN!r}) {why}")
     return ck

@@ -21,7 +21,20 @@ from torch.utils.data import Dataset
 from workbench.arm import load_arm
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import IMAGE_KEY, READ_ERRORS, check_views, demo_index, mask_names, open_dataset, read_header, unreadable
+from workbench.recorders.hdf5 import (
+    CHECKSUM_ATTR,
+    IMAGE_KEY,
+    READ_ERRORS,
+    check_views,
+    demo_index,
+    env_kwargs,
+    mask_names,
+    open_dataset,
+    read_header,
+    split_leaks,
+    unreadable,
+)
+from workbench.tasks import TASK_NAMES
 
 IMAGENET_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
 IMAGENET_STD = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
@@ -30,6 +43,7 @@ REQUIRED = (IMAGE_KEY, "goal_joints")
 DEPTH_MEAN, DEPTH_STD, DEPTH_MAX = 0.75, 0.25, 2.0
 ALL = "all"                      # the split that is a whole file: a held-out test set
 SPLITS = ("train", "valid", "test", ALL)
+LABEL_TOL = 1e-3                 # rad: a goal stored as float32 may sit a rounding outside the URDF limits
 
 
 @dataclass(frozen=True)
@@ -40,6 +54,38 @@ class Sample:
     target_xyz: tuple[float, float, float]
     height_ref: float
     slot: int = -1               # the demo's slot within its (task, scene): the first N slots are a smaller dataset
+    digest: str = ""             # its sha256 attribute ("" when it has none): the same bytes in any file
+    key: str = ""                # "<seed>/<task>/<scene>" ("" without a seed): the same scene at any resolution
+
+
+def _text(v) -> str:
+    """An HDF5 attribute as text (h5py gives str, bytes or numpy scalars, as the writer stored it)."""
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+def seen_identity(group: h5py.Group) -> tuple[str, str]:
+    """(digest, key) of one demo: what a checkpoint records of its training demos so that evaluation can tell a
+    seen demo from a held-out one. The digest catches a byte-identical copy; the key, from the per-attempt seed
+    that (collection seed, task, scene, slot, attempt) determine, the same scene collected at another resolution.
+    "" for what the demo does not carry (a file from before checksums, a demo without a seed)."""
+    a = group.attrs
+    digest = _text(a[CHECKSUM_ATTR]) if CHECKSUM_ATTR in a else ""
+    if "seed" not in a or "task_name" not in a or "scene" not in a:
+        return digest, ""
+    seed = a["seed"]
+    seed = str(int(seed)) if isinstance(seed, (int, np.integer)) else _text(seed)
+    return digest, f"{seed}/{_text(a['task_name'])}/{_text(a['scene'])}"
+
+
+def collection_seed(path: Path) -> int | None:
+    """The --seed the dataset was collected with (its header's job); None for a file without one."""
+    with open_dataset(path) as f:
+        head = read_header(f)
+    try:
+        seed = json.loads(head["job"])["seed"]
+    except (KeyError, TypeError, json.JSONDecodeError):
+        return None
+    return int(seed) if isinstance(seed, int) else None
 
 
 def _demo_order(name: str) -> tuple:
@@ -101,9 +147,98 @@ def _sample(g: h5py.Group, name: str, path: Path, task: str | None) -> Sample | 
         raise WorkbenchError(f"{path}: {name} lacks {', '.join(missing)}; not a workbench CM dataset")
     if task is not None and g.attrs["task_name"] != task:
         return None
-    meta = json.loads(g.attrs["ep_meta"])
-    return Sample(name, str(g.attrs["task_name"]), str(g.attrs["scene"]), tuple(meta["target_xyz"]),
-                  float(meta["height_ref"]), int(g.attrs.get("slot", -1)))
+    target, height = _goal(g, name, path)
+    return Sample(name, _text(g.attrs["task_name"]), _text(g.attrs["scene"]), target, height,
+                  int(g.attrs.get("slot", -1)), *seen_identity(g))
+
+
+def _goal(g: h5py.Group, name: str, path: Path) -> tuple[tuple[float, float, float], float]:
+    """The target and height rule of a demo's ep_meta, which validation scores against; bad ones in one line."""
+    try:
+        meta = json.loads(g.attrs["ep_meta"])
+        target, height = tuple(float(v) for v in meta["target_xyz"]), float(meta["height_ref"])
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+        raise WorkbenchError(f"{path}: {name} has an ep_meta without a readable target_xyz and height_ref") from None
+    if len(target) != 3 or not np.isfinite([*target, height]).all():
+        raise WorkbenchError(f"{path}: {name} has an ep_meta target_xyz {list(target)} and height_ref {height}; "
+                             "validation needs three finite coordinates and a finite height")
+    return (target[0], target[1], target[2]), height
+
+
+def refuse_leaks(path: Path) -> None:
+    """A demo in two of mask/train, mask/valid, mask/test (trained on, then selected or scored as unseen) inflates
+    every rate silently: refused in one line naming it (`split_leaks`, which `verify` reports too)."""
+    with open_dataset(path) as f:
+        leaks = split_leaks(f)
+    if leaks:
+        raise WorkbenchError(f"{path}: {'; '.join(leaks)}; a demo must be in one split only, so nothing is trained")
+
+
+def check_demos(path: Path, samples: list[Sample], cameras: tuple[str, ...] = DEFAULT_CAMERAS,
+                depth: bool = False) -> None:
+    """Every demo a run will read, checked once before the first batch: the task name, the goal vector (shape,
+    dtype, finite, inside the URDF limits) and each input's dtype, channels and size against the header's
+    resolution. Attributes, shapes and one vector per demo (and depth's first frame) only, never every frame;
+    a bad demo is named in one line instead of being trained on or failing at the end of an epoch."""
+    arm = load_arm()
+    with open_dataset(path) as f:
+        res = env_kwargs(read_header(f)).get("resolution")
+        size = tuple(int(v) for v in res) if isinstance(res, list) and len(res) == 2 else None
+        keys = [(image_key(c), False) for c in cameras] + ([(depth_key(c), True) for c in cameras] if depth else [])
+        for s in samples:
+            try:
+                g = f["data"][s.demo]
+                why = _task_fault(g) or _label_fault(g, arm) or next(
+                    (w for k, d in keys if (w := _frames_fault(g, k, size, d))), None)
+            except READ_ERRORS as exc:
+                raise unreadable(path, s.demo, exc) from None
+            if why:
+                raise WorkbenchError(f"{path}: {s.demo} {why}; a damaged or foreign demo: not trained on "
+                                     f"(run `workbench verify {path}`, or re-collect)")
+
+
+def _task_fault(g: h5py.Group) -> str | None:
+    task = _text(g.attrs["task_name"])
+    return None if task in TASK_NAMES else f"has task_name {task!r}, not one of {', '.join(TASK_NAMES)}"
+
+
+def _label_fault(g: h5py.Group, arm) -> str | None:
+    """What is wrong with a demo's goal_joints label, if anything: read whole (six numbers)."""
+    ds = g["goal_joints"]
+    n = len(arm.names)
+    if not isinstance(ds, h5py.Dataset) or ds.shape != (n,):
+        return f"has goal_joints of shape {getattr(ds, 'shape', None)}, not ({n},)"
+    if not np.issubdtype(ds.dtype, np.floating):
+        return f"has goal_joints of dtype {ds.dtype}, not floating point"
+    q = ds[()].astype(np.float64)
+    if not np.isfinite(q).all():
+        return f"has a non-finite goal_joints label {q.tolist()} (the data, not the learning rate)"
+    off = [i for i in range(n) if not arm.lower[i] - LABEL_TOL <= q[i] <= arm.upper[i] + LABEL_TOL]
+    if off:
+        i = off[0]
+        return (f"has goal_joints {arm.names[i]} = {q[i]:.6g} rad, outside its URDF limits "
+                f"[{arm.lower[i]:g}, {arm.upper[i]:g}]")
+    return None
+
+
+def _frames_fault(g: h5py.Group, key: str, size: tuple[int, int] | None, depth: bool) -> str | None:
+    """What is wrong with one view's frames as stored (uint8 RGB, or float metres for depth, at the header's
+    (W, H)), from their shape and dtype; depth's first frame, the one a model sees, must be finite."""
+    if key not in g or not isinstance(g[key], h5py.Dataset):
+        return f"lacks {key}"
+    ds = g[key]
+    channels, kind = (1, "floating point") if depth else (3, "uint8")
+    if ds.ndim != 4 or ds.shape[0] < 1:
+        return f"has {key} of shape {ds.shape}, not (frames, H, W, {channels})"
+    if not (np.issubdtype(ds.dtype, np.floating) if depth else ds.dtype == np.uint8):
+        return f"has {key} of dtype {ds.dtype}, not {kind}"
+    if ds.shape[3] != channels:
+        return f"has {key} with {ds.shape[3]} channel{'s' if ds.shape[3] != 1 else ''}, not {channels}"
+    if size is not None and (ds.shape[2], ds.shape[1]) != size:
+        return f"has {key} frames of {ds.shape[2]}x{ds.shape[1]}, not the header's resolution {size[0]}x{size[1]}"
+    if depth and not np.isfinite(ds[0]).all():
+        return f"has non-finite depth in the first frame of {key}"
+    return None
 
 
 def first_slots(samples: list[Sample], demos_per_task: int) -> list[Sample]:

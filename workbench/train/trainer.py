@@ -1,15 +1,17 @@
 """`workbench train`: SGD on mask/train, model selection on mask/valid (mask/test is never read).
 
 Validation reports the paper's rates: Rea-rate (task accuracy) and Pre-rate(4.5) (TCP through FK
-within 4.5 cm of the target, with the task's height rule). The checkpoint is written at every new
-best validation (`best.pt`; every epoch under select="last", a fine-tune's default) and at the end of every
-epoch (`last.pt`, for --resume).
+within 4.5 cm of the target, with the task's height rule). The checkpoint is written at the end of every
+epoch (`last.pt`, for --resume) and at every new best validation (`best.pt`; every epoch under select="last",
+a fine-tune's default), then the epoch's line of metrics.jsonl. Every checkpoint records the demos it was
+trained and selected on (`seen`). An --out that holds a run is refused unless --resume or --overwrite.
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import os
+import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -31,14 +33,28 @@ from workbench.recorders.hdf5 import env_kwargs, open_dataset, read_header
 from workbench.tasks import PAPER_RADII_CM, TASK_NAMES, get_task
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
-from workbench.train.checkpoint import load_checkpoint, save_checkpoint
-from workbench.train.data import CMDataset, first_slots, require_views, select_demos, slots_per_stratum
+from workbench.train.checkpoint import SEEN, load_checkpoint, save_checkpoint, seen_record
+from workbench.train.data import (
+    CMDataset,
+    Sample,
+    check_demos,
+    collection_seed,
+    first_slots,
+    refuse_leaks,
+    require_views,
+    select_demos,
+    slots_per_stratum,
+)
 from workbench.train.loss import LossConfig, combined_loss, denormalise
 from workbench.train.optim import make_optimizer, make_scheduler
 from workbench.train.predict import predict
 from workbench.train.profiles import Recipe, get_profile
 
 TASKS = TASK_NAMES
+# what a run leaves in its --out that a new run would lose (metrics.jsonl once it holds a line; done.json is
+# reproduce's record of a finished run); config.json and an empty log alone are a run killed in its first epoch
+RESULTS = ("last.pt", "best.pt", "metrics.jsonl", "done.json")
+REPLACED = RESULTS + ("config.json", "last.pt.tmp", "best.pt.tmp", "config.json.tmp", "metrics.jsonl.tmp")
 
 
 @dataclass
@@ -71,6 +87,7 @@ class TrainConfig:
     pretrained: str | None = None
     init_from: str | None = None
     resume: bool = False
+    overwrite: bool = False           # replace the run in `out` (its RESULTS and config) instead of refusing
     device: str = "auto"
     loader_workers: int = 0
     stop_after: int | None = None     # end this run after N more epochs (time-sliced jobs; --resume goes on)
@@ -102,13 +119,66 @@ def data_resolution(path: Path) -> list[int] | None:
 
 
 def dataset_fingerprint(path: Path) -> str:
-    """Changes when the data change: the header and every mask's demo list."""
+    """Changes when the data change: the header, every mask's demo list and every demo's content, known by its
+    stored digest (`demo_identity`: attributes only, no data read, so it stays cheap on a 420-demo file). Labels
+    edited and digests recomputed give another fingerprint, and `--resume` refuses the changed file."""
+    from workbench.recorders.hdf5 import READ_ERRORS, demo_identity, mask_names, unreadable
+
     with open_dataset(path) as f:
         h = hashlib.sha256(json.dumps(read_header(f), sort_keys=True, default=str).encode())
-        if "mask" in f:
-            for k in sorted(f["mask"]):
-                h.update(k.encode() + b"".join(f["mask"][k][()]))
+        name = "its masks"
+        try:
+            for k in sorted(f["mask"]) if "mask" in f else []:
+                h.update(f"\0mask/{k}\0{','.join(mask_names(f, k))}".encode())
+            for name in sorted(f["data"]):
+                h.update(f"\0{name}\0{demo_identity(f['data'][name])}".encode())
+        except READ_ERRORS as exc:
+            raise unreadable(path, name, exc) from None
     return h.hexdigest()[:16]
+
+
+def run_files(out: Path) -> list[str]:
+    """The files of a run in `out` that a new run would destroy (see RESULTS)."""
+    return [n for n in RESULTS if (out / n).exists() and not (n == "metrics.jsonl" and (out / n).stat().st_size == 0)]
+
+
+def claim_out(out: Path, resume: bool, overwrite: bool, remove: bool = False) -> None:
+    """Refuse, in one line and before any work, an --out that holds a run unless --resume (from its last.pt) or
+    --overwrite; with `remove` (inside the folder's lock) clear the run that --overwrite replaces."""
+    if resume and overwrite:
+        raise WorkbenchError("--resume continues the run in --out and --overwrite replaces it: give one of them")
+    found = run_files(out)
+    if resume:
+        if "last.pt" not in found:
+            what = f"it holds {', '.join(found)} (a finished or damaged run)" if found else "no run was saved there"
+            fix = "pass --overwrite to replace it" if found else "drop --resume to start one"
+            raise WorkbenchError(f"{out}: has no last.pt to resume from: {what}; {fix} or pick another --out")
+        return
+    if found and not overwrite:
+        fix = "pass --resume to continue it or --overwrite" if "last.pt" in found else "it has no last.pt to resume; pass --overwrite"
+        raise WorkbenchError(f"{out}: holds a training run already ({', '.join(found)}); {fix} to replace it, or pick "
+                             "another --out")
+    if overwrite and remove:
+        for n in REPLACED:
+            try:
+                (out / n).unlink(missing_ok=True)
+            except OSError as exc:                   # a folder of that name, a read-only file system
+                raise WorkbenchError(f"{out / n}: cannot replace it ({exc.strerror or exc})") from None
+
+
+def refuse_task_option(cfg: TrainConfig) -> None:
+    """--task picks a task-specific model's task; a multi-task model ignoring it would train on every task."""
+    if cfg.task is not None and cfg.variant != "task-specific":
+        raise WorkbenchError(f"--task {cfg.task} is for --variant task-specific; {cfg.variant} learns every task "
+                             f"(pass --variant task-specific --task {cfg.task} for a model of that task alone)")
+
+
+def seen_demos(samples: list[Sample], fingerprint: str, seed: int | None, inherited: dict | None) -> dict:
+    """The checkpoint's `seen`: every demo trained or selected on, and a fine-tune's source model's too (its
+    weights learnt from them), each once."""
+    pairs = [(d, k) for d, k in zip(inherited["digests"], inherited["keys"])] if inherited else []
+    pairs += [(x.digest, x.key) for x in samples]
+    return seen_record(fingerprint, seed, list(dict.fromkeys(pairs)))
 
 
 def model_config(cfg: TrainConfig, recipe: Recipe | None = None) -> ModelConfig:
@@ -178,6 +248,7 @@ class Session:
     fingerprint: str
     out: Path
     config: dict
+    seen: dict = field(default_factory=dict)         # the checkpoints' `seen` (checkpoint.seen_record)
     start_epoch: int = 0
     best: dict | None = None
     ranks: distributed.Ranks = field(default_factory=distributed.Ranks)
@@ -199,12 +270,15 @@ def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None
 
 
 def build(cfg: TrainConfig) -> Session:
-    """Resolve the configuration, select the demos, make the model, optimiser, schedule and loaders."""
+    """Resolve the configuration, check the --out and every demo to be read, select the demos, make the model,
+    optimiser, schedule and loaders."""
+    claim_out(Path(cfg.out), cfg.resume, cfg.overwrite)
     prof = get_profile(cfg.profile)
     recipe = cfg.recipe()
     cfg.loss.validate()
     mcfg = model_config(cfg, recipe)
     mcfg.validate()
+    refuse_task_option(cfg)
     if not 0 <= cfg.seed < 2**63:
         raise WorkbenchError(f"--seed must be in [0, 2**63), got {cfg.seed}")
     dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
@@ -212,6 +286,7 @@ def build(cfg: TrainConfig) -> Session:
     require_views(dataset, mcfg.cameras, mcfg.depth)
     train_s = select_demos(dataset, "train", cfg.scenes, task_filter)
     valid_s = select_demos(dataset, "valid", cfg.scenes, task_filter)
+    refuse_leaks(dataset)                              # after the demos' structure: a file that is none is said so
     if cfg.demos_per_task is not None:
         held = slots_per_stratum(dataset, cfg.scenes)
         short = {k: v for k, v in held.items() if v < cfg.demos_per_task and (task_filter in (None, k[0]))}
@@ -225,6 +300,7 @@ def build(cfg: TrainConfig) -> Session:
                              " at least 2 are needed")
     if not valid_s:
         raise WorkbenchError(f"{dataset}: no validation demos for scenes={cfg.scenes} task={task_filter}")
+    check_demos(dataset, train_s + valid_s, mcfg.cameras, mcfg.depth)
     ranks = distributed.from_environment()
     if recipe.batch_size % ranks.world or recipe.batch_size // ranks.world < 2:
         raise WorkbenchError(f"--batch-size {recipe.batch_size} does not share out among {ranks.world} processes "
@@ -234,12 +310,14 @@ def build(cfg: TrainConfig) -> Session:
     model = fast_layout(MSRnet(mcfg).to(device))
     if cfg.pretrained:
         load_pretrained(model, Path(cfg.pretrained))
+    inherited = None
     if cfg.init_from:
         src = load_checkpoint(Path(cfg.init_from))
         if ModelConfig.from_dict(src["config"]["model"]) != mcfg:
             raise WorkbenchError(f"{cfg.init_from}: its model ({src['config']['model'].get('variant')}, "
                                  f"{src['config']['model'].get('backbone')}) differs from this run's")
         model.load_state_dict(src["model"])
+        inherited = src.get(SEEN)
     gen = torch.Generator().manual_seed(cfg.seed)         # the shuffle order; saved so a resume sees the same batches
     views = {"cameras": mcfg.cameras, "depth": mcfg.depth}
     train_ds = CMDataset(dataset, train_s, TASKS, mcfg.input_size, cache=prof.cache_images, **views)
@@ -263,8 +341,10 @@ def build(cfg: TrainConfig) -> Session:
     config = {"model": mcfg.to_dict(),
               "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset)},
               "recipe": recipe.to_dict(), "profile": prof.to_dict(), "processes": ranks.world}
+    fingerprint = dataset_fingerprint(dataset)
+    seen = seen_demos(train_s + valid_s, fingerprint, collection_seed(dataset), inherited)
     return Session(cfg, recipe, mcfg, device, model, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
-                   dataset_fingerprint(dataset), Path(cfg.out), config, ranks=ranks, net=net, sampler=sampler)
+                   fingerprint, Path(cfg.out), config, seen, ranks=ranks, net=net, sampler=sampler)
 
 
 # what a resumed run must share with the run that wrote last.pt
@@ -273,12 +353,11 @@ RESUME_KEYS = {"model": None, "recipe": None, "train": ("variant", "backbone", "
 
 
 def restore(s: Session) -> None:
-    """Continue from `out/last.pt` (--resume), refusing a run made with other data or another configuration."""
-    last = s.out / "last.pt"
-    if not last.exists():
-        return
+    """Continue from `out/last.pt` (--resume; `claim_out` made sure it is there), refusing a run made with other
+    data or another configuration."""
     if not s.cfg.resume:
-        raise WorkbenchError(f"{s.out}: holds a training run already; pass --resume to continue it or pick another --out")
+        return
+    last = s.out / "last.pt"
     ck = load_checkpoint(last)
     if ck.get("dataset", {}).get("fingerprint") != s.fingerprint:
         raise WorkbenchError(f"{last}: was trained on other data; cannot resume")
@@ -299,6 +378,42 @@ def restore(s: Session) -> None:
     torch.set_rng_state(ck["rng"])
     s.gen.set_state(ck["loader_rng"])
     s.start_epoch, s.best = int(ck["epoch"]), ck.get("best_metrics")
+    if s.ranks.main:
+        mend_after_kill(s.out, ck)
+
+
+def mend_after_kill(out: Path, ck: dict) -> None:
+    """A kill between last.pt and the rest of its epoch's writes: best.pt of the epoch that improved, and the log
+    holding epochs 1..last.pt's exactly once (its line may be missing, or a later epoch's line be there)."""
+    if ck.get("improved"):
+        tmp = out / "best.pt.tmp"
+        shutil.copyfile(out / "last.pt", tmp)          # the same payload save() writes to both
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, out / "best.pt")
+    reconcile_log(out / "metrics.jsonl", int(ck["epoch"]), ck.get("record"))
+
+
+def reconcile_log(path: Path, epoch: int, record: dict | None) -> None:
+    """Keep the lines of epochs 1..`epoch` (the last of each), adding `epoch`'s from the checkpoint when the
+    kill came before it was written; rewritten atomically, and only when something changes."""
+    lines = path.read_text().splitlines() if path.exists() else []
+    by_epoch: dict[int, str] = {}
+    for line in lines:
+        try:
+            e = json.loads(line).get("epoch")
+        except (json.JSONDecodeError, AttributeError):
+            continue                                       # a line torn by the kill
+        if isinstance(e, int) and 1 <= e <= epoch:
+            by_epoch[e] = line
+    if epoch not in by_epoch and record is not None:
+        by_epoch[epoch] = json.dumps(record, allow_nan=False)
+    kept = [by_epoch[e] for e in sorted(by_epoch)]
+    if kept == lines:
+        return
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("".join(x + "\n" for x in kept))
+    os.replace(tmp, path)
 
 
 def train_on_batch(s: Session, x: torch.Tensor, j: torch.Tensor, t: torch.Tensor) -> dict[str, float]:
@@ -369,21 +484,23 @@ def weights_finite(model: nn.Module) -> bool:
     return weights_finite_state(model.state_dict())
 
 
-def save(s: Session, epoch: int, metrics: dict) -> None:
-    """`best.pt` at a new best validation (every epoch with select="last"), `last.pt` every epoch; both
-    atomically, by rank 0 alone (every rank keeps the same `best`, since all see the same gathered validation)."""
+def save(s: Session, epoch: int, metrics: dict, record: dict) -> None:
+    """`last.pt` every epoch, then `best.pt` at a new best validation (every epoch with select="last"); both
+    atomically, by rank 0 alone (every rank keeps the same `best`, since all see the same gathered validation).
+    last.pt first and its `improved` and `record` let a resume mend whatever a kill cut short (mend_after_kill)."""
     improved = s.recipe.select == "last" or _better(metrics, s.best)
     if improved:
         s.best = metrics
     if not s.ranks.main:
         return
     payload = {"model": s.model.state_dict(), "config": s.config,
-               "dataset": {"path": s.config["train"]["dataset"], "fingerprint": s.fingerprint}, "epoch": epoch,
-               "metrics": metrics, "optimizer": s.opt.state_dict(), "scheduler": s.sched.state_dict(),
-               "rng": torch.get_rng_state(), "loader_rng": s.gen.get_state(), "best_metrics": s.best}
+               "dataset": {"path": s.config["train"]["dataset"], "fingerprint": s.fingerprint}, SEEN: s.seen,
+               "epoch": epoch, "metrics": metrics, "optimizer": s.opt.state_dict(), "scheduler": s.sched.state_dict(),
+               "rng": torch.get_rng_state(), "loader_rng": s.gen.get_state(), "best_metrics": s.best,
+               "improved": improved, "record": record}
+    save_checkpoint(s.out / "last.pt", payload)
     if improved:
         save_checkpoint(s.out / "best.pt", payload)
-    save_checkpoint(s.out / "last.pt", payload)
 
 
 def write_config(s: Session) -> None:
@@ -399,9 +516,14 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
         if not s.ranks.main:
             return _train_locked(s, cfg, False)
         with hold_folder(s.out, str(s.out)):
+            claim_out(s.out, cfg.resume, cfg.overwrite, remove=True)      # again, now that no other run can write
             return _train_locked(s, cfg, progress)
     finally:
         distributed.stop(s.ranks)
+
+
+def _kept(s: Session, epoch: int) -> str:
+    return f"{s.out}/last.pt keeps epoch {epoch}" if epoch else "no checkpoint was written"
 
 
 def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
@@ -424,18 +546,22 @@ def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
                     if not weights_finite(s.model):
                         raise NonFinite("weights")
                 except NonFinite as exc:
-                    kept = f"{s.out}/last.pt keeps epoch {epoch}" if epoch else "no checkpoint was written"
                     raise WorkbenchError(f"training turned non-finite ({exc}) in epoch {epoch + 1}; stopped, "
-                                         f"{kept} (try a lower --lr)") from None
+                                         f"{_kept(s, epoch)} (the demos were checked: try a lower --lr)") from None
                 metrics = validate(s)
                 record = {"epoch": epoch + 1, "lr": s.sched.get_last_lr()[0], "train": train_terms,
                           "valid": metrics, "elapsed_s": time.perf_counter() - t0}
                 history.append(record)
-                log.write(json.dumps(record, allow_nan=False) + "\n")
+                try:
+                    line = json.dumps(record, allow_nan=False)      # a non-finite metric stops before any write
+                except ValueError:
+                    raise WorkbenchError(f"validation turned non-finite in epoch {epoch + 1} ({metrics}); stopped, "
+                                         f"{_kept(s, epoch)}") from None
+                save(s, epoch + 1, metrics, record)
+                log.write(line + "\n")
                 log.flush()
                 bar.set_postfix(loss=f"{train_terms['total']:.3f}", pre45=f"{metrics['pre_rate_4.5']:.2f}",
                                 rea="-" if metrics["rea_rate"] is None else f"{metrics['rea_rate']:.2f}")
-                save(s, epoch + 1, metrics)
     finally:
         bar.close()
     return {"best": s.best, "epochs": epochs, "wall_s": time.perf_counter() - t0, "out": str(s.out),

@@ -33,6 +33,9 @@ def register(sub) -> dict:
     e.add_argument("--device", default="auto")
     e.add_argument("--overwrite", action="store_true",
                    help="replace a results.json in --out that another checkpoint or test set made")
+    e.add_argument("--allow-seen", action="store_true",
+                   help="score demos the checkpoint was trained or selected on (refused otherwise, except in --split "
+                        "train or valid), each labelled \"seen\" and counted in results.json and the table")
     e.add_argument("--floor", action="store_true",
                    help="also score the per-task-mean predictor of the checkpoint's training data on the same demos")
 
@@ -110,12 +113,14 @@ def register(sub) -> dict:
 
 
 def cmd_evaluate(args) -> int:
-    from workbench.analysis.evaluate import check_overwrite, evaluate, summary_table, write_results
+    from workbench.analysis.evaluate import check_out_folder, evaluate, summary_table, write_results
     from workbench.train.checkpoint import load_checkpoint
 
-    result = evaluate(args.checkpoint, args.dataset, args.split, args.scenes, args.radii, args.closed_loop, args.device)
     out = args.out or args.checkpoint.parent / f"eval_{args.split}_{args.scenes}"
-    check_overwrite(out / "results.json", result, args.overwrite)
+    if args.floor:
+        check_out_folder(out / "floor")                  # evaluate() checks `out` itself, before its work
+    result = evaluate(args.checkpoint, args.dataset, args.split, args.scenes, args.radii, args.closed_loop, args.device,
+                      allow_seen=args.allow_seen, out=out, overwrite=args.overwrite)
     path, csv_path = write_results(result, out)
     m = result["model"]
     print(f"{m['variant']}/{m['backbone']} on {args.split} ({args.scenes} scenes) of {result['dataset']}")

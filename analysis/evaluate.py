@@ -3,12 +3,18 @@
 Predicted joint angles go through the arm's batched pytorch-kinematics chain to the `tcp`; the
 paper's criteria decide success at each radius; with --closed-loop PyBullet also drives the arm to the
 predicted joints from the stored first state and the TCP that physics reached is scored beside it.
+
+A rate is only held-out when the model never saw the demos: a checkpoint records the demos it was trained
+and selected on (`seen`), and scoring any of them is refused unless asked for, then labelled. Everything that
+could fail (the checkpoint, the output folder) is checked before the work, so a closed-loop run is never lost.
 """
 from __future__ import annotations
 
 import csv
 import json
 import math
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -20,22 +26,26 @@ from workbench.analysis.rates import rate
 from workbench.arm import load_arm, tcp_positions
 from workbench.cameras import camera_records
 from workbench.device import fast_layout, pick_device
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, first_line
 from workbench.jsonio import write_json
 from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.recorders.hdf5 import open_dataset
-from workbench.train.checkpoint import load_checkpoint
-from workbench.train.data import CMDataset, require_views, select_demos
+from workbench.train.checkpoint import SEEN, load_checkpoint
+from workbench.train.data import CMDataset, Sample, collection_seed, require_views, select_demos
 from workbench.train.loss import denormalise
 from workbench.train.predict import predict
 from workbench.train.trainer import TASKS, data_resolution, dataset_fingerprint
 
 RESULTS_FORMAT = "workbench-results"
 RESULTS_VERSION = 1
+SEEN_SPLITS = ("train", "valid")     # named as what the model learnt from or was selected on: labelled, never refused
+INPUT_SIDE = (16, 4096)              # pixels, as `collect --resolution` bounds a frame
 
 
 def model_from_checkpoint(ck: dict, path: Path) -> MSRnet:
-    """Rebuild the model, refusing a checkpoint made for another arm or another task set."""
+    """Rebuild the model, refusing a checkpoint made for another arm or another task set, one whose weights are
+    not finite, or one whose config was edited so that the model cannot take (or was not trained at) its input."""
+    check_input_size(ck, path)
     mcfg = ModelConfig.from_dict(ck["config"]["model"])
     arm = load_arm()
     if tuple(mcfg.joints) != arm.names or not np.allclose(mcfg.joint_low, arm.lower) \
@@ -43,12 +53,56 @@ def model_from_checkpoint(ck: dict, path: Path) -> MSRnet:
         raise WorkbenchError(f"{path}: made for another arm (joints {list(mcfg.joints)})")
     if tuple(mcfg.tasks) != TASKS:
         raise WorkbenchError(f"{path}: made for another task set ({list(mcfg.tasks)})")
-    model = MSRnet(mcfg)
+    check_finite_weights(ck["model"], path)
+    try:
+        model = MSRnet(mcfg)
+    except (TypeError, ValueError) as exc:
+        raise WorkbenchError(f"{path}: its config does not build a model ({first_line(exc)}); edited?") from None
     try:
         model.load_state_dict(ck["model"], strict=True)
     except RuntimeError:
         raise WorkbenchError(f"{path}: its weights do not fit its own config") from None
-    return fast_layout(model).eval()
+    model = fast_layout(model).eval()
+    dry_run(model, path)
+    return model
+
+
+def check_input_size(ck: dict, path: Path) -> None:
+    """The input size is in the config only, not in the weights (the backbones pool any size): an edited one would
+    score resized frames the model never saw. It must be a width and height, and the one its profile trained at."""
+    size = ck["config"]["model"].get("input_size")
+    lo, hi = INPUT_SIDE
+    if not (isinstance(size, (list, tuple)) and len(size) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi for v in size)):
+        raise WorkbenchError(f"{path}: its config input_size {size!r} is not a width and height of {lo} to {hi} pixels "
+                             "(edited?)")
+    profile = ck["config"].get("profile")
+    trained = profile.get("input_size") if isinstance(profile, dict) else None
+    if trained is not None and list(trained) != list(size):
+        raise WorkbenchError(f"{path}: its config input_size {list(size)} is not the {list(trained)} its profile "
+                             f"{profile.get('name', '?')!r} trained at (edited?); the model would see frames it never saw")
+
+
+def check_finite_weights(state: dict, path: Path) -> None:
+    """A diverged or damaged model predicts NaN for every demo: refused before the work, naming a tensor."""
+    bad = [k for k, v in state.items() if torch.is_tensor(v) and v.is_floating_point() and not bool(torch.isfinite(v).all())]
+    if bad:
+        more = f" and {len(bad) - 1} more" if len(bad) > 1 else ""
+        raise WorkbenchError(f"{path}: its weights hold NaN or infinity ({bad[0]}{more}); the training diverged or "
+                             "the file was damaged: retrain, or evaluate another checkpoint")
+
+
+def dry_run(model: MSRnet, path: Path) -> None:
+    """One blank input through the model: a config whose input the backbone cannot take fails here, in one line,
+    not in the middle of the evaluation."""
+    cfg = model.cfg
+    w, h = cfg.input_size
+    shape = (1, cfg.in_channels, h, w) if cfg.views == 1 else (1, cfg.views, cfg.in_channels, h, w)
+    try:
+        with torch.no_grad():
+            model(torch.zeros(shape))
+    except RuntimeError:
+        raise WorkbenchError(f"{path}: its {cfg.backbone} cannot take its config input_size {w}x{h} (edited?)") from None
 
 
 def aggregate(rows: list[dict], radii: list[float]) -> dict:
@@ -105,16 +159,26 @@ def check_radii(radii: list[float] | None) -> list[float]:
 
 
 def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test", scenes: str = "all",
-             radii: list[float] | None = None, closed_loop: bool = False, device: str = "auto") -> dict:
+             radii: list[float] | None = None, closed_loop: bool = False, device: str = "auto",
+             allow_seen: bool = False, out: Path | None = None, overwrite: bool = False) -> dict:
+    """The results dict of `checkpoint` on a split of `dataset` (default: the one it names).
+
+    Before any prediction: `out` (where the caller will write) is checked, and demos the checkpoint was trained or
+    selected on are refused unless `allow_seen` (or the split is named train/valid); scored, they are labelled."""
     radii = check_radii(radii)
     ck = load_checkpoint(checkpoint)
     model = model_from_checkpoint(ck, checkpoint)
     dataset = Path(dataset or ck["dataset"]["path"])
+    if out is not None:
+        check_out(Path(out), provenance(checkpoint, dataset, split, scenes, radii), overwrite)
     own_task = model.cfg.task if model.cfg.variant == "task-specific" else None
     require_views(dataset, model.cfg.cameras, model.cfg.depth)
     samples = select_demos(dataset, split, scenes, own_task)
     if not samples:
         raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes}" + (f" task={own_task}" if own_task else ""))
+    seen = seen_flags(ck, samples)
+    if not allow_seen and split not in SEEN_SPLITS:
+        refuse_seen(seen, ck, checkpoint, dataset)
     dev = pick_device(device)
     model.to(dev)
     ds = CMDataset(dataset, samples, TASKS, tuple(model.cfg.input_size), cameras=tuple(model.cfg.cameras),
@@ -122,6 +186,7 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     torch.manual_seed(0)
     pred = predict(model, DataLoader(ds, batch_size=16, shuffle=False), dev)
     q = denormalise(torch.from_numpy(pred["joints"]).double()).numpy()
+    check_finite_predictions(q, samples, checkpoint)
     reached = None
     if closed_loop:
         from workbench.analysis.closed_loop import drive_to
@@ -135,11 +200,116 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
             "cameras": list(model.cfg.cameras), "depth": model.cfg.depth,
             "trained_on": ck["dataset"], "recipe": ck["config"].get("recipe"), "epoch": ck["epoch"]}
     result = assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
+    notes = label_seen(result, seen)
     trained_at, tested_at = ck["config"].get("train", {}).get("data_resolution"), data_resolution(dataset)
     if trained_at and tested_at and list(trained_at) != list(tested_at):
-        result["notes"] = [f"trained on frames of {trained_at[0]}x{trained_at[1]}, tested on {tested_at[0]}x"
-                           f"{tested_at[1]}: both resized to the model's {info['input_size'][0]}x{info['input_size'][1]}"]
+        notes.append(f"trained on frames of {trained_at[0]}x{trained_at[1]}, tested on {tested_at[0]}x"
+                     f"{tested_at[1]}: both resized to the model's {info['input_size'][0]}x{info['input_size'][1]}")
+    if notes:
+        result["notes"] = notes
     return result
+
+
+# --- what the model saw in training ------------------------------------------------------------------------------
+def seen_flags(ck: dict, samples: list[Sample]) -> list[bool] | None:
+    """Per sample, whether the checkpoint was trained or selected on that demo: the same bytes (its digest) or the
+    same scene at any resolution (its "<seed>/<task>/<scene>" key). None for a checkpoint from before the record."""
+    seen = ck.get(SEEN)
+    if seen is None:
+        return None
+    digests, keys = {d for d in seen["digests"] if d}, {k for k in seen["keys"] if k}
+    return [bool(s.digest and s.digest in digests) or bool(s.key and s.key in keys) for s in samples]
+
+
+def refuse_seen(flags: list[bool] | None, ck: dict, checkpoint: Path, dataset: Path) -> None:
+    """Training demos scored as held-out would report a rate the model has not earned: refused, in one line, with
+    what to score instead."""
+    n = sum(flags or [])
+    if not n:
+        return
+    seen = ck[SEEN]
+    if dataset_fingerprint(dataset) == seen["fingerprint"]:
+        why = " (this is its own training file)"
+    elif seen["seed"] is not None and collection_seed(dataset) == seen["seed"]:
+        why = f" (this file was collected with the training data's --seed {seen['seed']})"
+    else:
+        why = ""
+    raise WorkbenchError(f"{dataset}: {n} of {len(flags)} demos to score were seen in training by {checkpoint}{why}; "
+                         "score --split test of the training file, or a held-out file collected with another --seed "
+                         "(`evaluate --allow-seen` scores them anyway, labelled as seen)")
+
+
+def require_held_out(dataset: Path, test_dataset: Path) -> None:
+    """A study's held-out set must hold no training demo: refused before any training, not found after it. The
+    same file, or one collected with the training collection's --seed (whose demos are the same scenes), is not
+    held out."""
+    if dataset_fingerprint(test_dataset) == dataset_fingerprint(dataset):
+        raise WorkbenchError(f"{test_dataset}: is the training collection itself, not a held-out set; give a file "
+                             "collected with another --seed, or leave --test-dataset out and the study collects one")
+    seed = collection_seed(dataset)
+    if seed is not None and collection_seed(test_dataset) == seed:
+        raise WorkbenchError(f"{test_dataset}: was collected with the training collection's --seed {seed}, so its "
+                             "demos are training demos; collect the held-out set with another --seed")
+
+
+def label_seen(result: dict, flags: list[bool] | None) -> list[str]:
+    """Each sample's "seen" and the count, `seen_in_training` (None: cannot be told); returns the notes to print."""
+    if flags is None:
+        result["seen_in_training"] = None
+        return ["this checkpoint predates the record of its training demos: whether any scored demo was seen in "
+                "training cannot be checked"]
+    for row, flag in zip(result["samples"], flags):
+        row["seen"] = flag
+    result["seen_in_training"] = sum(flags)
+    return []
+
+
+def check_finite_predictions(q: np.ndarray, samples: list[Sample], checkpoint: Path) -> None:
+    """Finite weights can still overflow: a NaN joint has no TCP to score and no JSON to be written in."""
+    bad = ~np.isfinite(q).all(axis=1)
+    if bad.any():
+        first = samples[int(np.flatnonzero(bad)[0])].demo
+        raise WorkbenchError(f"{checkpoint}: predicts non-finite joints for {int(bad.sum())} of {len(q)} demos (first "
+                             f"{first}); its weights overflow: retrain, or evaluate another checkpoint")
+
+
+# --- where the results go -----------------------------------------------------------------------------------------
+def provenance(checkpoint: Path, dataset: Path, split: str, scenes: str, radii: list[float]) -> dict:
+    """What `check_overwrite` compares, known before the work: the results' PROVENANCE keys."""
+    return {"checkpoint": str(checkpoint), "dataset_fingerprint": dataset_fingerprint(dataset), "split": split,
+            "scenes": scenes, "radii_cm": radii}
+
+
+def check_out(out: Path, prov: dict, overwrite: bool) -> None:
+    """Refuse, before the work, an --out that could not take results.json and samples.csv, or holds another's."""
+    check_out_folder(out)
+    check_overwrite(out / "results.json", prov, overwrite)
+
+
+def check_out_folder(out: Path) -> None:
+    """A folder (or one to be made) this user can write in: not a file, not under a file, not refusing writes."""
+    if out.exists() and not out.is_dir():
+        raise WorkbenchError(f"{out}: is a file, not a folder (--out names the folder for results.json and samples.csv)")
+    for name in ("results.json", "samples.csv"):
+        if (out / name).is_dir():
+            raise WorkbenchError(f"{out / name}: is a folder, where the results file goes; pass another --out")
+    base = out
+    while not base.exists() and base.parent != base:
+        base = base.parent
+    if not base.is_dir():
+        raise WorkbenchError(f"{out}: {base} is a file, not a folder; pass another --out")
+    require_writable(base, out)
+
+
+def require_writable(folder: Path, named: Path) -> None:
+    """Whether this user can create files in `folder`, tried with a probe file removed at once: os.access says yes
+    to root where /sys or /proc refuse, and a read-only mount answers only to a write."""
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".workbench-probe-")
+    except OSError as exc:
+        raise WorkbenchError(f"{named}: cannot write there ({exc.strerror or type(exc).__name__})") from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 PROVENANCE = ("checkpoint", "dataset_fingerprint", "split", "scenes", "radii_cm")
@@ -167,16 +337,20 @@ def write_results(result: dict, out: Path) -> tuple[Path, Path]:
     write_json(path, result)
     csv_path = out / "samples.csv"
     radii = [f"{r:g}" for r in result["radii_cm"]]
+    seen = result.get("seen_in_training") is not None          # a last column, 0/1, where it could be told
     with open(csv_path, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["demo", "task", "scene", "pred_task", "target_x", "target_y", "target_z", "pred_x", "pred_y",
                     "pred_z", "distance_xy", *[f"success_{r}" for r in radii],
-                    *([f"closed_loop_success_{r}" for r in radii] if "closed_loop" in result["overall"] else [])])
+                    *([f"closed_loop_success_{r}" for r in radii] if "closed_loop" in result["overall"] else []),
+                    *(["seen_in_training"] if seen else [])])
         for s in result["samples"]:
             row = [s["demo"], s["task"], s["scene"], s["pred_task"] or "", *s["target_xyz"], *s["pred_tcp_xyz"],
                    s["distance_xy"], *[int(s["success"][r]) for r in radii]]
             if "closed_loop" in s:
                 row += [int(s["closed_loop"]["success"][r]) for r in radii]
+            if seen:
+                row.append(int(s["seen"]))
             w.writerow(row)
     return path, csv_path
 
@@ -192,11 +366,17 @@ def load_results(path: Path) -> dict:
         raise WorkbenchError(f"{path}: not readable") from None
     except (json.JSONDecodeError, UnicodeDecodeError):
         raise WorkbenchError(f"{path}: not JSON (corrupt?)") from None
-    if not isinstance(d, dict) or d.get("format") != RESULTS_FORMAT or d.get("version") != RESULTS_VERSION:
+    if not isinstance(d, dict) or d.get("format") != RESULTS_FORMAT:
         raise WorkbenchError(f"{path}: not workbench results (format {d.get('format') if isinstance(d, dict) else None!r})")
+    if d.get("version") != RESULTS_VERSION:
+        raise WorkbenchError(f"{path}: workbench results of version {d.get('version')!r}, and this workbench reads "
+                             f"version {RESULTS_VERSION} only (written by another release?)")
     missing = _missing_keys(d)
     if missing:
         raise WorkbenchError(f"{path}: lacks {missing} (hand-edited or truncated?)")
+    bad = _bad_value(d)
+    if bad:
+        raise WorkbenchError(f"{path}: {bad} (hand-edited?)")
     return d
 
 
@@ -210,10 +390,12 @@ def _missing_keys(d: dict) -> str | None:
             return key
     if not isinstance(d["samples"], list) or not isinstance(d["overall"], dict):
         return "samples/overall of the right types"
+    if not isinstance(d["radii_cm"], list) or not all(_finite_number(r) for r in d["radii_cm"]):
+        return "radii_cm as a list of numbers"
     for key in ("n", "pre_rate", "rea_rate"):
         if key not in d["overall"]:
             return f"overall.{key}"
-    radii = [f"{r:g}" for r in d["radii_cm"]] if isinstance(d["radii_cm"], list) else []
+    radii = [f"{r:g}" for r in d["radii_cm"]]
     for r in radii:
         if r not in d["overall"]["pre_rate"]:
             return f"overall.pre_rate.{r}"
@@ -222,6 +404,27 @@ def _missing_keys(d: dict) -> str | None:
         if gone:
             return f"samples[{i}].{gone[0]}"
     return None
+
+
+def _bad_value(d: dict) -> str | None:
+    """The first sample value a reader cannot draw or count (JSON takes NaN and Infinity, which the workbench never
+    writes), said as where and what, or None."""
+    radii = [f"{r:g}" for r in d["radii_cm"]]
+    for i, smp in enumerate(d["samples"]):
+        for key in ("target_xyz", "pred_tcp_xyz"):
+            v = smp[key]
+            if not (isinstance(v, list) and len(v) == 3 and all(_finite_number(x) for x in v)):
+                return f"samples[{i}].{key} ({smp.get('demo')}) is {v!r}, not three finite numbers"
+        if not _finite_number(smp["distance_xy"]):
+            return f"samples[{i}].distance_xy ({smp.get('demo')}) is {smp['distance_xy']!r}, not a finite number"
+        ok = smp["success"]
+        if not isinstance(ok, dict) or any(not isinstance(ok.get(r), (bool, int)) for r in radii):
+            return f"samples[{i}].success ({smp.get('demo')}) is {ok!r}, not true/false at each of radii_cm {radii}"
+    return None
+
+
+def _finite_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def summary_table(result: dict) -> str:
@@ -237,4 +440,7 @@ def summary_table(result: dict) -> str:
                      + f"  {fmt(agg['rea_rate']):>22}")
         if "closed_loop" in agg:
             lines.append(f"{'  physics':12}{agg['n']:>4}" + "".join(f"  {fmt(agg['closed_loop'][r]):>22}" for r in radii))
+    if result.get("seen_in_training"):
+        lines.append(f"{result['seen_in_training']} of {result['overall']['n']} demos seen in training: these are not "
+                     "held-out rates (each such sample is \"seen\": true in results.json)")
     return "\n".join(lines)

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.analysis.evaluate import load_results
+from workbench.analysis.evaluate import load_results, require_writable
+from workbench.errors import WorkbenchError
 
 X_RANGE, Y_RANGE = (0.0, 0.55), (-0.40, 0.40)      # metres: what is drawn, the table and the cameras on it
 CAMERA_COLOURS = ("purple", "#0a7d6e", "#c05a00", "#555")
@@ -128,6 +129,8 @@ def draw_camera(ax, cam: dict, colour: str) -> None:
 
 
 def heatmap(results_path: Path, out: Path, cells: int = 5) -> Path:
+    """The failure heatmap of one results file as a PNG; a file with no samples, or an `out` this user cannot
+    write, is refused before anything is drawn."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -135,6 +138,10 @@ def heatmap(results_path: Path, out: Path, cells: int = 5) -> Path:
 
     res = load_results(results_path)
     samples = res["samples"]
+    if not samples:
+        raise WorkbenchError(f"{results_path}: holds no samples, so there is no heatmap to draw")
+    out = Path(out)
+    require_writable(out.parent, out)
     radii = [f"{r:g}" for r in res["radii_cm"]]
     fig, axes = plt.subplots(1, len(radii), figsize=(6.2 * len(radii), 6.0), squeeze=False)
     for ax, r in zip(axes[0], radii):
@@ -146,8 +153,12 @@ def heatmap(results_path: Path, out: Path, cells: int = 5) -> Path:
     fig.suptitle(f"{m['variant']} / {m['backbone']} ({views}) on {res['split']} "
                  f"({res['scenes']} scenes, n={len(samples)})", fontsize=11)
     fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    try:
+        fig.savefig(out, dpi=100)
+    except OSError as exc:
+        raise WorkbenchError(f"{out}: cannot write ({exc.strerror or type(exc).__name__})") from None
+    finally:
+        plt.close(fig)
     return out
 
 

@@ -128,6 +128,9 @@ def ensure_datasets(runs: Path, dataset: Path | None, test_dataset: Path | None,
         collect(CollectConfig(counts=(("simple", c.test_simple), ("complex", c.test_complex)),
                               seed=seed + TEST_SEED_OFFSET, resolution=c.resolution), test_dataset, workers,
                 progress=progress)
+    from workbench.analysis.evaluate import require_held_out
+
+    require_held_out(dataset, test_dataset)
     return dataset, test_dataset
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from workbench.analysis.evaluate import evaluate, load_results, write_results
+from workbench.analysis.evaluate import evaluate, load_results, require_held_out, write_results
 from workbench.analysis.floor import per_task_mean_results
 from workbench.analysis.plan import check_plan, train_once
 from workbench.analysis.rates import percent_with_interval as pct
@@ -50,6 +50,7 @@ def prepare_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[
     epochs = get_profile(profile).epochs_for_study(epochs)
     counts = sorted(set(counts))
     check_counts(dataset, counts)
+    require_held_out(dataset, test_dataset)
     plan = {"profile": profile, "recipe": get_profile(profile).recipe.to_dict(), "epochs": epochs, "seed": seed,
             "dataset": dataset_fingerprint(dataset), "test_dataset": dataset_fingerprint(test_dataset),
             "test_split": test_split}

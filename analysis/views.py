@@ -110,6 +110,9 @@ def ensure_view_datasets(runs: Path, dataset: Path | None, test_dataset: Path | 
         test_dataset = runs / "views-test.hdf5"
         collect(CollectConfig(counts=(("simple", c.test_simple),), seed=seed + TEST_SEED_OFFSET, **views),
                 test_dataset, workers, progress=progress)
+    from workbench.analysis.evaluate import require_held_out
+
+    require_held_out(dataset, test_dataset)
     return dataset, test_dataset
 
 

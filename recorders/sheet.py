@@ -1,7 +1,13 @@
-"""`workbench show`: a contact sheet of initial frames (what the model sees) and a GIF of one demo."""
+"""`workbench show`: a contact sheet of initial frames (what the model sees) and a GIF of one demo.
+
+Frames are drawn as `collect` writes them, 8-bit RGB; anything else, or an output this user cannot write, is
+one line before anything is drawn.
+"""
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from pathlib import Path
 
 import h5py
@@ -21,15 +27,41 @@ def _thumb(frame: np.ndarray) -> Image.Image:
 
 
 def _frames(path: Path, data: h5py.Group, name: str, index: int | tuple, camera: str = DEFAULT_CAMERAS[0]) -> np.ndarray:
-    """Image data of one demo; damaged bytes are named (the demo, `workbench verify`) instead of h5py's OSError."""
+    """Image data of one demo; damaged bytes are named (the demo, `workbench verify`) instead of h5py's OSError,
+    and images that are not 8-bit RGB (float, one channel) are named instead of PIL's TypeError."""
     try:
-        return data[name][image_key(camera)][index]
+        frames = data[name][image_key(camera)][index]
     except READ_ERRORS as exc:
         raise unreadable(path, name, exc) from None
+    if frames.dtype != np.uint8 or frames.ndim < 3 or frames.shape[-1] != 3:
+        raise WorkbenchError(f"{path}: {name}'s {camera} images are {frames.dtype} of shape {frames.shape}, not 8-bit "
+                             f"RGB (..., H, W, 3) as `collect` writes them; run `workbench verify {path}`")
+    return frames
+
+
+def _require_writable(out: Path) -> None:
+    """Whether this user can create `out`'s file, tried with a probe removed at once (os.access says yes to root
+    where /sys or /proc refuse): refused before any frame is read."""
+    folder = Path(out).parent
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".workbench-probe-")
+    except OSError as exc:
+        raise WorkbenchError(f"{out}: cannot write there ({exc.strerror or type(exc).__name__})") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def _save(out: Path, save) -> None:
+    """`save()` (PIL's), its OSError said in one line naming `out`."""
+    try:
+        save()
+    except OSError as exc:
+        raise WorkbenchError(f"{out}: cannot write ({exc.strerror or type(exc).__name__})") from None
 
 
 def contact_sheet(path: Path, out: Path, per_group: int = 6, camera: str = DEFAULT_CAMERAS[0]) -> None:
     """Rows: (task, scene) groups; columns: the first `per_group` demos' initial frames (of `camera`), labelled."""
+    _require_writable(out)
     with open_dataset(path) as f:
         require_structure(f, path)
         check_views(read_header(f), path, (camera,), False, who="show asked for")
@@ -53,12 +85,13 @@ def contact_sheet(path: Path, out: Path, per_group: int = 6, camera: str = DEFAU
     for i, row in enumerate(rows):
         for j, t in enumerate(row):
             sheet.paste(t, (j * w, i * h))
-    sheet.save(out)
+    _save(out, lambda: sheet.save(out))
 
 
 def demo_gif(path: Path, out: Path, demo: str | None = None, fps: float | None = None,
              camera: str = DEFAULT_CAMERAS[0]) -> None:
     """Every recorded frame of one demo (from `camera`) as an animated GIF (no video codec needed)."""
+    _require_writable(out)
     with open_dataset(path) as f:
         check_views(read_header(f), path, (camera,), False, who="show asked for")
         data = f["data"]
@@ -67,4 +100,6 @@ def demo_gif(path: Path, out: Path, demo: str | None = None, fps: float | None =
             raise WorkbenchError(f"{path}: no demo named {name!r}")
         frames = [Image.fromarray(fr) for fr in _frames(path, data, name, (), camera)]
         hz = fps or json.loads(data.attrs["env_args"])["env_kwargs"]["record_hz"]
-    frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 / hz), loop=0)
+    if not frames:
+        raise WorkbenchError(f"{path}: {name} holds no {camera} frames; run `workbench verify {path}`")
+    _save(out, lambda: frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 / hz), loop=0))

@@ -67,6 +67,28 @@ CASES = [
     ("compare {results} {root}/edited.json", "overall.pre_rate"),
     ("scaling --dataset {data} --test-dataset {data} --counts 50 --profile smoke --runs {root}/s", "fewer than"),
     ("reproduce --profile gpu9000 --runs {root}/r", "gpu9000"),
+    # -- the second round (issue 22): data integrity --
+    ("merge {data} {data} --out {root}/m.hdf5", "more than one source"),
+    ("merge {root}/foreign.hdf5 --out {root}/m.hdf5", "no /data group"),
+    ("merge {ck} --out {root}/m.hdf5", "not an HDF5 file"),
+    ("merge {data} --out {data}", "exists"),
+    ("merge {data} --out {root}/missing/m.hdf5", "does not exist"),
+    ("verify {root}", "a folder"),
+    ("verify {root}/foreign.hdf5", "no /data group"),
+    ("verify {ck}", "not an HDF5 file"),
+    ("info {root}", "a folder"),
+    ("collect --simple 1 --complex 0 --out {data}", "another configuration"),
+    # -- the second round: training --
+    ("train --dataset {data} --profile smoke --out {run}", "holds a training run already"),
+    ("train --dataset {data} --profile smoke --resume --out {root}/never", "no last.pt to resume from"),
+    ("train --dataset {data} --profile smoke --resume --overwrite --out {run}", "give one of them"),
+    ("train --dataset {data} --profile smoke --task pour --out {root}/t", "for --variant task-specific"),
+    ("train --dataset {data} --profile smoke --variant msrnet-nossp --task stir --out {root}/t", "msrnet-nossp"),
+    ("train --dataset {data} --profile smoke --resume --out {ev}", "no last.pt to resume from"),
+    # -- the second round: evaluation and figures --
+    ("evaluate --checkpoint {ck} --split all", "seen in training"),
+    ("evaluate --checkpoint {ck} --out {results}", "not a folder"),
+    ("evaluate --checkpoint {ck} --closed-loop --out {results}/ev", "not a folder"),
 ]
 
 

@@ -35,6 +35,16 @@ def views_dataset(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.fixture(scope="module")
+def views_heldout(tmp_path_factory) -> Path:
+    """The same kind of file collected with another seed: a held-out set for the study (its own training file
+    is refused as one)."""
+    out = tmp_path_factory.mktemp("views_heldout") / "views-test.hdf5"
+    run_cli("collect", "--simple", "3", "--complex", "0", "--seed", "1005", "--cameras", ",".join(ALL), "--depth",
+            "--resolution", "96x72", "--workers", "2", "--quiet", "--out", str(out), check=True)
+    return out
+
+
 def _complex_scene():
     """A complex scene whose phone is in view of every camera, built and rendered at RES with depth."""
     from workbench.world import World
@@ -285,12 +295,12 @@ def test_a_camera_the_dataset_lacks_is_one_line(train_dataset, views_dataset, tm
     assert "topview" in line
 
 
-def test_views_study_smoke(views_dataset, tmp_path):
+def test_views_study_smoke(views_dataset, views_heldout, tmp_path):
     """`reproduce --study views` end to end: four models on one test set, paired against agentview alone, a
     heatmap each and the panels; a second call trains nothing again."""
     runs = tmp_path / "views"
     args = ("reproduce", "--study", "views", "--profile", "smoke", "--runs", str(runs), "--dataset",
-            str(views_dataset), "--test-dataset", str(views_dataset), "--quiet")
+            str(views_dataset), "--test-dataset", str(views_heldout), "--quiet")
     first = run_cli(*args, check=True)
     index = json.loads((runs / "views.json").read_text())
     assert [r["model"] for r in index["rows"]] == ["agentview", "agentview_depth", "agentview_sideview", "all_three"]
@@ -308,7 +318,7 @@ def test_views_study_smoke(views_dataset, tmp_path):
     assert "[reproduce] training" not in again.stdout
     assert (runs / "all_three" / "best.pt").stat().st_mtime_ns == stamp
     bad = one_line_error(run_cli("reproduce", "--study", "views", "--profile", "smoke", "--runs", str(runs),
-                                 "--dataset", str(views_dataset), "--test-dataset", str(views_dataset),
+                                 "--dataset", str(views_dataset), "--test-dataset", str(views_heldout),
                                  "--epochs", "3"))
     assert "--force" in bad
     # a second training seed: only the new runs train, the first seed's are kept, the means are over both

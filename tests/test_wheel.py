@@ -59,7 +59,9 @@ def test_wheel_in_a_fresh_venv_runs_the_smoke_loop_outside_the_tree(tmp_path):
     _run([wb, "train", "--dataset", "cm.hdf5", "--profile", "smoke", "--epochs", "1", "--out", "run", "--quiet"], away)
     out = _run([wb, "evaluate", "--checkpoint", "run/best.pt", "--floor"], away).stdout
     assert "Pre-rate(4.5)" in out and json.loads((away / "run" / "eval_test_all" / "results.json").read_text())["samples"]
-    _run([wb, "reproduce", "--profile", "smoke", "--dataset", "cm.hdf5", "--test-dataset", "cm.hdf5", "--epochs", "1",
+    _run([wb, "collect", "--simple", "2", "--complex", "2", "--seed", "1", "--resolution", "64x48", "--workers", "1",
+          "--quiet", "--out", "test.hdf5"], away)
+    _run([wb, "reproduce", "--profile", "smoke", "--dataset", "cm.hdf5", "--test-dataset", "test.hdf5", "--epochs", "1",
           "--runs", "grid", "--quiet"], away)
     tables = _run([wb, "tables", "--runs", "grid", "--no-figures"], away).stdout
     assert "83.3" in tables and "InceptionV3 + SSP" in tables          # the paper's numbers: package data

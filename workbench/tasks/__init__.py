@@ -1,7 +1,16 @@
 """The three coffee tasks of the paper, one a file; `TASKS` in the paper's order (task 1..3)."""
 from __future__ import annotations
 
-from workbench.tasks.base import PAPER_RADII_CM, SCENE_CHOICES, SCENE_TYPES, SceneSpec, Task, distance_xy
+from workbench.tasks.base import (
+    PAPER_RADII_CM,
+    PAPER_RADIUS_KEYS,
+    SCENE_CHOICES,
+    SCENE_TYPES,
+    SceneSpec,
+    Task,
+    distance_xy,
+    radius_key,
+)
 from workbench.tasks.pour import Pour
 from workbench.tasks.stir import Stir
 from workbench.tasks.take_spoon import TakeSpoon
@@ -25,5 +34,5 @@ def score(task: str, tcp, target, height_ref: float, radii_cm=PAPER_RADII_CM) ->
     return get_task(task).score(tcp, target, height_ref, radii_cm)
 
 
-__all__ = ["TASKS", "TASK_NAMES", "SCENE_CHOICES", "SCENE_TYPES", "PAPER_RADII_CM", "SceneSpec", "Task", "distance_xy", "get_task",
-           "score", "success"]
+__all__ = ["TASKS", "TASK_NAMES", "SCENE_CHOICES", "SCENE_TYPES", "PAPER_RADII_CM", "PAPER_RADIUS_KEYS", "SceneSpec", "Task",
+           "distance_xy", "get_task", "radius_key", "score", "success"]

@@ -130,6 +130,14 @@ DETOUR_S = 0.6          # per stretch of the detour
 PAPER_RADII_CM = (4.5, 2.25)    # Pre-rate(4.5) and Pre-rate(2.25)
 
 
+def radius_key(radius_cm: float) -> str:
+    """How a radius names its success in results, tables and plans: 4.5 -> "4.5", 2.0 -> "2"."""
+    return f"{float(radius_cm):g}"
+
+
+PAPER_RADIUS_KEYS = tuple(radius_key(r) for r in PAPER_RADII_CM)     # ("4.5", "2.25")
+
+
 def distance_xy(tcp, target) -> np.ndarray:
     tcp, target = np.asarray(tcp, dtype=float), np.asarray(target, dtype=float)
     return np.linalg.norm(tcp[..., :2] - target[..., :2], axis=-1)
@@ -160,7 +168,7 @@ class Task(ABC):
     def score(self, tcp, target, height_ref: float, radii_cm=PAPER_RADII_CM) -> tuple[float, dict[str, bool]]:
         """One prediction against its target: xy distance (m) and success keyed by radius ("4.5", "2.25")."""
         target = np.asarray(target, dtype=float)
-        return float(distance_xy(tcp, target)), {f"{r:g}": bool(self.success(tcp, target, height_ref, r / 100))
+        return float(distance_xy(tcp, target)), {radius_key(r): bool(self.success(tcp, target, height_ref, r / 100))
                                                  for r in radii_cm}
 
     def home(self, ik: PlanarIK) -> np.ndarray:

@@ -5,29 +5,41 @@ run one way: analysis uses workbench, and workbench's own CLI never imports anal
 """
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
-from workbench.cli_args import bounded, image_path, nonneg_float, positive, seed
+from workbench.cli_args import bounded, image_path, listing, nonneg_float, positive, seed
+from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError
-from workbench.ray_backend import BACKENDS
 
 STUDIES = ("grid", "views")
 
 
 def register(sub) -> dict:
     """Add the analysis subparsers to `sub`; returns name -> command function."""
-    from workbench.tasks import SCENE_CHOICES
-    from workbench.train.data import SPLITS
-    from workbench.train.profiles import PROFILE_NAMES, get_profile
+    add_evaluate_args(sub.add_parser("evaluate", help="score a checkpoint the paper's way; writes results.json"))
+    add_reproduce_args(sub.add_parser("reproduce", help="train and evaluate every model of Tables I-III (or another "
+                                                        "study)"))
+    add_scaling_args(sub.add_parser("scaling", help="MSRnet at several demos per task: Pre-rate against data scale"))
+    add_compare_args(sub.add_parser("compare", help="paired comparison of two results on the same test demos "
+                                                    "(McNemar)"))
+    add_tables_args(sub.add_parser("tables", help="Tables I-III beside the paper's numbers, and their figures"))
+    add_heatmap_args(sub.add_parser("heatmap", help="failure heatmap over the table from a results.json"))
+    return {"evaluate": cmd_evaluate, "reproduce": cmd_reproduce, "scaling": cmd_scaling, "compare": cmd_compare,
+            "tables": cmd_tables, "heatmap": cmd_heatmap}
 
-    e = sub.add_parser("evaluate", help="score a checkpoint the paper's way; writes results.json")
+
+def add_evaluate_args(e: argparse.ArgumentParser) -> None:
+    from workbench.tasks import PAPER_RADII_CM, SCENE_CHOICES
+    from workbench.train.data import SPLITS
+
     e.add_argument("--checkpoint", type=Path, required=True)
     e.add_argument("--dataset", type=Path, help="default: the dataset the checkpoint names")
     e.add_argument("--split", default="test", choices=SPLITS,
                    help="a mask of the dataset, or all (a held-out test file, e.g. from `collect --seed 1000`)")
     e.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
-    e.add_argument("--radii", type=positive(float), nargs="+", default=[4.5, 2.25], metavar="CM")
+    e.add_argument("--radii", type=positive(float), nargs="+", default=list(PAPER_RADII_CM), metavar="CM")
     e.add_argument("--out", type=Path, help="folder for results.json and samples.csv (default: beside the checkpoint)")
     e.add_argument("--closed-loop", action="store_true", help="also drive the arm in PyBullet and score that TCP")
     e.add_argument("--device", default="auto")
@@ -39,7 +51,13 @@ def register(sub) -> dict:
     e.add_argument("--floor", action="store_true",
                    help="also score the per-task-mean predictor of the checkpoint's training data on the same demos")
 
-    r = sub.add_parser("reproduce", help="train and evaluate every model of Tables I-III (or another study)")
+
+def add_reproduce_args(r: argparse.ArgumentParser) -> None:
+    from workbench.models.backbones import BACKBONES
+    from workbench.models.fusion import FUSIONS
+    from workbench.train.profiles import PROFILE_NAMES, get_profile
+
+    files = " ".join(f"{n}={BACKBONES.get(n).imagenet_file}" for n in BACKBONES if BACKBONES.get(n).imagenet_file)
     r.add_argument("--profile", default="smoke", choices=PROFILE_NAMES)
     r.add_argument("--study", choices=STUDIES, default="grid",
                    help="grid: Tables I-III (and the data-scaling study); views: MSRnet by camera and depth "
@@ -59,12 +77,12 @@ def register(sub) -> dict:
                         "means, with intervals over runs and demos; a larger K later trains only the new seeds")
     r.add_argument("--fusion", default="concat", metavar="NAMES",
                    help="views: also train the multi-view models with these fusions, comma-separated, beside "
-                        "concatenation (concat | attention; README: views)")
+                        f"concatenation ({listing(FUSIONS)}; README: views)")
     r.add_argument("--workers", type=positive(int), help="collection workers (default: all cores)")
     r.add_argument("--closed-loop", action="store_true")
     r.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
     r.add_argument("--pretrained", nargs="+", default=[], metavar="BACKBONE=PATH",
-                   help="ImageNet files, e.g. inception_v3=inception_v3_google-0cc3c7bd.pth vgg16=vgg16-397923af.pth")
+                   help=f"ImageNet files, e.g. {files}")
     g = r.add_argument_group("where the grid's trainings run (README: cluster)")
     g.add_argument("--backend", choices=BACKENDS, default="local",
                    help="local: this machine; ray: each training a Ray task")
@@ -77,7 +95,10 @@ def register(sub) -> dict:
     g.add_argument("--address", metavar="ADDR", help="the Ray cluster (host:port or auto; default: a local Ray)")
     r.add_argument("--quiet", action="store_true")
 
-    sc = sub.add_parser("scaling", help="MSRnet at several demos per task: Pre-rate against data scale")
+
+def add_scaling_args(sc: argparse.ArgumentParser) -> None:
+    from workbench.train.profiles import PROFILE_NAMES
+
     sc.add_argument("--dataset", type=Path, required=True, help="a collection with at least max(N) simple demos per task")
     sc.add_argument("--test-dataset", type=Path, required=True, help="held-out test set, used whole")
     sc.add_argument("--counts", type=positive(int), nargs="+", default=[100, 300, 1000], metavar="N")
@@ -88,28 +109,31 @@ def register(sub) -> dict:
     sc.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
     sc.add_argument("--quiet", action="store_true")
 
-    cp = sub.add_parser("compare", help="paired comparison of two results on the same test demos (McNemar)")
+
+def add_compare_args(cp: argparse.ArgumentParser) -> None:
+    from workbench.tasks import PAPER_RADIUS_KEYS
+
     cp.add_argument("a", type=Path, help="results.json of model A")
     cp.add_argument("b", type=Path, help="results.json of model B")
     cp.add_argument("--labels", nargs=2, metavar=("A", "B"), help="names for the two models")
-    cp.add_argument("--radii", nargs="+", default=["4.5", "2.25"], metavar="CM")
+    cp.add_argument("--radii", nargs="+", default=list(PAPER_RADIUS_KEYS), metavar="CM")
     cp.add_argument("--a-seeds", nargs="+", type=Path, default=[], metavar="RESULTS",
                     help="results of A trained with other seeds, on the same test demos: also compare the means over "
                          "seeds, with an interval that resamples the runs and the demos")
     cp.add_argument("--b-seeds", nargs="+", type=Path, default=[], metavar="RESULTS", help="the same for B")
     cp.add_argument("--json", action="store_true")
 
-    tb = sub.add_parser("tables", help="Tables I-III beside the paper's numbers, and their figures")
+
+def add_tables_args(tb: argparse.ArgumentParser) -> None:
     tb.add_argument("--runs", type=Path, required=True)
     tb.add_argument("--format", choices=("md", "csv", "tex"), default="md")
     tb.add_argument("--no-figures", action="store_true")
 
-    h = sub.add_parser("heatmap", help="failure heatmap over the table from a results.json")
+
+def add_heatmap_args(h: argparse.ArgumentParser) -> None:
     h.add_argument("--results", type=Path, required=True)
     h.add_argument("--out", type=image_path(".png"), help="PNG path (default: beside the results)")
     h.add_argument("--cells", type=bounded(int, 1, 100), default=5, help="cells along each side of the table")
-    return {"evaluate": cmd_evaluate, "reproduce": cmd_reproduce, "scaling": cmd_scaling, "compare": cmd_compare,
-            "tables": cmd_tables, "heatmap": cmd_heatmap}
 
 
 def cmd_evaluate(args) -> int:

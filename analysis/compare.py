@@ -12,8 +12,10 @@ import math
 import os
 from pathlib import Path
 
+from workbench.analysis.markdown import md_table
 from workbench.analysis.rates import Z95, wilson
 from workbench.errors import WorkbenchError
+from workbench.tasks import radius_key
 
 # --- statistics ------------------------------------------------------------------------------------
 
@@ -137,10 +139,10 @@ def _eg(names: list[str]) -> str:
 def _radius_key(radius, results: dict, label: str) -> str:
     """The success key for a radius ("4.5", 4.5 → "4.5"), refusing one the result was not scored at."""
     try:
-        key = f"{float(radius):g}"
+        key = radius_key(radius)
     except (TypeError, ValueError):
         raise WorkbenchError(f"radius {radius!r} is not a number of centimetres") from None
-    scored = [f"{r:g}" for r in results.get("radii_cm") or []]
+    scored = [radius_key(r) for r in results.get("radii_cm") or []]
     if key not in scored:
         raise WorkbenchError(f"{label} was not scored at radius {key} cm (radii: {', '.join(scored) or 'none'})")
     return key
@@ -184,7 +186,7 @@ def combine(results_list: list[dict]) -> dict:
     labels = [_label(r, i) for i, r in enumerate(results_list)]
     for r, label in zip(results_list[1:], labels[1:]):
         check_same_test_set(describe_test_set(first), describe_test_set(r), labels[0], label)
-        if [f"{x:g}" for x in r.get("radii_cm") or []] != [f"{x:g}" for x in first.get("radii_cm") or []]:
+        if [radius_key(x) for x in r.get("radii_cm") or []] != [radius_key(x) for x in first.get("radii_cm") or []]:
             raise WorkbenchError(f"{labels[0]} and {label} were scored at different radii "
                                  f"({first.get('radii_cm')} vs {r.get('radii_cm')})")
     seen: dict[str, str] = {}
@@ -253,12 +255,12 @@ def format_comparisons(rows: list[dict]) -> str:
     """Markdown table of compare() rows: rates in % with one decimal, difference in points with its CI."""
     head = ["comparison", "test set", "n", "rate A (%)", "rate B (%)", "difference (points) [95% CI]",
             "discordant b/c", "McNemar p"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * 2 + ["---:"] * 6) + "|"]
+    body = []
     for r in rows:
         lo, hi = r["ci95"]
         cells = [f"{r['a']} vs {r['b']} (r = {r['radius']} cm)", _test_set_name(r["test_set"]), str(r["n"]),
                  _pct(r["rate_a"]), _pct(r["rate_b"]),
                  f"{_pct(r['diff'], True)} [{_pct(lo, True)}, {_pct(hi, True)}]",
                  f"{r['b_only_a']}/{r['c_only_b']}", format_p(r["p_mcnemar"])]
-        lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
-    return "\n".join(lines)
+        body.append([_cell(c) for c in cells])
+    return md_table(head, body, "llrrrrrr")

@@ -6,13 +6,11 @@ take_spoon: TCP xy within r of the grasp point and TCP not higher than the spoon
 """
 from __future__ import annotations
 
-from workbench.tasks import PAPER_RADII_CM, distance_xy, get_task, score, success
-
-DEFAULT_RADII_CM = PAPER_RADII_CM
+from workbench.tasks import distance_xy, get_task, score, success
 
 
 def height_ok(task: str, tcp_z, height_ref):
     return get_task(task).height_ok(tcp_z, height_ref)
 
 
-__all__ = ["DEFAULT_RADII_CM", "distance_xy", "height_ok", "score", "success"]
+__all__ = ["distance_xy", "height_ok", "score", "success"]

@@ -13,28 +13,29 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from workbench.analysis.criteria import DEFAULT_RADII_CM, score
 from workbench.analysis.rates import rate
-from workbench.arm import load_arm, tcp_positions
-from workbench.cameras import camera_records
+from workbench.arm import load_arm
+from workbench.cameras import DEFAULT_CAMERAS, camera_records
 from workbench.device import fast_layout, pick_device
 from workbench.errors import WorkbenchError, first_line
 from workbench.jsonio import write_json
+from workbench.metrics import pre_hits, rea_hits, score_joints, score_tcp
 from workbench.models.msrnet import ModelConfig, MSRnet
-from workbench.recorders.hdf5 import open_dataset
+from workbench.paths import require_writable
+from workbench.recorders.meta import DatasetMeta, collection_seed, data_resolution, dataset_fingerprint
+from workbench.tasks import PAPER_RADII_CM, radius_key
 from workbench.train.checkpoint import SEEN, load_checkpoint
-from workbench.train.data import CMDataset, Sample, collection_seed, require_views, select_demos
+from workbench.train.data import CMDataset, Sample, require_views, select_demos
 from workbench.train.loss import denormalise
 from workbench.train.predict import predict
-from workbench.train.trainer import TASKS, data_resolution, dataset_fingerprint
+from workbench.train.trainer import TASKS
 
 RESULTS_FORMAT = "workbench-results"
 RESULTS_VERSION = 1
@@ -62,7 +63,7 @@ def model_from_checkpoint(ck: dict, path: Path) -> MSRnet:
         model.load_state_dict(ck["model"], strict=True)
     except RuntimeError:
         raise WorkbenchError(f"{path}: its weights do not fit its own config") from None
-    model = fast_layout(model).eval()
+    model = cast(MSRnet, fast_layout(model)).eval()
     dry_run(model, path)
     return model
 
@@ -106,25 +107,25 @@ def dry_run(model: MSRnet, path: Path) -> None:
 
 
 def aggregate(rows: list[dict], radii: list[float]) -> dict:
-    out = {"n": len(rows), "pre_rate": {f"{r:g}": rate(x["success"][f"{r:g}"] for x in rows) for r in radii}}
-    with_task = [x for x in rows if x["pred_task"] is not None]
-    out["rea_rate"] = rate(x["pred_task"] == x["task"] for x in with_task) if with_task and len(with_task) == len(rows) else None
-    return out
+    """n, Pre-rate at each radius and Rea-rate (None for a model that names no task), each with its interval."""
+    rea = rea_hits([x["pred_task"] for x in rows], [x["task"] for x in rows])
+    return {"n": len(rows), "pre_rate": {radius_key(r): rate(pre_hits((x["success"] for x in rows), radius_key(r)))
+                                         for r in radii},
+            "rea_rate": None if rea is None else rate(rea)}
 
 
-def scored_rows(samples, q: np.ndarray, pred_tasks: list[str | None], radii: list[float],
+def scored_rows(samples: list[Sample], q: np.ndarray, pred_tasks: list[str | None], radii: list[float],
                 reached: np.ndarray | None = None) -> list[dict]:
-    """One results row per sample: predicted joints (rad) through FK, scored by the task's criterion."""
-    tcp = tcp_positions(torch.as_tensor(q, dtype=torch.float64)).numpy()
+    """One results row per sample: predicted joints (rad) through FK, scored by the task's criterion
+    (workbench/metrics.py, as the trainer's validation scores)."""
     rows = []
-    for i, s in enumerate(samples):
-        dist, ok = score(s.task, tcp[i], s.target_xyz, s.height_ref, radii)
+    for i, (s, x) in enumerate(zip(samples, score_joints(samples, q, radii))):
         row = {"demo": s.demo, "task": s.task, "scene": s.scene, "target_xyz": list(s.target_xyz),
-               "height_ref": s.height_ref, "pred_joints": [float(v) for v in q[i]], "pred_tcp_xyz": tcp[i].tolist(),
-               "distance_xy": dist, "pred_task": pred_tasks[i], "success": ok}
+               "height_ref": s.height_ref, "pred_joints": [float(v) for v in q[i]], "pred_tcp_xyz": x.tcp.tolist(),
+               "distance_xy": x.distance_xy, "pred_task": pred_tasks[i], "success": x.success}
         if reached is not None:
-            dist, ok = score(s.task, reached[i], s.target_xyz, s.height_ref, radii)
-            row["closed_loop"] = {"tcp_xyz": reached[i].tolist(), "distance_xy": dist, "success": ok}
+            cl = score_tcp(s, reached[i], radii)
+            row["closed_loop"] = {"tcp_xyz": reached[i].tolist(), "distance_xy": cl.distance_xy, "success": cl.success}
         rows.append(row)
     return rows
 
@@ -132,10 +133,9 @@ def scored_rows(samples, q: np.ndarray, pred_tasks: list[str | None], radii: lis
 def assemble(rows: list[dict], dataset: Path, split: str, scenes: str, radii: list[float], model: dict,
              checkpoint: str | None) -> dict:
     """The results dict (README: Results) with its aggregates, and the test set's provenance."""
-    with open_dataset(dataset) as f:
-        env = json.loads(f["data"].attrs["env_args"])["env_kwargs"]
+    env = DatasetMeta.read(dataset).env_kwargs
     records = camera_records(env)
-    seen = [c for c in (model.get("cameras") or ["agentview"]) if c in records]     # the views the model used
+    seen = [c for c in (model.get("cameras") or DEFAULT_CAMERAS) if c in records]     # the views the model used
     result = {"format": RESULTS_FORMAT, "version": RESULTS_VERSION, "checkpoint": checkpoint,
               "dataset": str(dataset), "dataset_fingerprint": dataset_fingerprint(dataset), "split": split,
               "scenes": scenes, "radii_cm": radii, "model": model, "camera": env["camera"],
@@ -152,7 +152,7 @@ def assemble(rows: list[dict], dataset: Path, split: str, scenes: str, radii: li
 
 
 def check_radii(radii: list[float] | None) -> list[float]:
-    radii = list(radii or DEFAULT_RADII_CM)
+    radii = list(radii or PAPER_RADII_CM)
     if any(not math.isfinite(r) or r <= 0 for r in radii):
         raise WorkbenchError("--radii must be finite positive numbers (centimetres)")
     return radii
@@ -171,7 +171,7 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     dataset = Path(dataset or ck["dataset"]["path"])
     if out is not None:
         check_out(Path(out), provenance(checkpoint, dataset, split, scenes, radii), overwrite)
-    own_task = model.cfg.task if model.cfg.variant == "task-specific" else None
+    own_task = model.cfg.own_task
     require_views(dataset, model.cfg.cameras, model.cfg.depth)
     samples = select_demos(dataset, split, scenes, own_task)
     if not samples:
@@ -181,7 +181,8 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
         refuse_seen(seen, ck, checkpoint, dataset)
     dev = pick_device(device)
     model.to(dev)
-    ds = CMDataset(dataset, samples, TASKS, tuple(model.cfg.input_size), cameras=tuple(model.cfg.cameras),
+    w, h = model.cfg.input_size
+    ds = CMDataset(dataset, samples, TASKS, (w, h), cameras=tuple(model.cfg.cameras),
                    depth=model.cfg.depth)
     torch.manual_seed(0)
     pred = predict(model, DataLoader(ds, batch_size=16, shuffle=False), dev)
@@ -192,8 +193,8 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
         from workbench.analysis.closed_loop import drive_to
 
         reached = drive_to(dataset, [s.demo for s in samples], q)
-    pred_tasks = ([TASKS[int(i)] for i in pred["logits"].argmax(axis=1)] if pred["logits"] is not None
-                  else [None] * len(samples))
+    pred_tasks: list[str | None] = ([TASKS[int(i)] for i in pred["logits"].argmax(axis=1)] if pred["logits"] is not None
+                                    else [None] * len(samples))
     rows = scored_rows(samples, q, pred_tasks, radii, reached)
     info = {"variant": model.cfg.variant, "backbone": model.cfg.backbone, "task": model.cfg.task,
             "input_size": list(model.cfg.input_size), "width": model.cfg.width,
@@ -224,9 +225,9 @@ def seen_flags(ck: dict, samples: list[Sample]) -> list[bool] | None:
 def refuse_seen(flags: list[bool] | None, ck: dict, checkpoint: Path, dataset: Path) -> None:
     """Training demos scored as held-out would report a rate the model has not earned: refused, in one line, with
     what to score instead."""
-    n = sum(flags or [])
-    if not n:
+    if not flags or not any(flags):
         return
+    n = sum(flags)
     seen = ck[SEEN]
     if dataset_fingerprint(dataset) == seen["fingerprint"]:
         why = " (this is its own training file)"
@@ -301,17 +302,6 @@ def check_out_folder(out: Path) -> None:
     require_writable(base, out)
 
 
-def require_writable(folder: Path, named: Path) -> None:
-    """Whether this user can create files in `folder`, tried with a probe file removed at once: os.access says yes
-    to root where /sys or /proc refuse, and a read-only mount answers only to a write."""
-    try:
-        fd, probe = tempfile.mkstemp(dir=folder, prefix=".workbench-probe-")
-    except OSError as exc:
-        raise WorkbenchError(f"{named}: cannot write there ({exc.strerror or type(exc).__name__})") from None
-    os.close(fd)
-    os.unlink(probe)
-
-
 PROVENANCE = ("checkpoint", "dataset_fingerprint", "split", "scenes", "radii_cm")
 
 
@@ -336,7 +326,7 @@ def write_results(result: dict, out: Path) -> tuple[Path, Path]:
     path = out / "results.json"
     write_json(path, result)
     csv_path = out / "samples.csv"
-    radii = [f"{r:g}" for r in result["radii_cm"]]
+    radii = [radius_key(r) for r in result["radii_cm"]]
     seen = result.get("seen_in_training") is not None          # a last column, 0/1, where it could be told
     with open(csv_path, "w", newline="") as f:
         w = csv.writer(f)
@@ -395,7 +385,7 @@ def _missing_keys(d: dict) -> str | None:
     for key in ("n", "pre_rate", "rea_rate"):
         if key not in d["overall"]:
             return f"overall.{key}"
-    radii = [f"{r:g}" for r in d["radii_cm"]]
+    radii = [radius_key(r) for r in d["radii_cm"]]
     for r in radii:
         if r not in d["overall"]["pre_rate"]:
             return f"overall.pre_rate.{r}"
@@ -409,7 +399,7 @@ def _missing_keys(d: dict) -> str | None:
 def _bad_value(d: dict) -> str | None:
     """The first sample value a reader cannot draw or count (JSON takes NaN and Infinity, which the workbench never
     writes), said as where and what, or None."""
-    radii = [f"{r:g}" for r in d["radii_cm"]]
+    radii = [radius_key(r) for r in d["radii_cm"]]
     for i, smp in enumerate(d["samples"]):
         for key in ("target_xyz", "pred_tcp_xyz"):
             v = smp[key]
@@ -428,7 +418,7 @@ def _finite_number(x) -> bool:
 
 
 def summary_table(result: dict) -> str:
-    radii = [f"{r:g}" for r in result["radii_cm"]]
+    radii = [radius_key(r) for r in result["radii_cm"]]
     head = f"{'':12}{'n':>4}" + "".join(f"  {'Pre-rate(' + r + ') %':>22}" for r in radii) + f"  {'Rea-rate %':>22}"
     lines = [head]
 

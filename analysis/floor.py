@@ -13,8 +13,9 @@ import numpy as np
 
 from workbench.analysis.evaluate import assemble, check_radii, scored_rows
 from workbench.errors import WorkbenchError
+from workbench.recorders.meta import dataset_fingerprint
 from workbench.train.data import first_slots, select_demos
-from workbench.train.trainer import TASKS, dataset_fingerprint
+from workbench.train.trainer import TASKS
 
 VARIANT = "per-task mean"
 

@@ -8,11 +8,15 @@ one view show (and, with more views, whether they shrink: `heatmap_panels`, one 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from workbench.analysis.evaluate import load_results, require_writable
 from workbench.errors import WorkbenchError
+
+if TYPE_CHECKING:                    # matplotlib is imported where a figure is drawn, not at import
+    from matplotlib.image import AxesImage
 
 X_RANGE, Y_RANGE = (0.0, 0.55), (-0.40, 0.40)      # metres: what is drawn, the table and the cameras on it
 CAMERA_COLOURS = ("purple", "#0a7d6e", "#c05a00", "#555")
@@ -62,7 +66,7 @@ def result_cameras(res: dict) -> list[dict]:
 
 
 def draw_panel(ax, samples: list[dict], radius: str, cells: int, cameras: list[dict], title: str,
-               arrows: bool = True) -> object:
+               arrows: bool = True) -> AxesImage:
     """One plan view: cells coloured by success rate at `radius`, arrows target -> prediction (or, without
     `arrows`, each target a dot: dark a hit, red a miss), cameras."""
     import matplotlib.pyplot as plt

@@ -69,4 +69,9 @@ def train_once(cfg, progress: bool, log=print, starting: str = "", skipping: str
         result = train(cfg, progress=progress)
         write_json(done, {"wall_s": result["wall_s"], "best": result["best"], "train_demos": result["train_demos"]},
                    indent=None)
-    return json.loads(done.read_text())
+    return done_record(Path(cfg.out))
+
+
+def done_record(folder: Path) -> dict:
+    """A finished run's record (its done.json), which a study's report reads instead of training again."""
+    return json.loads((folder / DONE).read_text())

@@ -8,21 +8,26 @@ held-out test set, beside the per-task-mean floor, with 95% Wilson intervals.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from workbench.analysis.evaluate import evaluate, load_results, require_held_out, write_results
+from workbench.analysis.evaluate import load_results
 from workbench.analysis.floor import per_task_mean_results
-from workbench.analysis.plan import check_plan, train_once
+from workbench.analysis.markdown import md_table
+from workbench.analysis.plan import done_record
 from workbench.analysis.rates import percent_with_interval as pct
+from workbench.analysis.scheduler import Job, Resources
+from workbench.analysis.study import Evaluation, Plan, StudyRun, checkpoint_evaluation, run_study, start_study
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
+from workbench.tasks import PAPER_RADIUS_KEYS
 
 if TYPE_CHECKING:
-    from workbench.analysis.scheduler import Job
     from workbench.train.trainer import TrainConfig
 
-RADII = ("4.5", "2.25")
+EVAL = "eval_heldout_simple"           # each run's folder of its results on the held-out set
 
 
 def check_counts(dataset: Path, counts: list[int], scenes: str = "simple") -> None:
@@ -40,32 +45,64 @@ def check_counts(dataset: Path, counts: list[int], scenes: str = "simple") -> No
         raise WorkbenchError("scaling counts must be at least 2 demos per task")
 
 
-def prepare_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int], profile: str, seed: int = 0,
-                    epochs: int | None = None, test_split: str = "all", force: bool = False) -> dict[int, TrainConfig]:
-    """Check the counts and the runs folder's plan (recording it); returns count -> the TrainConfig of its run.
-    `reproduce` calls this first, so that the study's trainings share its pool of workers with the grid's."""
-    from workbench.train.profiles import get_profile
-    from workbench.train.trainer import TrainConfig, dataset_fingerprint
+@dataclass
+class ScalingStudy:
+    """One MSRnet per count, scored on the held-out set: on its own (`workbench scaling`) or inside the grid
+    (`reproduce`), whose workers train it and whose MSRnet is the run of the count the grid trains on (`reuse`)."""
+    ctx: StudyRun
+    counts: list[int]
+    test_split: str = "all"
+    reuse: dict[int, Path] | None = None       # count -> a finished run of the same configuration
+    tag = "scaling"
 
-    epochs = get_profile(profile).epochs_for_study(epochs)
-    counts = sorted(set(counts))
-    check_counts(dataset, counts)
-    require_held_out(dataset, test_dataset)
-    plan = {"profile": profile, "recipe": get_profile(profile).recipe.to_dict(), "epochs": epochs, "seed": seed,
-            "dataset": dataset_fingerprint(dataset), "test_dataset": dataset_fingerprint(test_dataset),
-            "test_split": test_split}
-    check_plan(runs, plan, force, [runs / f"msrnet_{n}" for n in counts])
-    return {n: TrainConfig(dataset=str(dataset), out=str(runs / f"msrnet_{n}"), scenes="simple", profile=profile,
-                           seed=seed, epochs=epochs, demos_per_task=n) for n in counts}
+    def __post_init__(self) -> None:
+        self.counts = sorted(set(self.counts))
 
+    def folder(self, n: int) -> Path:
+        return (self.reuse or {}).get(n) or self.ctx.runs / f"msrnet_{n}"
 
-def scaling_jobs(configs: dict[int, TrainConfig], reuse: dict[int, Path] | None = None) -> list[Job]:
-    """The study's trainings as the scheduler's jobs, each costing its demos (the scheduler starts the costliest
-    first); a count that reuses another run (the grid's MSRnet) has none."""
-    from workbench.analysis.scheduler import Job
+    @cached_property
+    def configs(self) -> dict[int, TrainConfig]:
+        from workbench.train.trainer import TrainConfig
 
-    return [Job(f"scaling_{n}", cfg, what=f"MSRnet on {n} simple demos per task (scaling)", cost=3 * n)
-            for n, cfg in configs.items() if n not in (reuse or {})]
+        ctx = self.ctx
+        return {n: TrainConfig(dataset=str(ctx.dataset), out=str(ctx.runs / f"msrnet_{n}"), scenes="simple",
+                               profile=ctx.profile, seed=ctx.seed, epochs=ctx.epochs, demos_per_task=n)
+                for n in self.counts}
+
+    def plans(self) -> list[Plan]:
+        ctx = self.ctx
+        check_counts(ctx.dataset, self.counts)
+        settings = ctx.plan_settings() | {"test_split": self.test_split}
+        return [Plan(ctx.runs, settings, [ctx.runs / f"msrnet_{n}" for n in self.counts])]
+
+    def jobs(self) -> list[Job]:
+        """Each count's training, costing its demos (the scheduler starts the costliest first); a reused one has none."""
+        return [Job(f"scaling_{n}", cfg, what=f"MSRnet on {n} simple demos per task (scaling)", cost=3 * n)
+                for n, cfg in self.configs.items() if n not in (self.reuse or {})]
+
+    def evaluations(self) -> list[Evaluation]:
+        return [checkpoint_evaluation(self.folder(n), self.ctx.test_dataset, self.test_split, "simple", EVAL)
+                for n in self.counts]
+
+    def report(self, trained: dict[str, float]) -> dict:
+        """scaling.json, scaling.md and scaling.png: each count's rates beside the floor of its own demos."""
+        ctx, rows = self.ctx, []
+        for n in self.counts:
+            info, ev = done_record(self.folder(n)), self.folder(n) / EVAL / "results.json"
+            res = load_results(ev)
+            floor = per_task_mean_results(ctx.dataset, "simple", ctx.test_dataset, self.test_split, "simple",
+                                          demos_per_task=n)
+            rows.append({"demos_per_task": n, "train_demos": info.get("train_demos"), "train_wall_s": info["wall_s"],
+                         "pre_rate": {r: res["overall"]["pre_rate"][r] for r in PAPER_RADIUS_KEYS},
+                         "rea_rate": res["overall"]["rea_rate"],
+                         "floor": {r: floor["overall"]["pre_rate"][r] for r in PAPER_RADIUS_KEYS}, "results": str(ev)})
+        index = {"profile": ctx.profile, "dataset": str(ctx.dataset), "test_dataset": str(ctx.test_dataset),
+                 "test_split": self.test_split, "rows": rows}
+        write_json(ctx.runs / "scaling.json", index)
+        (ctx.runs / "scaling.md").write_text(format_scaling(index))
+        plot_scaling(index, ctx.runs / "scaling.png")
+        return index
 
 
 def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int], profile: str, seed: int = 0,
@@ -76,40 +113,20 @@ def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int]
 
     `reuse` maps a count to a finished run folder of the same configuration (the grid's MSRnet), so it is
     not trained twice."""
-    configs = prepare_scaling(runs, dataset, test_dataset, counts, profile, seed, epochs, test_split, force)
-    rows = []
-    for n, cfg in configs.items():
-        out = (reuse or {}).get(n) or Path(cfg.out)
-        cfg.out = str(out)
-        info = train_once(cfg, progress, log, starting=f"[scaling] training MSRnet on {n} simple demos per task")
-        ev = out / "eval_heldout_simple" / "results.json"
-        if not ev.exists():
-            write_results(evaluate(out / "best.pt", test_dataset, test_split, "simple"), ev.parent)
-        res = load_results(ev)
-        floor = per_task_mean_results(dataset, "simple", test_dataset, test_split, "simple", demos_per_task=n)
-        rows.append({"demos_per_task": n, "train_demos": info.get("train_demos"), "train_wall_s": info["wall_s"],
-                     "pre_rate": {r: res["overall"]["pre_rate"][r] for r in RADII},
-                     "rea_rate": res["overall"]["rea_rate"],
-                     "floor": {r: floor["overall"]["pre_rate"][r] for r in RADII}, "results": str(ev)})
-    index = {"profile": profile, "dataset": str(dataset), "test_dataset": str(test_dataset),
-             "test_split": test_split, "rows": rows}
-    write_json(runs / "scaling.json", index)
-    (runs / "scaling.md").write_text(format_scaling(index))
-    plot_scaling(index, runs / "scaling.png")
-    return index
+    resources = Resources()
+    ctx = start_study(runs, profile, None, dataset, test_dataset, seed, epochs, 1, progress, log, force, resources)
+    return run_study(ScalingStudy(ctx, counts, test_split, reuse), resources)
 
 
 def format_scaling(index: dict) -> str:
-    n = index["rows"][0]["pre_rate"]["4.5"]["n"] if index["rows"] else 0
-    lines = [f"### Data scaling: MSRnet ({index['profile']} profile), simple scenes, held-out test set "
-             f"{Path(index['test_dataset']).name} (n = {n})", "",
-             "| demos per task | train demos | Pre-rate(4.5) % | Pre-rate(2.25) % | Rea-rate % | "
-             "floor Pre-rate(4.5) % | floor Pre-rate(2.25) % | training (s) |", "|---|---|---|---|---|---|---|---|"]
-    for r in index["rows"]:
-        lines.append(f"| {r['demos_per_task']} | {r['train_demos']} | {pct(r['pre_rate']['4.5'])} | "
-                     f"{pct(r['pre_rate']['2.25'])} | {pct(r['rea_rate'])} | {pct(r['floor']['4.5'])} | "
-                     f"{pct(r['floor']['2.25'])} | {r['train_wall_s']:.0f} |")
-    return "\n".join(lines) + "\n"
+    n = index["rows"][0]["pre_rate"][PAPER_RADIUS_KEYS[0]]["n"] if index["rows"] else 0
+    head = ["demos per task", "train demos", *(f"Pre-rate({r}) %" for r in PAPER_RADIUS_KEYS), "Rea-rate %",
+            *(f"floor Pre-rate({r}) %" for r in PAPER_RADIUS_KEYS), "training (s)"]
+    body = [[str(r["demos_per_task"]), str(r["train_demos"]), *(pct(r["pre_rate"][k]) for k in PAPER_RADIUS_KEYS),
+             pct(r["rea_rate"]), *(pct(r["floor"][k]) for k in PAPER_RADIUS_KEYS), f"{r['train_wall_s']:.0f}"]
+            for r in index["rows"]]
+    return "\n".join([f"### Data scaling: MSRnet ({index['profile']} profile), simple scenes, held-out test set "
+                      f"{Path(index['test_dataset']).name} (n = {n})", "", md_table(head, body)]) + "\n"
 
 
 def plot_scaling(index: dict, path: Path) -> Path:
@@ -122,7 +139,7 @@ def plot_scaling(index: dict, path: Path) -> Path:
 
     x = np.array([r["demos_per_task"] for r in index["rows"]], dtype=float)
     fig, ax = plt.subplots(figsize=(6, 4))
-    for radius, colour in zip(RADII, ("#d9730d", "#2c6fbb")):
+    for radius, colour in zip(PAPER_RADIUS_KEYS, ("#d9730d", "#2c6fbb")):
         y = np.array([100 * r["pre_rate"][radius]["rate"] for r in index["rows"]])
         lo = np.array([100 * r["pre_rate"][radius]["ci95"][0] for r in index["rows"]])
         hi = np.array([100 * r["pre_rate"][radius]["ci95"][1] for r in index["rows"]])

@@ -1,10 +1,11 @@
-"""The reproduce grid's trainings as jobs: one after another, side by side in a local process pool, or as Ray tasks.
+"""A study's trainings as jobs: one after another, side by side in a local process pool, or as Ray tasks.
 
-Why: the grid's runs are independent except a fine-tune, which starts from the run it names. On a 2-core
-machine small convolutions scale poorly over two threads, so two runs of one thread each finish sooner than
-the same runs one after another; on a cluster each run is a Ray task that declares its CPUs and GPUs.
-A finished run (its done.json) is skipped in every mode; a run that fails is reported with its log, the runs
-that do not depend on it carry on, and the call then ends in one line naming it (exit 2).
+Why: a study's runs (the grid's, the scaling study's, the views study's) are independent except a fine-tune,
+which starts from the run it names. On a 2-core machine small convolutions scale poorly over two threads, so two
+runs of one thread each finish sooner than the same runs one after another; on a cluster each run is a Ray task
+that declares its CPUs and GPUs. A finished run (its done.json) is skipped in every mode; a run that fails is
+reported with its log, the runs that do not depend on it carry on, and the call then ends in one line naming it
+(exit 2).
 """
 from __future__ import annotations
 
@@ -17,8 +18,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from workbench.analysis.plan import DONE, train_once
+from workbench.collect.backends import check_backend
 from workbench.errors import WorkbenchError, first_line
-from workbench.ray_backend import check_backend
 
 if TYPE_CHECKING:                  # the trainer (torch) is imported by the workers alone
     from workbench.train.trainer import TrainConfig
@@ -86,27 +87,28 @@ def _ready(jobs: list[Job], finished: set[str], started: set[str], failed: set[s
     return sorted(ready, key=lambda j: -j.cost)
 
 
-def run_jobs(jobs: list[Job], res: Resources, progress: bool = True, log=print) -> dict[str, float]:
-    """Every job, dependencies first; returns name -> training wall time (s) of each finished run."""
+def run_jobs(jobs: list[Job], res: Resources, progress: bool = True, log=print, tag: str = "reproduce") -> dict[str, float]:
+    """Every job, dependencies first; returns name -> training wall time (s) of each finished run. `tag` starts
+    the log's lines: the command the jobs run under."""
     res.validate()
     if res.sequential:
         if res.cpus_per_run:
             import torch
 
             torch.set_num_threads(res.cpus_per_run)   # the same numbers as runs side by side of as many threads
-        return {j.name: train_once(j.cfg, progress, log, starting=f"[reproduce] training {j.what}",
-                                   skipping=f"[reproduce] {j.name}: done already")["wall_s"] for j in jobs}
+        return {j.name: train_once(j.cfg, progress, log, starting=f"[{tag}] training {j.what}",
+                                   skipping=f"[{tag}] {j.name}: done already")["wall_s"] for j in jobs}
     records: dict[str, dict] = {}
     failures: dict[str, str] = {}
     for j in jobs:                         # finished runs need no worker
         done = Path(j.cfg.out) / DONE
         if done.exists():
-            log(f"[reproduce] {j.name}: done already")
+            log(f"[{tag}] {j.name}: done already")
             records[j.name] = train_once(j.cfg, False, lambda *_: None)
     todo = [j for j in jobs if j.name not in records]
     if todo:
         runner = _run_ray if res.backend == "ray" else _run_pool
-        runner(todo, res, set(records), records, failures, log)
+        runner(todo, res, set(records), records, failures, log, tag)
     if failures:
         first = next(iter(failures))
         more = f" (and {len(failures) - 1} more: {', '.join(list(failures)[1:])})" if len(failures) > 1 else ""
@@ -118,16 +120,16 @@ def run_jobs(jobs: list[Job], res: Resources, progress: bool = True, log=print) 
     return {name: r["wall_s"] for name, r in records.items()}
 
 
-def _settle(job: Job, outcome: dict, records: dict, failures: dict, log) -> None:
+def _settle(job: Job, outcome: dict, records: dict, failures: dict, log, tag: str) -> None:
     if outcome["ok"]:
         records[job.name] = outcome["record"]
-        log(f"[reproduce] {job.name}: trained in {outcome['record']['wall_s']:.0f} s")
+        log(f"[{tag}] {job.name}: trained in {outcome['record']['wall_s']:.0f} s")
     else:
         failures[job.name] = outcome["error"]
-        log(f"[reproduce] {job.name}: FAILED ({outcome['error']}); log: {Path(job.cfg.out) / LOG}")
+        log(f"[{tag}] {job.name}: FAILED ({outcome['error']}); log: {Path(job.cfg.out) / LOG}")
 
 
-def _run_pool(todo: list[Job], res: Resources, finished: set[str], records: dict, failures: dict, log) -> None:
+def _run_pool(todo: list[Job], res: Resources, finished: set[str], records: dict, failures: dict, log, tag: str) -> None:
     started: set[str] = set()
     with ProcessPoolExecutor(max_workers=res.parallel, mp_context=mp.get_context("spawn")) as pool:
         running: dict[Future[dict], Job] = {}
@@ -135,7 +137,7 @@ def _run_pool(todo: list[Job], res: Resources, finished: set[str], records: dict
             for j in _ready(todo, finished | set(records), started, set(failures)):
                 if len(running) >= res.parallel:
                     break
-                log(f"[reproduce] training {j.what} (log: {Path(j.cfg.out) / LOG})")
+                log(f"[{tag}] training {j.what} (log: {Path(j.cfg.out) / LOG})")
                 running[pool.submit(_job_in_worker, j, res.threads)] = j
                 started.add(j.name)
             if not running:
@@ -147,11 +149,11 @@ def _run_pool(todo: list[Job], res: Resources, finished: set[str], records: dict
                     outcome = fut.result()
                 except Exception as exc:   # noqa: BLE001 - the worker process itself died (killed, out of memory)
                     outcome = {"ok": False, "error": f"its worker died ({type(exc).__name__})"}
-                _settle(j, outcome, records, failures, log)
+                _settle(j, outcome, records, failures, log, tag)
 
 
-def _run_ray(todo: list[Job], res: Resources, finished: set[str], records: dict, failures: dict, log) -> None:
-    from workbench.ray_backend import RayCluster, task_error
+def _run_ray(todo: list[Job], res: Resources, finished: set[str], records: dict, failures: dict, log, tag: str) -> None:
+    from workbench.collect.backends import RayCluster, task_error
 
     cpus = None if res.address else res.parallel * res.threads
     with RayCluster(res.address, cpus) as ray:
@@ -160,7 +162,7 @@ def _run_ray(todo: list[Job], res: Resources, finished: set[str], records: dict,
         running: dict = {}
         while True:
             for j in _ready(todo, finished | set(records), started, set(failures)):
-                log(f"[reproduce] training {j.what} as a Ray task (log: {Path(j.cfg.out) / LOG})")
+                log(f"[{tag}] training {j.what} as a Ray task (log: {Path(j.cfg.out) / LOG})")
                 running[remote.remote(j, res.threads)] = j
                 started.add(j.name)
             if not running:
@@ -171,4 +173,4 @@ def _run_ray(todo: list[Job], res: Resources, finished: set[str], records: dict,
                 outcome = ray.get(ready[0])
             except ray.exceptions.RayError as exc:
                 outcome = {"ok": False, "error": str(task_error(ray, exc))}
-            _settle(j, outcome, records, failures, log)
+            _settle(j, outcome, records, failures, log, tag)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.analysis.compare import check_same_test_set, describe_test_set
+from workbench.analysis.markdown import md_table
 from workbench.errors import WorkbenchError
 
 DRAWS = 10_000                 # bootstrap draws; the interval's ends move by well under a point between seeds
@@ -89,16 +90,17 @@ def seed_difference(runs_a: list[dict], runs_b: list[dict], radius: str, label_a
 
 def format_seed_differences(rows: list[dict]) -> str:
     """Markdown: mean difference in points with its run-and-demo interval, and each seed's difference."""
-    lines = ["| comparison | seeds | n demos | rate A (%) | rate B (%) | difference (points) [95% CI, runs and demos] | "
-             "per seed (points) | bootstrap p |", "|---|---:|---:|---:|---:|---:|---|---:|"]
+    head = ["comparison", "seeds", "n demos", "rate A (%)", "rate B (%)", "difference (points) [95% CI, runs and demos]",
+            "per seed (points)", "bootstrap p"]
+    body = []
     for r in rows:
         lo, hi = r["ci95"]
         per = ", ".join(f"{100 * d:+.1f}" for d in r["per_seed_diff"])
         p = "<0.001" if r["p_boot"] < 0.001 else f"{r['p_boot']:.3f}"
-        lines.append(f"| {r['a']} vs {r['b']} (r = {r['radius']} cm) | {r['seeds_a']} vs {r['seeds_b']} | {r['n']} | "
-                     f"{100 * r['rate_a']:.1f} | {100 * r['rate_b']:.1f} | {100 * r['diff']:+.1f} "
-                     f"[{100 * lo:+.1f}, {100 * hi:+.1f}] | {per} | {p} |")
-    return "\n".join(lines)
+        body.append([f"{r['a']} vs {r['b']} (r = {r['radius']} cm)", f"{r['seeds_a']} vs {r['seeds_b']}", str(r["n"]),
+                     f"{100 * r['rate_a']:.1f}", f"{100 * r['rate_b']:.1f}",
+                     f"{100 * r['diff']:+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]", per, p])
+    return md_table(head, body, "lrrrrrlr")
 
 
 def pooled(runs: list[dict]) -> dict:

@@ -13,10 +13,13 @@ from pathlib import Path
 
 from workbench.analysis.compare import format_comparisons
 from workbench.analysis.evaluate import load_results
+from workbench.analysis.markdown import md_table
 from workbench.errors import WorkbenchError
+from workbench.tasks import PAPER_RADIUS_KEYS
 
-COLUMNS = {"pre_rate_4.5": ("Pre-rate(4.5)", "4.5"), "pre_rate_2.25": ("Pre-rate(2.25)", "2.25"),
-           "rea_rate": ("Rea-rate", None)}
+# the paper's columns (paper_tables.json's names) -> (heading, radius key; None: Rea-rate)
+COLUMNS: dict[str, tuple[str, str | None]] = {**{f"pre_rate_{r}": (f"Pre-rate({r})", r) for r in PAPER_RADIUS_KEYS},
+                                              "rea_rate": ("Rea-rate", None)}
 TEST_SETS = {"heldout": "held-out test set", "cm": "the collection's own test split (80/10/10, as the paper's CM)"}
 FLOOR, CEILING = "per-task mean (floor)", "labels, closed loop (ceiling)"
 # a row trained on another backbone than the paper's (a profile's substitute) says so beside the paper's label
@@ -116,8 +119,7 @@ def format_tables(tables: dict, fmt: str = "md") -> str:
                 + [_paper(r["paper"][c]) for c in cols] for r in t["rows"]]
         title = _title(key, t)
         if fmt == "md":
-            lines = [f"### {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-            lines += ["| " + " | ".join(row) + " |" for row in body]
+            lines = [f"### {title}", "", md_table(head, body)]
         elif fmt == "csv":
             lines = [f"# {title}", ",".join(head)] + [",".join(f'"{c}"' for c in row) for row in body]
         elif fmt == "tex":

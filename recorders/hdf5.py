@@ -7,13 +7,13 @@ it, so the dataset path only ever holds a complete, readable file.
 What survives a rename can still be damaged later (a copy cut short, a bad disk): the final file records how
 many demos its job planned (`/data` attr `num_demos`; the names follow from the header's job) and every demo
 its own `sha256`, so `check_dataset` can name what is missing or damaged instead of a reader meeting a KeyError.
+What a file's header says (and its demos' names and order) is meta.py's; opening a file and its masks, reading.py's.
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import os
-import re
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +24,8 @@ import numpy as np
 
 from workbench.cameras import DEFAULT_CAMERAS, frame_keys, image_key, recorded_views
 from workbench.errors import WorkbenchError
+from workbench.recorders.meta import CHECKSUM_ATTR, PLANNED_ATTR, DatasetMeta, demo_index, demo_order
+from workbench.recorders.reading import READ_ERRORS, mask_names, open_dataset, reason
 
 SCHEMA_VERSION = 1
 IMAGE_KEY = image_key(DEFAULT_CAMERAS[0])         # the paper's camera: every reader's input
@@ -31,61 +33,10 @@ IMAGE_KEY = image_key(DEFAULT_CAMERAS[0])         # the paper's camera: every re
 # rendering (~60 ms a frame) is the cost of collection, so the cheaper level keeps it render-bound.
 IMAGE_COMPRESSION = {"compression": "gzip", "compression_opts": 1}
 SPLITS = ("train", "valid", "test")
-CHECKSUM_ATTR = "sha256"                 # per demo: over its datasets' paths, dtypes, shapes and bytes
-PLANNED_ATTR = "num_demos"               # in /data: how many demos the job's plan puts in this file
-FILE_ATTRS = ("total", PLANNED_ATTR)     # written at assembly: not part of the header runs and shards compare
 PER_FRAME = (IMAGE_KEY, "obs/joint_pos", "obs/tcp_pos", "obs/tcp_quat", "actions", "states", "rewards", "dones")
 DEMO_ATTRS = ("num_samples", "task", "task_name", "scene", "ep_meta")
-# what h5py raises on damaged bytes: OSError (a chunk that will not inflate), KeyError (an object header
-# that does not parse), RuntimeError / ValueError (other metadata)
-READ_ERRORS = (OSError, KeyError, RuntimeError, ValueError)
 HASH_FRAMES = 16                         # frames read at a time when hashing: bounded memory at 640x480
 MAX_NAMED = 8                            # demos named in a one-line report before "and N more"
-
-
-@contextmanager
-def open_dataset(path: str | os.PathLike, mode: str = "r") -> Iterator[h5py.File]:
-    """Open an HDF5 file, turning h5py's low-level errors into one clear line."""
-    path = Path(path)
-    if mode == "r" and not path.exists():
-        raise WorkbenchError(f"{path}: no such file")
-    if path.is_dir():
-        raise WorkbenchError(f"{path}: a folder, not an HDF5 file")
-    try:
-        f = h5py.File(path, mode)
-    except OSError as exc:
-        raise WorkbenchError(f"{path}: corrupt or not an HDF5 file ({_open_why(exc)})") from None
-    try:
-        yield f
-    finally:
-        f.close()
-
-
-def _why(exc: BaseException) -> str:
-    """h5py's innermost reason ("... (unable to determine object type)"), else the exception's class."""
-    found = re.findall(r"\(([^()]+)\)", str(exc))
-    return found[-1] if found else exc.__class__.__name__
-
-
-def _open_why(exc: OSError) -> str:
-    """Why a file does not open; a truncated one says how much of it is left."""
-    m = re.search(r"truncated file: eof = (\d+).*stored_eof = (\d+)", str(exc))
-    return f"truncated: {m[1]} of {m[2]} bytes" if m else _why(exc)
-
-
-DEMO_PREFIX = "demo_"
-
-
-def demo_name(index: int) -> str:
-    """robomimic's demo naming: `demo_<i>`, i the demo's global index in the job's plan."""
-    return f"{DEMO_PREFIX}{index}"
-
-
-def demo_index(name: str) -> int:
-    """The inverse of `demo_name`; ValueError for a name that is not one."""
-    if not name.startswith(DEMO_PREFIX) or not name[len(DEMO_PREFIX):].isdigit():
-        raise ValueError(f"not a demo name: {name!r}")
-    return int(name[len(DEMO_PREFIX):])
 
 
 def demo_arrays(ep) -> dict[str, np.ndarray]:
@@ -147,39 +98,6 @@ def copy_part(path: Path, demo: h5py.Group, header: dict) -> None:
         demo.file.copy(demo, data, name=demo.name.rsplit("/", 1)[-1])
 
 
-def read_header(f: h5py.File) -> dict:
-    """The file-level attributes that must agree between parts, shards and resumed runs."""
-    try:
-        if "data" not in f:
-            raise WorkbenchError(f"{f.filename}: not a workbench dataset (no /data group)")
-        a = f["data"].attrs
-        return {k: (a[k].decode() if isinstance(a[k], bytes) else a[k]) for k in a if k not in FILE_ATTRS}
-    except READ_ERRORS as exc:
-        raise WorkbenchError(f"{f.filename}: damaged: its header is unreadable ({_why(exc)})") from None
-
-
-def env_kwargs(head: dict) -> dict:
-    """A header's env_args.env_kwargs (cameras, resolution, depth, ...); {} when it has none that parse."""
-    raw = head.get("env_args")
-    try:
-        return json.loads(raw)["env_kwargs"] if isinstance(raw, str) else {}
-    except (json.JSONDecodeError, KeyError, TypeError):
-        return {}
-
-
-def check_views(head: dict, path: str | os.PathLike, cameras: tuple[str, ...], depth: bool,
-                  who: str = "the model sees") -> None:
-    """Refuse, in one line, a reader (a model, `show`) that needs a camera or depth the file did not record."""
-    have, have_depth = recorded_views(env_kwargs(head))
-    lacking = [c for c in cameras if c not in have]
-    wanted = ",".join(dict.fromkeys(DEFAULT_CAMERAS + tuple(cameras)))        # a --cameras list starts with agentview
-    if lacking:
-        raise WorkbenchError(f"{path}: records the cameras {','.join(have)}, not {','.join(lacking)} that {who} "
-                             f"(collect with --cameras {wanted})")
-    if depth and not have_depth:
-        raise WorkbenchError(f"{path}: records no depth, which {who} (collect with --depth)")
-
-
 def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: dict, planned: list[str]) -> int:
     """Copy every demo of `sources` (in demo order) into a new file at `out`, with masks; atomic. Refuses unless
     the sources hold exactly the `planned` demos; records their count and keeps (or adds) each one's checksum."""
@@ -214,7 +132,7 @@ def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: d
 
 def _require_planned(names: list[str], planned: list[str]) -> None:
     """The final file must hold the whole plan: a missing part is an error here, not a KeyError in a reader."""
-    missing, extra = sorted(set(planned) - set(names), key=demo_index), sorted(set(names) - set(planned), key=demo_index)
+    missing, extra = sorted(set(planned) - set(names), key=demo_order), sorted(set(names) - set(planned), key=demo_order)
     if missing:
         raise WorkbenchError(f"{len(missing)} planned demos missing (e.g. {missing[0]}); nothing was assembled")
     if extra:
@@ -233,21 +151,10 @@ def _copy_demos(names: list[tuple[int, str, Path]], data: h5py.Group) -> None:
                 if CHECKSUM_ATTR not in data[name].attrs:
                     data[name].attrs[CHECKSUM_ATTR] = stored_digest(data[name])
             except READ_ERRORS as exc:
-                raise WorkbenchError(f"{src}: {name} is unreadable ({_why(exc)}); run `workbench verify {src}`") from None
+                raise WorkbenchError(f"{src}: {name} is unreadable ({reason(exc)}); run `workbench verify {src}`") from None
     finally:
         for f in open_files.values():
             f.close()
-
-
-def mask_names(f: h5py.File, key: str) -> list[str]:
-    """The demos a mask names ([] when there is no such mask); ValueError (a READ_ERROR) for a mask that is not
-    a list of names, so a hand-made or damaged one is a one-line error, not an AttributeError."""
-    if f"mask/{key}" not in f:
-        return []
-    ds = f[f"mask/{key}"]
-    if not isinstance(ds, h5py.Dataset) or ds.ndim != 1 or ds.dtype.kind not in "SOU":
-        raise ValueError(f"mask/{key} (not a list of demo names)")            # `_why` says what is in the brackets
-    return [n.decode() if isinstance(n, bytes) else str(n) for n in ds[()]]
 
 
 def split_leaks(f: h5py.File) -> list[str]:
@@ -257,11 +164,11 @@ def split_leaks(f: h5py.File) -> list[str]:
     try:
         splits = {k: set(mask_names(f, k)) for k in SPLITS}
     except READ_ERRORS as exc:
-        return [f"masks unreadable ({_why(exc)})"]
+        return [f"masks unreadable ({reason(exc)})"]
     out = []
     for i, a in enumerate(SPLITS):
         for b in SPLITS[i + 1:]:
-            shared = sorted(splits[a] & splits[b], key=_demo_order)
+            shared = sorted(splits[a] & splits[b], key=demo_order)
             if shared:
                 out.append(f"split leak: mask/{a} and mask/{b} share {_some(shared)}")
     return out
@@ -283,7 +190,7 @@ def digest(arrays: Iterable[tuple[str, np.dtype, tuple, Iterable[np.ndarray]]]) 
     for key, dtype, shape, blocks in sorted(arrays, key=lambda a: a[0]):
         h.update(f"{key}\0{np.dtype(dtype).str}\0{tuple(int(n) for n in shape)}\0".encode())
         for block in blocks:
-            h.update(np.ascontiguousarray(block).reshape(-1).view(np.uint8))     # the bytes, not a copy
+            h.update(np.ascontiguousarray(block).reshape(-1).view(np.uint8).data)     # the bytes, not a copy
     return h.hexdigest()
 
 
@@ -300,24 +207,6 @@ def stored_digest(group: h5py.Group) -> str:
     found: dict[str, h5py.Dataset] = {}
     group.visititems(lambda k, obj: found.__setitem__(k, obj) if isinstance(obj, h5py.Dataset) else None)
     return digest((k, ds.dtype, ds.shape, _blocks(ds)) for k, ds in found.items())
-
-
-def planned_demos(head: dict) -> list[str] | None:
-    """The demos a file must hold, from its header alone: the job's plan (`collect.plan_slots`: every task times
-    every scene count, indexed from 0), only its shard's; None for a file without a job (not made by collect)."""
-    if "job" not in head:
-        return None
-    job = json.loads(head["job"])
-    total = len(job["tasks"]) * sum(int(n) for _, n in job["counts"])
-    shard = json.loads(head.get("shard", "null"))
-    return [demo_name(i) for i in range(total) if not shard or i % int(shard[1]) == int(shard[0])]
-
-
-def _demo_order(name: str) -> tuple:
-    try:
-        return (0, demo_index(name), "")
-    except ValueError:
-        return (1, 0, name)
 
 
 @dataclass
@@ -341,7 +230,7 @@ class Integrity:
             how = ("checksums match" if self.checksums else
                    "made before checksums existed, structure checked only" if self.legacy else "structure checked")
             return f"{path}: OK, {self.planned} demos, {self.frames} frames; {how}"
-        items = [f"{d} {why}" for d, why in sorted(self.bad.items(), key=lambda kv: _demo_order(kv[0]))] + self.problems
+        items = [f"{d} {why}" for d, why in sorted(self.bad.items(), key=lambda kv: demo_order(kv[0]))] + self.problems
         named = "; ".join(items[:MAX_NAMED]) + (f"; and {len(items) - MAX_NAMED} more" if len(items) > MAX_NAMED else "")
         count = f"{len(self.bad)} of {self.planned} demos missing or damaged: " if self.bad else ""
         return f"{path}: damaged: {count}{named}"
@@ -353,24 +242,25 @@ def check_dataset(f: h5py.File, checksums: bool = True) -> Integrity:
     A file counts as made before checksums (structure only) when neither its `num_demos` nor any demo's digest is
     there: one deleted attribute must not turn every checksum off. Reads, never writes."""
     try:
-        head = read_header(f)
+        meta = DatasetMeta.of(f)
+        head = meta.head
         data = f["data"]
         present = set(data)
-        planned = planned_demos(head)
-        views = frame_keys(*recorded_views(json.loads(head.get("env_args", "{}")).get("env_kwargs", {})))
+        planned = meta.planned
+        views = frame_keys(*recorded_views(meta.env_kwargs))          # settings that do not parse: a damaged header
         recorded = int(data.attrs[PLANNED_ATTR]) if PLANNED_ATTR in data.attrs else None
         legacy = recorded is None and not any(has_digest(data, n) for n in present)
         total = int(data.attrs["total"]) if "total" in data.attrs else None
     except READ_ERRORS as exc:
-        raise WorkbenchError(f"{f.filename}: damaged: its header or demo index is unreadable ({_why(exc)})") from None
-    expected = sorted(present if planned is None else planned, key=_demo_order)
+        raise WorkbenchError(f"{f.filename}: damaged: its header or demo index is unreadable ({reason(exc)})") from None
+    expected = sorted(present if planned is None else planned, key=demo_order)
     rep = Integrity(len(expected), head, checksums=checksums and not legacy, legacy=legacy)
     for name in expected:
         why, frames = _demo_problem(data, name, views, rep.checksums) if name in present else ("missing", 0)
         rep.frames += frames
         if why:
             rep.bad[name] = why
-    rep.problems += [f"{n} is not in the job's plan" for n in sorted(present - set(expected), key=_demo_order)]
+    rep.problems += [f"{n} is not in the job's plan" for n in sorted(present - set(expected), key=demo_order)]
     rep.problems += _mask_problems(f, present | set(rep.bad))
     rep.problems += [p for p in split_leaks(f) if p not in rep.problems]      # an unreadable mask is said once
     if recorded is not None and recorded != len(expected):
@@ -387,22 +277,6 @@ def has_digest(data: h5py.Group, name: str) -> bool:
         return CHECKSUM_ATTR in data[name].attrs
     except READ_ERRORS:
         return False
-
-
-def demo_identity(group: h5py.Group) -> str:
-    """What identifies a demo's content without reading its data: its stored digest, or for a demo from before
-    checksums a hash of its attributes (seed, slot, task, scene, ...) and its datasets' paths, dtypes and shapes.
-    For fingerprints and for telling whether two files hold the same demos."""
-    want = group.attrs.get(CHECKSUM_ATTR)
-    if want is not None:
-        return want.decode() if isinstance(want, bytes) else str(want)
-    found: list[str] = []
-    if isinstance(group, h5py.Group):
-        group.visititems(lambda k, obj: found.append(f"{k}\0{obj.dtype.str}\0{obj.shape}")
-                         if isinstance(obj, h5py.Dataset) else None)
-    attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in group.attrs.items()}
-    text = json.dumps(attrs, sort_keys=True, default=str) + "\0" + "\0".join(sorted(found))
-    return "attrs:" + hashlib.sha256(text.encode()).hexdigest()
 
 
 def _demo_problem(data: h5py.Group, name: str, views: tuple[str, ...], checksums: bool) -> tuple[str | None, int]:
@@ -425,7 +299,7 @@ def _demo_problem(data: h5py.Group, name: str, views: tuple[str, ...], checksums
                 return "fails its checksum", n
         return None, n
     except READ_ERRORS as exc:
-        return f"unreadable ({_why(exc)})", 0
+        return f"unreadable ({reason(exc)})", 0
 
 
 def _mask_problems(f: h5py.File, known: set[str]) -> list[str]:
@@ -438,7 +312,7 @@ def _mask_problems(f: h5py.File, known: set[str]) -> list[str]:
             if stray:
                 out.append(f"mask/{key} names {stray[0]}, which the file lacks")
     except READ_ERRORS as exc:
-        out.append(f"masks unreadable ({_why(exc)})")
+        out.append(f"masks unreadable ({reason(exc)})")
     return out
 
 
@@ -453,8 +327,3 @@ def require_structure(f: h5py.File, path: str | os.PathLike) -> None:
     rep = check_dataset(f, checksums=False)
     if not rep.ok:
         raise WorkbenchError(f"{rep.line(path)}; run `workbench verify {path}`")
-
-
-def unreadable(path: str | os.PathLike, demo: str, exc: BaseException) -> WorkbenchError:
-    """The one line for a demo whose bytes do not read back (a damaged chunk met while reading)."""
-    return WorkbenchError(f"{path}: {demo} is unreadable ({_why(exc)}): the file is damaged; run `workbench verify {path}`")

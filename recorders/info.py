@@ -1,34 +1,26 @@
 """`workbench info`: what a dataset holds, at a glance (counts, splits, resolution, size, schema)."""
 from __future__ import annotations
 
-import json
 from collections import Counter
 from pathlib import Path
 
-from workbench.cameras import recorded_views
-from workbench.recorders.hdf5 import (
-    CHECKSUM_ATTR,
-    IMAGE_KEY,
-    PLANNED_ATTR,
-    SPLITS,
-    mask_names,
-    open_dataset,
-    read_header,
-    require_structure,
-)
+from workbench.cameras import DEFAULT_CAMERAS
+from workbench.recorders.hdf5 import IMAGE_KEY, SPLITS, require_structure
+from workbench.recorders.meta import CHECKSUM_ATTR, PLANNED_ATTR, DatasetMeta
+from workbench.recorders.reading import mask_names, open_dataset
 
 
 def dataset_info(path: Path) -> dict:
     """The summary; a file missing a planned demo or with a damaged one is named in one line instead."""
     with open_dataset(path) as f:
-        head = read_header(f)
+        meta = DatasetMeta.of(f)
         require_structure(f, path)
         data = f["data"]
         demos = list(data)
         by = Counter((data[d].attrs["task_name"], data[d].attrs["scene"]) for d in demos)
-        env = json.loads(head["env_args"])
+        env = meta.env_kwargs
         first = data[demos[0]] if demos else None
-        schema = {}
+        schema: dict[str, list] = {}
         if first is not None:
             first.visititems(lambda name, obj: schema.__setitem__(name, [list(obj.shape), str(obj.dtype)])
                              if hasattr(obj, "shape") else None)
@@ -40,11 +32,9 @@ def dataset_info(path: Path) -> dict:
             "per_task_scene": {f"{t}/{s}": n for (t, s), n in sorted(by.items())},
             "splits": {k: len(mask_names(f, k)) for k in SPLITS},
             "masks": sorted(f["mask"]) if "mask" in f else [],
-            "resolution": env["env_kwargs"]["resolution"], "record_hz": env["env_kwargs"]["record_hz"],
-            "depth": env["env_kwargs"]["depth"], "cameras": list(recorded_views(env["env_kwargs"])[0]),
-            "schema_version": int(head.get("schema_version", 0)),
-            "shard": json.loads(head.get("shard", "null")),
-            "job": json.loads(head["job"]),
+            "resolution": env["resolution"], "record_hz": meta.record_hz,
+            "depth": env["depth"], "cameras": list(meta.cameras),
+            "schema_version": meta.schema_version, "shard": meta.shard, "job": meta.job,
             "demo_schema": schema,
             "image_compression": first[IMAGE_KEY].compression if first is not None else None,
             # as `verify` decides: a file with any digest (or its num_demos) is checked, every demo against its own
@@ -56,7 +46,7 @@ def format_info(info: dict) -> str:
     lines = [f"{info['file']}: {info['demos']} demos, {info['transitions']} frames "
              f"(mean {info['mean_length']:.1f}/demo), {info['size_bytes'] / 2**20:.1f} MiB",
              f"  images {info['resolution'][0]}x{info['resolution'][1]} at {info['record_hz']:g} Hz from "
-             f"{', '.join(info.get('cameras', ['agentview']))}, "
+             f"{', '.join(info.get('cameras', DEFAULT_CAMERAS))}, "
              f"depth {'yes' if info['depth'] else 'no'}, compression {info['image_compression']}, "
              f"schema v{info['schema_version']}" + (f", shard {info['shard'][0]}/{info['shard'][1]}" if info['shard'] else "")
              + (", per-demo checksums (`workbench verify`)" if info.get("checksums") else ", no checksums (made before them)"),

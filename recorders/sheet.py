@@ -5,9 +5,6 @@ one line before anything is drawn.
 """
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from pathlib import Path
 
 import h5py
@@ -16,14 +13,17 @@ from PIL import Image, ImageDraw
 
 from workbench.cameras import DEFAULT_CAMERAS, image_key
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import READ_ERRORS, check_views, demo_index, open_dataset, read_header, require_structure, unreadable
+from workbench.paths import require_writable
+from workbench.recorders.hdf5 import require_structure
+from workbench.recorders.meta import DatasetMeta, demo_order
+from workbench.recorders.reading import READ_ERRORS, open_dataset, unreadable
 
 THUMB_W = 256
 
 
 def _thumb(frame: np.ndarray) -> Image.Image:
     img = Image.fromarray(frame)
-    return img.resize((THUMB_W, round(THUMB_W * img.height / img.width)), Image.BILINEAR)
+    return img.resize((THUMB_W, round(THUMB_W * img.height / img.width)), Image.Resampling.BILINEAR)
 
 
 def _frames(path: Path, data: h5py.Group, name: str, index: int | tuple, camera: str = DEFAULT_CAMERAS[0]) -> np.ndarray:
@@ -40,15 +40,8 @@ def _frames(path: Path, data: h5py.Group, name: str, index: int | tuple, camera:
 
 
 def _require_writable(out: Path) -> None:
-    """Whether this user can create `out`'s file, tried with a probe removed at once (os.access says yes to root
-    where /sys or /proc refuse): refused before any frame is read."""
-    folder = Path(out).parent
-    try:
-        fd, probe = tempfile.mkstemp(dir=folder, prefix=".workbench-probe-")
-    except OSError as exc:
-        raise WorkbenchError(f"{out}: cannot write there ({exc.strerror or type(exc).__name__})") from None
-    os.close(fd)
-    os.unlink(probe)
+    """`out`'s folder takes a new file (workbench/paths.py): refused before any frame is read."""
+    require_writable(Path(out).parent, out)
 
 
 def _save(out: Path, save) -> None:
@@ -64,10 +57,10 @@ def contact_sheet(path: Path, out: Path, per_group: int = 6, camera: str = DEFAU
     _require_writable(out)
     with open_dataset(path) as f:
         require_structure(f, path)
-        check_views(read_header(f), path, (camera,), False, who="show asked for")
+        DatasetMeta.of(f).check_views(path, (camera,), False, who="show asked for")
         data = f["data"]
         groups: dict[tuple[int, str], list[str]] = {}
-        for name in sorted(data, key=demo_index):
+        for name in sorted(data, key=demo_order):
             a = data[name].attrs
             groups.setdefault((int(a["task"]), str(a["scene"])), []).append(name)
         if not groups:
@@ -93,13 +86,14 @@ def demo_gif(path: Path, out: Path, demo: str | None = None, fps: float | None =
     """Every recorded frame of one demo (from `camera`) as an animated GIF (no video codec needed)."""
     _require_writable(out)
     with open_dataset(path) as f:
-        check_views(read_header(f), path, (camera,), False, who="show asked for")
+        meta = DatasetMeta.of(f)
+        meta.check_views(path, (camera,), False, who="show asked for")
         data = f["data"]
-        name = demo or min(data, key=demo_index)
+        name = demo or min(data, key=demo_order)
         if name not in data:
             raise WorkbenchError(f"{path}: no demo named {name!r}")
         frames = [Image.fromarray(fr) for fr in _frames(path, data, name, (), camera)]
-        hz = fps or json.loads(data.attrs["env_args"])["env_kwargs"]["record_hz"]
+        hz = fps or meta.record_hz
     if not frames:
         raise WorkbenchError(f"{path}: {name} holds no {camera} frames; run `workbench verify {path}`")
     _save(out, lambda: frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 / hz), loop=0))

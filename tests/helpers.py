@@ -8,6 +8,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from workbench.recorders.hdf5 import IMAGE_KEY
+
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "tests" / "reference"          # torchvision names and reference logits, shipped
 SMALL = ["--resolution", "96x72", "--quiet"]
@@ -78,3 +80,18 @@ def assert_same_contents(a: Path, b: Path) -> None:
             assert va.dtype == vb.dtype and va.shape == vb.shape and np.array_equal(va, vb), k
         else:
             assert va == vb, k
+
+
+def zero(path: Path, offset: int, size: int) -> None:
+    with open(path, "r+b") as fh:
+        fh.seek(offset)
+        fh.write(b"\0" * size)
+
+
+def zero_images(path: Path, demo: str) -> None:
+    """Zero every image chunk of one demo: gzip will not inflate them, the rest of the file still reads."""
+    with h5py.File(path, "r") as f:
+        ds = f[f"data/{demo}/{IMAGE_KEY}"]
+        chunks = [ds.id.get_chunk_info(i) for i in range(ds.id.get_num_chunks())]
+    for c in chunks:
+        zero(path, c.byte_offset, c.size)

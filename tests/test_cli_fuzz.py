@@ -12,9 +12,11 @@ import pytest
 from tests.helpers import one_line_error, run_cli
 from workbench.train.trainer import TrainConfig, train
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 
 @pytest.fixture(scope="module")
-def world(train_dataset, tmp_path_factory) -> dict[str, Path]:
+def world(train_dataset, small_dataset, tmp_path_factory) -> dict[str, Path]:
     """A trained smoke run, its evaluation, a foreign HDF5 and hand-edited JSON, beside the dataset."""
     root = tmp_path_factory.mktemp("fuzz")
     run = root / "run"
@@ -27,7 +29,7 @@ def world(train_dataset, tmp_path_factory) -> dict[str, Path]:
     (root / "edited.json").write_text(json.dumps(res))
     (root / "runs").mkdir()
     (root / "runs" / "reproduce.json").write_text(json.dumps({"tables": {"table_1": {}}}))
-    return {"data": train_dataset, "run": run, "ck": run / "best.pt", "ev": root / "ev",
+    return {"data": train_dataset, "small": small_dataset, "run": run, "ck": run / "best.pt", "ev": root / "ev",
             "results": root / "ev" / "results.json", "root": root}
 
 
@@ -65,7 +67,7 @@ CASES = [
     ("info {root}/foreign.hdf5", "foreign.hdf5"),
     ("tables --runs {root}/runs", "reproduce"),
     ("compare {results} {root}/edited.json", "overall.pre_rate"),
-    ("scaling --dataset {data} --test-dataset {data} --counts 50 --profile smoke --runs {root}/s", "fewer than"),
+    ("scaling --dataset {data} --test-dataset {small} --counts 50 --profile smoke --runs {root}/s", "fewer than"),
     ("reproduce --profile gpu9000 --runs {root}/r", "gpu9000"),
     # -- the second round (issue 22): data integrity --
     ("merge {data} {data} --out {root}/m.hdf5", "more than one source"),

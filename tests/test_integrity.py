@@ -11,9 +11,10 @@ from pathlib import Path
 import h5py
 import pytest
 
-from tests.helpers import ROOT, assert_same_contents, one_line_error, run_cli
+from tests.helpers import ROOT, assert_same_contents, one_line_error, run_cli, zero, zero_images
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import CHECKSUM_ATTR, IMAGE_KEY, PLANNED_ATTR, mask_names, merge, planned_demos
+from workbench.recorders.hdf5 import CHECKSUM_ATTR, PLANNED_ATTR, mask_names, merge
+from workbench.recorders.meta import planned_demos
 
 pytestmark = pytest.mark.slow
 JOB = ["--simple", "3", "--complex", "0", "--seed", "5", "--workers", "1", "--resolution", "64x48", "--quiet"]
@@ -41,21 +42,6 @@ def copy(original, tmp_path) -> Path:
 def first_train_demo(path: Path) -> str:
     with h5py.File(path, "r") as f:
         return mask_names(f, "train")[0]
-
-
-def zero(path: Path, offset: int, size: int) -> None:
-    with open(path, "r+b") as fh:
-        fh.seek(offset)
-        fh.write(b"\0" * size)
-
-
-def zero_images(path: Path, demo: str) -> None:
-    """Zero every image chunk of one demo: gzip will not inflate them, the rest of the file still reads."""
-    with h5py.File(path, "r") as f:
-        ds = f[f"data/{demo}/{IMAGE_KEY}"]
-        chunks = [ds.id.get_chunk_info(i) for i in range(ds.id.get_num_chunks())]
-    for c in chunks:
-        zero(path, c.byte_offset, c.size)
 
 
 def refused_everywhere(path: Path, tmp_path: Path, words: tuple[str, ...], readers: tuple[str, ...],
@@ -207,7 +193,7 @@ def test_resume_from_surviving_parts_equals_an_uninterrupted_run(original, tmp_p
 
 def test_planned_demos_follow_collects_plan():
     from workbench.collect import CollectConfig, header, plan_slots
-    from workbench.recorders.hdf5 import demo_name
+    from workbench.recorders.meta import demo_name
     from workbench.scenes.catalogue import load_catalogue
 
     cfg = CollectConfig(tasks=("pour", "stir"), counts=(("simple", 4), ("complex", 3)), seed=2)

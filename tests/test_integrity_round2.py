@@ -11,20 +11,19 @@ import h5py
 import numpy as np
 import pytest
 
-from tests.helpers import assert_same_contents, one_line_error, run_cli
+from tests.helpers import assert_same_contents, one_line_error, run_cli, zero, zero_images
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import (
     CHECKSUM_ATTR,
-    IMAGE_KEY,
     PLANNED_ATTR,
-    demo_identity,
     mask_names,
     split_leaks,
     stored_digest,
     verify_dataset,
 )
 from workbench.recorders.info import dataset_info
-from workbench.train.trainer import TrainConfig, dataset_fingerprint, train
+from workbench.recorders.meta import dataset_fingerprint, demo_identity
+from workbench.train.trainer import TrainConfig, train
 
 pytestmark = pytest.mark.slow
 JOB = ["--simple", "3", "--complex", "0", "--seed", "5", "--workers", "1", "--resolution", "64x48", "--quiet"]
@@ -57,21 +56,6 @@ def copy(original, tmp_path) -> Path:
     out = tmp_path / "cm.hdf5"
     out.write_bytes(original.read_bytes())
     return out
-
-
-def zero(path: Path, offset: int, size: int) -> None:
-    with open(path, "r+b") as fh:
-        fh.seek(offset)
-        fh.write(b"\0" * size)
-
-
-def zero_images(path: Path, demo: str) -> None:
-    """Every image chunk of one demo zeroed: gzip will not inflate them, the rest of the file still reads."""
-    with h5py.File(path, "r") as f:
-        ds = f[f"data/{demo}/{IMAGE_KEY}"]
-        chunks = [ds.id.get_chunk_info(i) for i in range(ds.id.get_num_chunks())]
-    for c in chunks:
-        zero(path, c.byte_offset, c.size)
 
 
 def zero_states(path: Path, demo: str) -> None:

@@ -11,6 +11,8 @@ import pytest
 
 from tests.helpers import ROOT, SMALL, assert_same_contents, one_line_error, run_cli
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 pytest.importorskip("ray", reason="Ray is the optional extra `.[ray]` (make test installs it)")
 
 ARGS = ["collect", "--simple", "2", "--complex", "2", "--seed", "7", *SMALL]
@@ -52,8 +54,8 @@ def test_an_address_with_no_cluster_is_one_line(tmp_path):
 
 def test_a_failing_ray_task_is_one_line_and_the_demos_made_are_kept(tmp_path):
     from workbench.collect import CollectConfig, Slot, header
+    from workbench.collect.backends import make_demos
     from workbench.errors import WorkbenchError
-    from workbench.ray_backend import make_demos
     from workbench.scenes.catalogue import load_catalogue
 
     cfg = CollectConfig(tasks=("pour",), counts=(("simple", 1),), seed=7, resolution=(96, 72))

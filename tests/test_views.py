@@ -295,6 +295,7 @@ def test_a_camera_the_dataset_lacks_is_one_line(train_dataset, views_dataset, tm
     assert "topview" in line
 
 
+@pytest.mark.slow
 def test_views_study_smoke(views_dataset, views_heldout, tmp_path):
     """`reproduce --study views` end to end: four models on one test set, paired against agentview alone, a
     heatmap each and the panels; a second call trains nothing again."""
@@ -396,7 +397,7 @@ def test_seed_statistics():
 
 
 def test_worst_cells_and_misses():
-    from workbench.analysis.views import misses_in, worst_cells
+    from workbench.analysis.cells import misses_in, worst_cells
 
     def sample(x, y, ok):
         return {"target_xyz": [x, y, 0.0], "success": {"2.25": ok}}
@@ -415,7 +416,7 @@ def test_worst_cells_and_misses():
 def test_seed_agreement_tells_a_failure_region_from_chance():
     """Seeds that miss in the same cells agree (r = 1), seeds whose misses trade places do not (r < 0); cells
     with too few demos are left out, and one seed has nothing to agree with."""
-    from workbench.analysis.views import cell_misses, seed_agreement
+    from workbench.analysis.cells import cell_misses, seed_agreement
 
     xs = (0.10, 0.21, 0.32)                       # three cells along x (y = 0), 20 demos each
 
@@ -433,7 +434,7 @@ def test_seed_agreement_tells_a_failure_region_from_chance():
 def test_sight_errors_split_the_error_along_and_across_the_line_of_sight():
     """A camera whose eye stands at the origin: an error pointing away from it is along its sight, one at right
     angles is across, wherever the target stands."""
-    from workbench.analysis.views import sight_errors
+    from workbench.analysis.cells import sight_errors
 
     def sample(target, error):
         t = np.array(target, dtype=float)

@@ -15,9 +15,23 @@ import time
 from importlib.metadata import entry_points
 from pathlib import Path
 
-from workbench.cli_args import bounded, finite, image_path, nonneg_float, nonneg_int, positive, resolution, seed, shard
+from workbench.cli_args import (
+    add_dataclass_flags,
+    bounded,
+    finite,
+    image_path,
+    listing,
+    nonneg_float,
+    nonneg_int,
+    one_of,
+    positive,
+    resolution,
+    seed,
+    shard,
+)
+from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError, one_line
-from workbench.ray_backend import BACKENDS
+from workbench.scenes.catalogue import PAPER_CAMERA
 
 COMMANDS: dict = {}
 # the machine refused a write (read-only folder, full disk, quota): the user's to fix, said in one line
@@ -33,13 +47,25 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from workbench.tasks import SCENE_CHOICES, TASK_NAMES
-    from workbench.train.profiles import OPTIMIZERS, PROFILE_NAMES, SCHEDULES, SELECTIONS
-
     top = _Parser(prog="workbench", description=__doc__)
     sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    add_collect_args(sub.add_parser("collect", help="record IK-scripted demonstrations to HDF5"))
+    add_train_args(sub.add_parser("train", help="train MSRnet or a baseline on a dataset"))
+    add_merge_args(sub.add_parser("merge", help="merge shard files of one collection into a single dataset"))
+    add_info_args(sub.add_parser("info", help="summarise a dataset"))
+    add_verify_args(sub.add_parser("verify", help="check that every planned demo is present, whole and matches its "
+                                                  "checksum"))
+    add_show_args(sub.add_parser("show", help="contact sheet PNG of initial frames (and a GIF of one demo)"))
+    COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info,
+                     "verify": cmd_verify, "show": cmd_show})
+    for ep in sorted(entry_points(group="workbench.commands"), key=lambda e: e.name):
+        COMMANDS.update(ep.load()(sub))                      # the analysis commands, and any plug-in's
+    return top
 
-    c = sub.add_parser("collect", help="record IK-scripted demonstrations to HDF5")
+
+def add_collect_args(c: argparse.ArgumentParser) -> None:
+    from workbench.tasks import SCENE_CHOICES, TASK_NAMES
+
     c.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
     c.add_argument("--tasks", nargs="+", choices=TASK_NAMES, default=list(TASK_NAMES))
     c.add_argument("--demos-per-task", type=bounded(int, 0, MAX_DEMOS), help="demos per task in each chosen scene type")
@@ -55,8 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the Ray cluster to run on (host:port, or auto); default: a local Ray of --workers CPUs")
     c.add_argument("--resolution", type=resolution, default=(640, 480), metavar="WxH")
     c.add_argument("--record-hz", type=bounded(float, 0.5, 240.0, " (physics runs at 240 Hz)"), default=10.0)
-    c.add_argument("--cameras", default="agentview", metavar="NAMES",
-                   help="cameras to record, comma-separated, agentview first (scenes/catalogue.toml: agentview, "
+    c.add_argument("--cameras", default=PAPER_CAMERA, metavar="NAMES",
+                   help=f"cameras to record, comma-separated, {PAPER_CAMERA} first (scenes/catalogue.toml: agentview, "
                         "sideview, topview); each renders every recorded frame")
     c.add_argument("--depth", action="store_true", help="also record depth of every camera (obs/<camera>_depth, metres)")
     c.add_argument("--shard", type=shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
@@ -64,39 +90,29 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mend a damaged --out of this job: keep its good demos, move it to OUT.damaged, make the rest")
     c.add_argument("--quiet", action="store_true")
 
-    t = sub.add_parser("train", help="train MSRnet or a baseline on a dataset")
+
+def add_train_args(t: argparse.ArgumentParser) -> None:
+    from workbench.models.backbones import BACKBONES
+    from workbench.models.fusion import FUSIONS
+    from workbench.models.msrnet import VARIANTS
+    from workbench.tasks import SCENE_CHOICES, TASK_NAMES
+    from workbench.train.profiles import PROFILE_NAMES, Recipe
+
     t.add_argument("--dataset", type=Path, required=True)
-    t.add_argument("--variant", default="msrnet", help="msrnet | msrnet-nossp | task-specific")
-    t.add_argument("--backbone", default="inception_v3",
-                   help="inception_v3 | vgg16 | vgg16_bn (VGG16 with BatchNorm, pooled) | darknet53")
+    t.add_argument("--variant", default="msrnet", type=one_of(VARIANTS), choices=VARIANTS.names(),
+                   help=listing(VARIANTS))
+    t.add_argument("--backbone", default="inception_v3", type=one_of(BACKBONES), choices=BACKBONES.names(),
+                   help=listing(BACKBONES, {n: BACKBONES.get(n).about for n in BACKBONES}))
     t.add_argument("--task", choices=TASK_NAMES, help="the task of a task-specific model")
     t.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
     t.add_argument("--profile", default="cpu", choices=PROFILE_NAMES,
                    help="input size, width and training recipe (README: profiles)")
-    t.add_argument("--cameras", default="agentview", metavar="NAMES",
-                   help="views the model sees, comma-separated, agentview first (late fusion; README: views)")
+    t.add_argument("--cameras", default=PAPER_CAMERA, metavar="NAMES",
+                   help=f"views the model sees, comma-separated, {PAPER_CAMERA} first (late fusion; README: views)")
     t.add_argument("--depth", action="store_true", help="give each view its depth as a fourth input channel")
-    t.add_argument("--fusion", default="concat",
-                   help="concat | attention: how several views are joined (attention mixes them before joining)")
-    rec = t.add_argument_group("recipe (default: the profile's)")
-    rec.add_argument("--epochs", type=positive(int))
-    rec.add_argument("--batch-size", type=positive(int))
-    rec.add_argument("--lr", type=positive(float), help="peak learning rate of the new layers")
-    rec.add_argument("--optimizer", choices=OPTIMIZERS)
-    rec.add_argument("--schedule", choices=SCHEDULES, help="per-batch learning-rate schedule")
-    rec.add_argument("--warmup", type=nonneg_float, help="share of all steps spent warming up (one-cycle: rising)")
-    rec.add_argument("--momentum", type=nonneg_float, help="SGD momentum / AdamW beta1")
-    rec.add_argument("--weight-decay", type=nonneg_float)
-    rec.add_argument("--backbone-lr-scale", type=positive(float),
-                     help="backbones' learning rate relative to the new layers' (e.g. 0.1 to fine-tune)")
-    rec.add_argument("--init-std", type=positive(float), help="std of new layers' N(0, std) init (paper: 0.01)")
-    rec.add_argument("--bn-recalibrate", action=argparse.BooleanOptionalAction, default=None,
-                     help="recompute BatchNorm statistics on the training set before each validation")
-    rec.add_argument("--clutter", type=nonneg_float, metavar="SHARE",
-                     help="share of training images given painted distractor boxes (0 = none; README: profiles)")
-    rec.add_argument("--select", choices=SELECTIONS,
-                     help="which epoch best.pt keeps: the best validation, or the last (default: best; last "
-                          "with --init-from, a fine-tune)")
+    t.add_argument("--fusion", default="concat", type=one_of(FUSIONS), choices=FUSIONS.names(),
+                   help=f"{listing(FUSIONS)}: how several views are joined (attention mixes them before joining)")
+    add_dataclass_flags(t.add_argument_group("recipe (default: the profile's)"), Recipe)
     t.add_argument("--seed", type=seed, default=0)
     t.add_argument("--pretrained", type=Path, help="torchvision ImageNet checkpoint file for the backbone")
     t.add_argument("--init-from", type=Path, help="workbench checkpoint to fine-tune from")
@@ -124,29 +140,28 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--mu", type=finite, nargs=6, help="per-joint weights of the prediction loss (sum 1)")
     t.add_argument("--quiet", action="store_true")
 
-    m = sub.add_parser("merge", help="merge shard files of one collection into a single dataset")
+
+def add_merge_args(m: argparse.ArgumentParser) -> None:
     m.add_argument("shards", nargs="+", type=Path)
     m.add_argument("--out", type=Path, required=True)
 
-    i = sub.add_parser("info", help="summarise a dataset")
+
+def add_info_args(i: argparse.ArgumentParser) -> None:
     i.add_argument("file", type=Path)
     i.add_argument("--json", action="store_true")
 
-    v = sub.add_parser("verify", help="check that every planned demo is present, whole and matches its checksum")
+
+def add_verify_args(v: argparse.ArgumentParser) -> None:
     v.add_argument("file", type=Path)
 
-    s = sub.add_parser("show", help="contact sheet PNG of initial frames (and a GIF of one demo)")
+
+def add_show_args(s: argparse.ArgumentParser) -> None:
     s.add_argument("file", type=Path)
     s.add_argument("--out", type=image_path(".png"), help="PNG path (default: next to the file)")
     s.add_argument("--per-group", type=positive(int), default=6, help="initial frames per (task, scene)")
     s.add_argument("--gif", type=image_path(".gif"), help="also write this demo's frames as a GIF")
     s.add_argument("--demo", default=None, help="demo for --gif (default: the first)")
-    s.add_argument("--camera", default="agentview", help="whose frames (a camera the dataset recorded)")
-    COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info,
-                     "verify": cmd_verify, "show": cmd_show})
-    for ep in sorted(entry_points(group="workbench.commands"), key=lambda e: e.name):
-        COMMANDS.update(ep.load()(sub))                      # the analysis commands, and any plug-in's
-    return top
+    s.add_argument("--camera", default=PAPER_CAMERA, help="whose frames (a camera the dataset recorded)")
 
 
 def _counts(args) -> tuple[tuple[str, int], ...]:
@@ -192,21 +207,17 @@ def cmd_collect(args) -> int:
 
 
 def cmd_train(args) -> int:
+    from workbench.cameras import parse_cameras
+    from workbench.scenes.catalogue import load_catalogue
     from workbench.train.loss import LossConfig
+    from workbench.train.profiles import recipe_overrides
     from workbench.train.trainer import TrainConfig, train
 
     loss = LossConfig(l1=args.l1, l2=args.l2, l_aux=args.l_aux, l_fk=args.fk_loss,
                       **({"mu": tuple(args.mu)} if args.mu else {}))
-    from workbench.cameras import parse_cameras
-    from workbench.scenes.catalogue import load_catalogue
-
     cfg = TrainConfig(dataset=str(args.dataset), out=str(args.out), variant=args.variant, backbone=args.backbone,
                       cameras=parse_cameras(args.cameras, load_catalogue()), depth=args.depth, fusion=args.fusion,
-                      task=args.task, scenes=args.scenes, profile=args.profile, epochs=args.epochs,
-                      batch_size=args.batch_size, lr=args.lr, optimizer=args.optimizer, schedule=args.schedule,
-                      warmup=args.warmup, momentum=args.momentum, weight_decay=args.weight_decay,
-                      backbone_lr_scale=args.backbone_lr_scale, init_std=args.init_std,
-                      bn_recalibrate=args.bn_recalibrate, clutter=args.clutter, select=args.select, seed=args.seed,
+                      task=args.task, scenes=args.scenes, profile=args.profile, **recipe_overrides(args), seed=args.seed,
                       pretrained=str(args.pretrained) if args.pretrained else None,
                       init_from=str(args.init_from) if args.init_from else None, resume=args.resume, overwrite=args.overwrite,
                       device=args.device, loader_workers=args.loader_workers,

@@ -1,11 +1,18 @@
-"""Argument types for the `workbench` CLI: a bad value is one line and exit 2 (argparse), before any work."""
+"""Argument types for the `workbench` CLI: a bad value is one line and exit 2 (argparse), before any work; and the
+flags a config dataclass declares (its fields' metadata), made for argparse."""
 from __future__ import annotations
 
 import argparse
 import math
-import os
 import re
+import typing
+from collections.abc import Callable, Iterable
+from dataclasses import fields
 from pathlib import Path
+from typing import Any
+
+from workbench.errors import WorkbenchError
+from workbench.registry import Registry
 
 
 def resolution(text: str) -> tuple[int, int]:
@@ -54,8 +61,9 @@ def bounded(kind, low, high, what: str = ""):
 
 
 def image_path(*suffixes: str):
-    """An output image path, checked before any work: a known extension, a parent folder that exists and is
-    writable, and not a folder itself."""
+    """An output image path, checked before any work: a known extension, a parent folder that exists, and not a
+    folder itself. Whether that folder takes a file is asked by the one probe (workbench/paths.py) just before the
+    image is made, so a sheet already drawn is kept when the GIF after it cannot be written."""
     def parse(text: str) -> Path:
         p = Path(text)
         if p.is_dir():
@@ -65,7 +73,44 @@ def image_path(*suffixes: str):
         parent = p.parent if str(p.parent) else Path(".")
         if not parent.is_dir():
             raise argparse.ArgumentTypeError(f"{text!r}: its folder {str(parent)!r} does not exist")
-        if not os.access(parent, os.W_OK):
-            raise argparse.ArgumentTypeError(f"{text!r}: its folder {str(parent)!r} is not writable")
         return p
     return parse
+
+
+def one_of(registry: Registry[Any]) -> Callable[[str], str]:
+    """An argparse type for a name of `registry` (workbench/registry.py): an unknown one is the registry's own line
+    ("unknown backbone 'x' (choose from ...)")."""
+    def parse(text: str) -> str:
+        try:
+            registry.get(text)
+        except WorkbenchError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+    return parse
+
+
+def listing(names: Iterable[str], about: dict[str, str] | None = None) -> str:
+    """Names for --help, "a | b (what b is) | c"."""
+    about = about or {}
+    return " | ".join(f"{n} ({about[n]})" if about.get(n) else n for n in names)
+
+
+NUMBER_RULES: dict[tuple[str, type], Callable[[str], Any]] = {
+    ("positive", int): positive(int), ("positive", float): positive(float),
+    ("nonneg", int): nonneg_int, ("nonneg", float): nonneg_float}
+
+
+def add_dataclass_flags(group: Any, cls: type) -> None:
+    """One flag per field of dataclass `cls`, --field-name, from the field's metadata (help, metavar, and choices
+    or the number's rule; profiles.flag); every default None, a bool an --x / --no-x pair."""
+    kinds = typing.get_type_hints(cls)
+    for f in fields(cls):
+        meta, kind = f.metadata, kinds[f.name]
+        kw: dict[str, Any] = {k: meta[k] for k in ("help", "metavar") if meta.get(k)}
+        if kind is bool:
+            kw |= {"action": argparse.BooleanOptionalAction, "default": None}
+        elif meta.get("choices"):
+            kw["choices"] = meta["choices"]
+        elif meta.get("rule"):
+            kw["type"] = NUMBER_RULES[meta["rule"], kind]
+        group.add_argument(f"--{f.name.replace('_', '-')}", **kw)

@@ -1,77 +1,96 @@
-"""The feature extractors the paper compares (Table III), by name, and ImageNet weights from a local file."""
+"""The feature extractors the paper compares (Table III): the registry, the lookup by name, and ImageNet weights
+from a local file. Each backbone registers itself in its own module (inception.py, vgg.py, darknet.py) with
+what it is made of: its constructor, its stem's parameter names, its heads and its torchvision twin.
+"""
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeAlias
+from typing import Any
 
 import torch
 from torch import nn
 
 from workbench.errors import WorkbenchError
-from workbench.models.darknet import Darknet53
-from workbench.models.inception import STEM as INCEPTION_STEM
-from workbench.models.inception import Inception3
-from workbench.models.vgg import VGG16, stem_layers
-
-BACKBONES = ("inception_v3", "vgg16", "vgg16_bn", "darknet53")
-# `vgg16_bn`: torchvision's VGG16 with BatchNorm (its `features` names), read out by global average pooling of
-# the last convolution as Inception V3 and Darknet53 are, with no fully connected fc6/fc7. The plain VGG16 does
-# not train from scratch on a CPU (docs/results.md, "VGG16 from scratch"); the cpu profile's Table III uses this.
-VGG = {"vgg16": {"batch_norm": False, "pooled": False}, "vgg16_bn": {"batch_norm": True, "pooled": True}}
-# what make_backbone builds: each has `stem`, `body`, `num_features` and `fc` (a VGG16 its `head`)
-Backbone: TypeAlias = "Inception3 | VGG16 | Darknet53"
+from workbench.registry import Registry
 
 
-def is_vgg(name: str) -> bool:
-    return name in VGG
+class Backbone(nn.Module):
+    """What MSRnet asks of a feature extractor: the stem (the shallow layers SSP shares), the body from the stem's
+    output to the feature vector (with the auxiliary logits, if it has any), and a classifier head (task-sized
+    in the reasoning branch). The subclasses keep torchvision's module names; this class adds none."""
+
+    num_features: int            # the feature vector's length (the fea-embedding)
+    stem_channels: int           # the stem's output channels
+
+    def stem(self, x: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def body(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        raise NotImplementedError
+
+    @property
+    def head(self) -> nn.Linear:
+        raise NotImplementedError
+
+    def drop_stem(self) -> None:
+        """Remove the stem's modules (a branch that, with SSP, runs on the shared stem's output)."""
+        raise NotImplementedError
+
+
+# (num_classes, width, aux, in_channels) -> the backbone; `in_channels` 4 for RGB-D (only the first convolution changes)
+Build = Callable[[int, float, bool, int], Backbone]
+
+
+@dataclass(frozen=True)
+class BackboneSpec:
+    """One registered backbone: how to build it, and what the model, the optimiser and `--pretrained` need to know."""
+    name: str
+    build: Build
+    stem_prefixes: tuple[str, ...]           # state-dict prefixes of the stem: what SSP shares
+    head_prefix: str = "fc."                 # state-dict prefix of the classifier head (task-sized in MSRnet)
+    aux_head_prefix: str | None = None       # the auxiliary head's (Inception's, on Mixed_6e); None: it has none
+    torchvision: str | None = None           # torchvision's model of the same parameter names
+    imagenet_file: str | None = None         # torchvision's ImageNet file of it (what --pretrained reads)
+    reference: Callable[[], nn.Module] | None = None    # torchvision's model, where build(1000, 1, aux) is not it
+    about: str = ""                          # a few words for --help beside the name
+
+    @property
+    def aux(self) -> bool:
+        return self.aux_head_prefix is not None
+
+
+BACKBONES: Registry[BackboneSpec] = Registry("backbone")
+
+
+def register_backbone(name: str, **props: Any) -> Callable[[Build], Build]:
+    """Decorate a backbone's constructor to register it under `name` with its BackboneSpec properties."""
+    def add(build: Build) -> Build:
+        BACKBONES.add(name, BackboneSpec(name, build, **props))
+        return build
+    return add
+
+
+def get_backbone(name: str) -> BackboneSpec:
+    return BACKBONES.get(name)
 
 
 def make_backbone(name: str, num_classes: int, width: float = 1.0, aux: bool = False,
                   in_channels: int = 3) -> Backbone:
     """A backbone by name; `in_channels` 4 for RGB-D (only the first convolution's shape changes)."""
-    if name == "inception_v3":
-        return Inception3(num_classes=num_classes, aux_logits=aux, width=width, in_channels=in_channels)
-    if is_vgg(name):
-        return VGG16(num_classes=num_classes, width=width, in_channels=in_channels, **VGG[name])
-    if name == "darknet53":
-        return Darknet53(num_classes=num_classes, width=width, in_channels=in_channels)
-    raise WorkbenchError(f"unknown backbone {name!r} (choose from {', '.join(BACKBONES)})")
-
-
-def head_prefix(name: str) -> str:
-    """The state-dict prefix of a backbone's classifier head (task-sized in MSRnet)."""
-    return "classifier.6." if is_vgg(name) and not VGG[name]["pooled"] else "fc."
+    return get_backbone(name).build(num_classes, width, aux, in_channels)
 
 
 def torchvision_reference(name: str) -> nn.Module:
-    """The backbone as torchvision ships it, at full width with 1000 classes: what an ImageNet file must fit.
-    For `vgg16_bn` that is torchvision's whole vgg16_bn; its fully connected layers are not carried over."""
-    if is_vgg(name):
-        return VGG16(num_classes=1000, width=1.0, batch_norm=VGG[name]["batch_norm"], pooled=False)
-    return make_backbone(name, 1000, 1.0, aux=(name == "inception_v3"))
+    """The backbone as torchvision ships it, at full width with 1000 classes: what an ImageNet file must fit."""
+    spec = get_backbone(name)
+    return spec.reference() if spec.reference else spec.build(1000, 1.0, spec.aux, 3)
 
 
 def stem_prefixes(name: str) -> tuple[str, ...]:
     """State-dict prefixes of a backbone's stem: the shallow layers that SSP shares."""
-    if name == "inception_v3":
-        return tuple(f"{m}." for m in INCEPTION_STEM)
-    if is_vgg(name):
-        return tuple(f"features.{i}." for i in range(stem_layers(VGG[name]["batch_norm"])))
-    return ("conv0.", "stage1.")
-
-
-def drop_stem(backbone: nn.Module, name: str) -> None:
-    """Remove a branch's own stem modules (with SSP it runs on the shared stem's output)."""
-    if name == "inception_v3":
-        for m in INCEPTION_STEM:
-            delattr(backbone, m)
-    elif is_vgg(name):
-        assert isinstance(backbone, VGG16), f"{name}: make_backbone builds a VGG16"
-        for i in range(backbone.stem_layers):
-            backbone.features[i] = nn.Identity()
-    else:
-        backbone.conv0 = nn.Identity()
-        backbone.stage1 = nn.Identity()
+    return get_backbone(name).stem_prefixes
 
 
 def load_imagenet(name: str, path: Path) -> dict[str, torch.Tensor]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from workbench.models.backbones import Backbone, register_backbone
 from workbench.models.inception import scaled
 
 BLOCKS = (1, 2, 8, 8, 4)
@@ -29,7 +30,10 @@ class Residual(nn.Module):
         return x + self.expand(self.reduce(x))
 
 
-class Darknet53(nn.Module):
+class Darknet53(Backbone):
+    conv0: nn.Module             # with stage1 the stem, which a branch under SSP drops
+    stage1: nn.Module
+
     def __init__(self, num_classes: int = 1000, width: float = 1.0, in_channels: int = 3):
         super().__init__()
         c = scaled(32, width)
@@ -48,6 +52,14 @@ class Darknet53(nn.Module):
     def stem(self, x: torch.Tensor) -> torch.Tensor:
         return self.stage1(self.conv0(x))
 
+    @property
+    def head(self) -> nn.Linear:
+        return self.fc
+
+    def drop_stem(self) -> None:
+        self.conv0 = nn.Identity()
+        self.stage1 = nn.Identity()
+
     def body(self, x: torch.Tensor) -> tuple[torch.Tensor, None]:
         for stage in (self.stage2, self.stage3, self.stage4, self.stage5):
             x = stage(x)
@@ -55,3 +67,9 @@ class Darknet53(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.fc(self.body(self.stem(x))[0])
+
+
+@register_backbone("darknet53", stem_prefixes=("conv0.", "stage1."))
+def darknet53(num_classes: int, width: float = 1.0, aux: bool = False, in_channels: int = 3) -> Darknet53:
+    """YOLOv3's backbone; torchvision has none, so no ImageNet file."""
+    return Darknet53(num_classes=num_classes, width=width, in_channels=in_channels)

@@ -7,27 +7,39 @@ keys, and the view's channels move towards that weighted mixture of the views' o
 gate in [0, 1], then the views are joined as in `concat`. Its gate starts at zero, so an attention model
 starts as exactly the concatenation model.
 
-Why the values are the embeddings themselves, mixed convexly: the first version, a standard multi-head layer
-adding a projected output (zero at the start), made every view's embedding collapse at the cpu recipe's peak
-learning rate (2e-3): its output grew to 8x the embeddings, the control module's units died and both seeds fell
-to the per-task mean (docs/results.md, views). A convex mixture is never larger than the embeddings it mixes.
+The values are the embeddings themselves, mixed convexly, because a convex mixture never outgrows what it
+mixes: an additive attention layer did, and collapsed its training (docs/views-study.md, attention fusion).
+
+Each fusion is registered by name (FUSIONS): a constructor (embedding size, views) -> the module that joins.
 """
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import torch
 from torch import nn
 
-from workbench.errors import WorkbenchError
+from workbench.registry import Registry
 
-FUSIONS = ("concat", "attention")
 ATTENTION_HEADS = 4
 CAMERA_EMBEDDING_STD = 0.02
+# (embedding size, views) -> a module taking (B, V, F) view embeddings to the (B, V * F) control input
+FUSIONS: Registry[Callable[[int, int], nn.Module]] = Registry("fusion")
 
 
 def check_fusion(name: str) -> None:
     """One line for a fusion that does not exist, wherever it is asked for (a model, a study)."""
-    if name not in FUSIONS:
-        raise WorkbenchError(f"unknown fusion {name!r} (choose from {', '.join(FUSIONS)})")
+    FUSIONS.get(name)
+
+
+class Concat(nn.Module):
+    """Late fusion: the views' embeddings joined in camera order (no parameters)."""
+
+    def __init__(self, dim: int = 0, views: int = 0):
+        super().__init__()
+
+    def forward(self, tokens: torch.Tensor) -> torch.Tensor:
+        return tokens.flatten(1)
 
 
 class ViewAttention(nn.Module):
@@ -54,3 +66,7 @@ class ViewAttention(nn.Module):
         mixed = (weights @ values).transpose(1, 2).reshape(b, v, f)
         g = self.gate.clamp(0.0, 1.0)
         return (tokens + g * (mixed - tokens)).flatten(1)
+
+
+FUSIONS.add("concat", Concat)
+FUSIONS.add("attention", ViewAttention)

@@ -11,6 +11,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from workbench.models.backbones import Backbone, register_backbone
+
 STEM = ("Conv2d_1a_3x3", "Conv2d_2a_3x3", "Conv2d_2b_3x3", "maxpool1", "Conv2d_3b_1x1", "Conv2d_4a_3x3", "maxpool2")
 BODY = ("Mixed_5b", "Mixed_5c", "Mixed_5d", "Mixed_6a", "Mixed_6b", "Mixed_6c", "Mixed_6d", "Mixed_6e",
         "Mixed_7a", "Mixed_7b", "Mixed_7c")
@@ -160,7 +162,7 @@ class InceptionAux(nn.Module):
         return self.fc(torch.flatten(F.adaptive_avg_pool2d(x, (1, 1)), 1))
 
 
-class Inception3(nn.Module):
+class Inception3(Backbone):
     """torchvision's Inception3 (eval forward without `transform_input`), with a channel `width`."""
 
     def __init__(self, num_classes: int = 1000, aux_logits: bool = True, width: float = 1.0, dropout: float = 0.5,
@@ -199,6 +201,14 @@ class Inception3(nn.Module):
             x = getattr(self, name)(x)
         return x
 
+    @property
+    def head(self) -> nn.Linear:
+        return self.fc
+
+    def drop_stem(self) -> None:
+        for name in STEM:
+            delattr(self, name)
+
     def body(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Stem features -> (pooled feature vector, aux logits or None); aux only while training."""
         aux = None
@@ -211,3 +221,9 @@ class Inception3(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         feats, _ = self.body(self.stem(x))
         return self.fc(self.dropout(feats))
+
+
+@register_backbone("inception_v3", stem_prefixes=tuple(f"{m}." for m in STEM), aux_head_prefix="AuxLogits.fc.",
+                   torchvision="inception_v3", imagenet_file="inception_v3_google-0cc3c7bd.pth")
+def inception_v3(num_classes: int, width: float = 1.0, aux: bool = False, in_channels: int = 3) -> Inception3:
+    return Inception3(num_classes=num_classes, aux_logits=aux, width=width, in_channels=in_channels)

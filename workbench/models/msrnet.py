@@ -4,7 +4,7 @@
                   -> feature body   -> 2048-d vector   (fea-embedding) --> control module (5 FC) -> 6 joints
     Inception's auxiliary head (on the reasoning branch's Mixed_6e) also predicts the task (L_aux).
 
-Variants: `msrnet` (SSP: one stem feeds both bodies), `msrnet-nossp` (each branch has its own stem),
+Variants (VARIANTS): `msrnet` (SSP: one stem feeds both bodies), `msrnet-nossp` (each branch has its own stem),
 `task-specific` (one backbone, no reasoning branch; trained on one task's data).
 
 Views (beyond the paper): with several cameras every view goes through the same stem and feature body, and
@@ -21,14 +21,38 @@ from typing import Any
 import torch
 from torch import nn
 
+from workbench.cameras import DEFAULT_CAMERAS
 from workbench.errors import WorkbenchError
-from workbench.models.backbones import BACKBONES, drop_stem, head_prefix, make_backbone
-from workbench.models.fusion import ViewAttention, check_fusion
-from workbench.models.vgg import VGG16
+from workbench.models.backbones import get_backbone
+from workbench.models.fusion import FUSIONS, check_fusion
+from workbench.registry import Registry
 from workbench.tasks import TASK_NAMES
 
-VARIANTS = ("msrnet", "msrnet-nossp", "task-specific")
 CONTROL_HIDDEN = (1024, 512, 256, 128)          # five fully connected layers with the output
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One of the paper's model structures (Table I)."""
+    name: str
+    reasoning: bool          # the self-reasoning branch: a multi-task model that names the task itself
+    ssp: bool                # shared shallow layers: one stem feeds both branches
+
+    @property
+    def one_task(self) -> bool:
+        """Without the reasoning branch a model learns one task (--task), on that task's data alone."""
+        return not self.reasoning
+
+
+VARIANTS: Registry[Variant] = Registry("variant")
+for _v in (Variant("msrnet", reasoning=True, ssp=True), Variant("msrnet-nossp", reasoning=True, ssp=False),
+           Variant("task-specific", reasoning=False, ssp=False)):
+    VARIANTS.add(_v.name, _v)
+
+
+def one_task(variant: str) -> bool:
+    """Whether `variant` (a known one) learns one task; False for a name not registered (validate says so)."""
+    return variant in VARIANTS and VARIANTS.get(variant).one_task
 
 
 @dataclass
@@ -45,7 +69,7 @@ class ModelConfig:
     task: str | None = None                      # the one task of a task-specific model
     control_hidden: tuple[int, ...] = field(default=CONTROL_HIDDEN)
     init_std: float = 0.01                       # the paper's N(0, 0.01) for new layers
-    cameras: tuple[str, ...] = ("agentview",)    # the views, fused late; a checkpoint from before has one
+    cameras: tuple[str, ...] = DEFAULT_CAMERAS   # the views, fused late; a checkpoint from before has one
     depth: bool = False                          # RGB-D input: depth as a fourth channel of every view
     fusion: str = "concat"                       # how several views are joined (fusion.py)
 
@@ -57,12 +81,15 @@ class ModelConfig:
     def in_channels(self) -> int:
         return 4 if self.depth else 3
 
+    @property
+    def own_task(self) -> str | None:
+        """The one task a task-specific model learns (and is scored on); None for a multi-task model."""
+        return self.task if one_task(self.variant) else None
+
     def validate(self) -> None:
-        if self.variant not in VARIANTS:
-            raise WorkbenchError(f"unknown variant {self.variant!r} (choose from {', '.join(VARIANTS)})")
-        if self.backbone not in BACKBONES:
-            raise WorkbenchError(f"unknown backbone {self.backbone!r} (choose from {', '.join(BACKBONES)})")
-        if self.variant == "task-specific" and self.task not in self.tasks:
+        variant = VARIANTS.get(self.variant)
+        get_backbone(self.backbone)
+        if variant.one_task and self.task not in self.tasks:
             raise WorkbenchError(f"a task-specific model needs --task, one of {', '.join(self.tasks)}")
         if not self.cameras or len(set(self.cameras)) != len(self.cameras):
             raise WorkbenchError(f"a model needs distinct cameras, got {list(self.cameras)}")
@@ -95,17 +122,16 @@ class MSRnet(nn.Module):
         self.cfg = cfg
         n_tasks = len(cfg.tasks)
         n_joints = len(cfg.joints) or 6
-        inception = cfg.backbone == "inception_v3"
-        self.reasoning = cfg.variant != "task-specific"
+        backbone = get_backbone(cfg.backbone)
+        self.reasoning = VARIANTS.get(cfg.variant).reasoning
         # the feature branch owns the (shared) stem; its classifier head is unused
-        self.feature_branch = make_backbone(cfg.backbone, n_tasks, cfg.width, aux=False, in_channels=cfg.in_channels)
+        self.feature_branch = backbone.build(n_tasks, cfg.width, False, cfg.in_channels)
         fea_dim = self.feature_branch.num_features * cfg.views      # late fusion: the views' embeddings joined
         if self.reasoning:
-            self.reasoning_branch = make_backbone(cfg.backbone, n_tasks, cfg.width, aux=inception,
-                                                  in_channels=cfg.in_channels)
-            if cfg.variant == "msrnet":
-                drop_stem(self.reasoning_branch, cfg.backbone)
-            _normal_init(self._reasoning_head(), cfg.init_std)
+            self.reasoning_branch = backbone.build(n_tasks, cfg.width, backbone.aux, cfg.in_channels)
+            if self.ssp:
+                self.reasoning_branch.drop_stem()
+            _normal_init(self.reasoning_branch.head, cfg.init_std)
         layers, cin = [], fea_dim + (n_tasks if self.reasoning else 0)
         for h in cfg.control_hidden:
             layers += [nn.Linear(cin, h), nn.ReLU(inplace=True)]
@@ -113,27 +139,22 @@ class MSRnet(nn.Module):
         layers.append(nn.Linear(cin, n_joints))
         self.control = nn.Sequential(*layers)
         _normal_init(self.control, cfg.init_std)
-        if cfg.fusion == "attention":
-            # drawn aside from the global generator: a seed gives the same backbone, control module and batches
-            # as the concatenation model of that seed, which the attention layer (its gate shut at first) then extends
-            with torch.random.fork_rng(devices=[]):
-                self.fusion = ViewAttention(self.feature_branch.num_features, cfg.views)
+        # drawn aside from the global generator: a seed gives the same backbone, control module and batches
+        # whatever the fusion, which an attention layer (its gate shut at first) then extends
+        with torch.random.fork_rng(devices=[]):
+            self.fusion = FUSIONS.get(cfg.fusion)(self.feature_branch.num_features, cfg.views)
 
     @property
     def ssp(self) -> bool:
-        return self.cfg.variant == "msrnet"
+        return VARIANTS.get(self.cfg.variant).ssp
 
     def head_prefixes(self) -> tuple[str, ...]:
         """Parameter-name prefixes of the new, task-sized heads (trained at the new layers' rate)."""
         if not self.reasoning:
             return ()
-        head = head_prefix(self.cfg.backbone)
-        aux = ("reasoning_branch.AuxLogits.fc.",) if self.cfg.backbone == "inception_v3" else ()
-        return (f"reasoning_branch.{head}", *aux)
-
-    def _reasoning_head(self) -> nn.Module:
-        b = self.reasoning_branch
-        return b.head if isinstance(b, VGG16) else b.fc          # a VGG16 just where is_vgg(cfg.backbone)
+        backbone = get_backbone(self.cfg.backbone)
+        heads = (backbone.head_prefix, *([backbone.aux_head_prefix] if backbone.aux_head_prefix else []))
+        return tuple(f"reasoning_branch.{h}" for h in heads)
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor | None]:
         """x: (B, C, H, W), or (B, V, C, H, W) for V views -> joints (B, 6, normalised to [-1, 1]),
@@ -151,15 +172,14 @@ class MSRnet(nn.Module):
         shared = self.feature_branch.stem(x)
         fea, _ = self.feature_branch.body(shared)
         if views > 1:
-            fea = fea.reshape(b, views, -1)                      # (B, V, F), camera order
-            fea = self.fusion(fea) if self.cfg.fusion == "attention" else fea.flatten(1)
+            fea = self.fusion(fea.reshape(b, views, -1))         # (B, V, F), camera order -> (B, V * F)
             first = slice(None, None, views)                     # each sample's agentview
             x, shared = x[first], shared[first]
         if not self.reasoning:
             return {"joints": self.control(fea), "task_logits": None, "aux_logits": None}
         rb = self.reasoning_branch
         feats, aux = rb.body(shared if self.ssp else rb.stem(x))
-        logits = self._reasoning_head()(feats)
+        logits = rb.head(feats)
         cla = torch.softmax(logits, dim=1)                      # the cla-embedding
         joints = self.control(torch.cat([cla, fea], dim=1))
         return {"joints": joints, "task_logits": logits, "aux_logits": aux}

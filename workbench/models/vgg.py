@@ -13,6 +13,7 @@ from typing import cast
 import torch
 from torch import nn
 
+from workbench.models.backbones import Backbone, register_backbone
 from workbench.models.inception import scaled
 
 CFG: list[int | str] = [64, 64, "M", 128, 128, "M", 256, 256, 256, "M", 512, 512, 512, "M", 512, 512, 512, "M"]
@@ -24,7 +25,7 @@ def stem_layers(batch_norm: bool) -> int:
     return 4 * per_conv + 2
 
 
-class VGG16(nn.Module):
+class VGG16(Backbone):
     def __init__(self, num_classes: int = 1000, width: float = 1.0, dropout: float = 0.5, in_channels: int = 3,
                  batch_norm: bool = False, pooled: bool = False):
         super().__init__()
@@ -58,9 +59,8 @@ class VGG16(nn.Module):
         self._initialize_weights()
 
     def _initialize_weights(self) -> None:
-        """torchvision's VGG initialisation. Without BatchNorm, PyTorch's default (Kaiming-uniform, a = sqrt(5))
-        shrinks the signal at each of the 13 convolutions: at init every image gave the same features (spread
-        across images 1e-7), and a VGG16 trained from scratch predicted the global mean, its task at chance."""
+        """torchvision's VGG initialisation: without BatchNorm, PyTorch's default shrinks the signal through the 13
+        convolutions until every image gives the same features (docs/results.md, "VGG16 from scratch")."""
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
@@ -76,6 +76,10 @@ class VGG16(nn.Module):
     def stem(self, x: torch.Tensor) -> torch.Tensor:
         return self.features[:self.stem_layers](x)
 
+    def drop_stem(self) -> None:
+        for i in range(self.stem_layers):
+            self.features[i] = nn.Identity()
+
     @property
     def head(self) -> nn.Linear:
         """The classifier's last layer (a task-sized head in MSRnet's reasoning branch)."""
@@ -89,3 +93,28 @@ class VGG16(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         feats, _ = self.body(self.stem(x))
         return self.head(feats)
+
+
+def _stem_prefixes(batch_norm: bool) -> tuple[str, ...]:
+    return tuple(f"features.{i}." for i in range(stem_layers(batch_norm)))
+
+
+@register_backbone("vgg16", stem_prefixes=_stem_prefixes(False), head_prefix="classifier.6.", torchvision="vgg16",
+                   imagenet_file="vgg16-397923af.pth")
+def vgg16(num_classes: int, width: float = 1.0, aux: bool = False, in_channels: int = 3) -> VGG16:
+    """The paper's VGG16: fc6 and fc7 read the last convolution."""
+    return VGG16(num_classes=num_classes, width=width, in_channels=in_channels)
+
+
+def _torchvision_vgg16_bn() -> VGG16:
+    """What a vgg16_bn ImageNet file must fit: torchvision's whole vgg16_bn (only its convolutions are carried over)."""
+    return VGG16(num_classes=1000, width=1.0, batch_norm=True, pooled=False)
+
+
+# with BatchNorm and pooled: the one VGG16 that trains from scratch on a CPU (docs/profiles.md)
+@register_backbone("vgg16_bn", stem_prefixes=_stem_prefixes(True), torchvision="vgg16_bn",
+                   imagenet_file="vgg16_bn-6c64b313.pth", about="VGG16 with BatchNorm, pooled",
+                   reference=_torchvision_vgg16_bn)
+def vgg16_bn(num_classes: int, width: float = 1.0, aux: bool = False, in_channels: int = 3) -> VGG16:
+    """torchvision's vgg16_bn convolutions, read out as Inception V3's and Darknet53's are (pooled, a head `fc`)."""
+    return VGG16(num_classes=num_classes, width=width, in_channels=in_channels, batch_norm=True, pooled=True)

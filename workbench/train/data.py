@@ -21,19 +21,9 @@ from torch.utils.data import Dataset
 from workbench.arm import load_arm
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import (
-    CHECKSUM_ATTR,
-    IMAGE_KEY,
-    READ_ERRORS,
-    check_views,
-    demo_index,
-    env_kwargs,
-    mask_names,
-    open_dataset,
-    read_header,
-    split_leaks,
-    unreadable,
-)
+from workbench.recorders.hdf5 import IMAGE_KEY, split_leaks
+from workbench.recorders.meta import CHECKSUM_ATTR, DatasetMeta, demo_order
+from workbench.recorders.reading import READ_ERRORS, mask_names, open_dataset, unreadable
 from workbench.tasks import TASK_NAMES
 
 IMAGENET_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
@@ -77,32 +67,13 @@ def seen_identity(group: h5py.Group) -> tuple[str, str]:
     return digest, f"{seed}/{_text(a['task_name'])}/{_text(a['scene'])}"
 
 
-def collection_seed(path: Path) -> int | None:
-    """The --seed the dataset was collected with (its header's job); None for a file without one."""
-    with open_dataset(path) as f:
-        head = read_header(f)
-    try:
-        seed = json.loads(head["job"])["seed"]
-    except (KeyError, TypeError, json.JSONDecodeError):
-        return None
-    return int(seed) if isinstance(seed, int) else None
-
-
-def _demo_order(name: str) -> tuple:
-    """demo_2 before demo_10; a name that is not a demo's after every demo."""
-    try:
-        return (0, demo_index(name), "")
-    except ValueError:
-        return (1, 0, name)
-
-
 def select_demos(path: Path, split: str, scenes: str = "all", task: str | None = None) -> list[Sample]:
     """Demos of one split (mask/train|valid|test, or "all": a held-out test file used whole), optionally one
     scene type and one task."""
     with open_dataset(path) as f:
         present = _demo_names(f, path)
         if split == ALL:
-            names = sorted(present, key=_demo_order)
+            names = sorted(present, key=demo_order)
         elif "mask" not in f or f"mask/{split}" not in f:
             raise WorkbenchError(f"{path}: has no mask/{split} split")
         else:
@@ -182,8 +153,8 @@ def check_demos(path: Path, samples: list[Sample], cameras: tuple[str, ...] = DE
     a bad demo is named in one line instead of being trained on or failing at the end of an epoch."""
     arm = load_arm()
     with open_dataset(path) as f:
-        res = env_kwargs(read_header(f)).get("resolution")
-        size = tuple(int(v) for v in res) if isinstance(res, list) and len(res) == 2 else None
+        res = DatasetMeta.of(f).resolution
+        size = (int(res[0]), int(res[1])) if res is not None and len(res) == 2 else None
         keys = [(image_key(c), False) for c in cameras] + ([(depth_key(c), True) for c in cameras] if depth else [])
         for s in samples:
             try:
@@ -294,7 +265,7 @@ def require_views(path: Path, cameras: tuple[str, ...], depth: bool) -> None:
     if tuple(cameras) == DEFAULT_CAMERAS and not depth:
         return                                   # every dataset records agentview's colour
     with open_dataset(path) as f:
-        check_views(read_header(f), path, cameras, depth)
+        DatasetMeta.of(f).check_views(path, cameras, depth)
 
 
 class CMDataset(Dataset):
@@ -310,7 +281,7 @@ class CMDataset(Dataset):
         self.depth = depth
         self.paper_input = self.cameras == DEFAULT_CAMERAS and not depth     # (3, H, W), as the paper's
         self.arm = load_arm()
-        self.cache: dict[int, torch.Tensor] | None = {} if cache else None
+        self.cache: dict[int, torch.Tensor | tuple[torch.Tensor, torch.Tensor | None]] | None = {} if cache else None
         self._file: h5py.File | None = None
         self._pid: int | None = None
 
@@ -336,6 +307,7 @@ class CMDataset(Dataset):
         if self.cache is not None and i in self.cache:
             return self.cache[i]
         demo = self.samples[i].demo
+        img: torch.Tensor | tuple[torch.Tensor, torch.Tensor | None]
         if self.paper_input:
             img = resize_frame(self._read(demo, IMAGE_KEY, 0), self.input_size)
         else:
@@ -350,7 +322,7 @@ class CMDataset(Dataset):
     def inputs(self, i: int) -> torch.Tensor:
         """The model's input: normalised (3, H, W) for the paper's one RGB view, else (V, C, H, W)."""
         img = self.image(i)
-        if self.paper_input:
+        if isinstance(img, torch.Tensor):                  # the paper's one RGB view
             return normalise_pixels(img)
         rgb, d = img
         x = normalise_pixels(rgb)

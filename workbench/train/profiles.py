@@ -10,30 +10,43 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any, TypeVar
 
 from workbench.errors import WorkbenchError
 
 OPTIMIZERS = ("sgd", "adamw")
 SCHEDULES = ("cosine", "onecycle", "constant")
 SELECTIONS = ("best", "last")
+C = TypeVar("C")
+
+
+def flag(default: Any, help: str | None = None, *, metavar: str | None = None, choices: tuple[str, ...] | None = None,
+         rule: str | None = None) -> Any:
+    """A recipe field and what its command-line flag says and takes (cli_args.add_dataclass_flags): its help and
+    metavar, its choices, or the rule its number meets ("positive", "nonneg"); the flag's default is None."""
+    return field(default=default, metadata={"help": help, "metavar": metavar, "choices": choices, "rule": rule})
 
 
 @dataclass(frozen=True)
 class Recipe:
-    """How the weights are fitted: every field can be overridden from the command line."""
-    optimizer: str = "sgd"
-    lr: float = 0.01                 # the peak learning rate of the new layers
-    schedule: str = "cosine"         # per batch: cosine to 0, one-cycle (warm-up inside), or constant
-    warmup: float = 0.0              # share of all steps spent warming up (linear; one-cycle's rise)
-    momentum: float = 0.9            # SGD's momentum (AdamW: beta1); one-cycle cycles it down by 0.1
-    weight_decay: float = 1e-4
-    batch_size: int = 10             # the paper's
-    backbone_lr_scale: float = 1.0   # the backbones' learning rate relative to the new layers'
-    init_std: float = 0.01           # new layers N(0, std): the paper's 0.01
-    epochs: int = 40
-    bn_recalibrate: bool = False     # recompute BatchNorm statistics on the training set before validating
-    clutter: float = 0.0             # share of training images given synthetic clutter (augment.py); 0 = none
-    select: str = "best"             # best.pt: the best validation epoch, or the last (a validation too small to rank)
+    """How the weights are fitted: the one declaration of the recipe, from which `workbench train` makes a flag
+    for every field (its default: the profile's) and TrainConfig an override (with_recipe_overrides)."""
+    optimizer: str = flag("sgd", choices=OPTIMIZERS)
+    lr: float = flag(0.01, "peak learning rate of the new layers", rule="positive")
+    schedule: str = flag("cosine", "per-batch learning-rate schedule", choices=SCHEDULES)   # cosine to 0, one-cycle, constant
+    warmup: float = flag(0.0, "share of all steps spent warming up (one-cycle: rising)", rule="nonneg")     # linear
+    momentum: float = flag(0.9, "SGD momentum / AdamW beta1", rule="nonneg")      # one-cycle cycles it down by 0.1
+    weight_decay: float = flag(1e-4, rule="nonneg")
+    batch_size: int = flag(10, rule="positive")                                    # the paper's
+    backbone_lr_scale: float = flag(1.0, "backbones' learning rate relative to the new layers' (e.g. 0.1 to fine-tune)",
+                                    rule="positive")
+    init_std: float = flag(0.01, "std of new layers' N(0, std) init (paper: 0.01)", rule="positive")
+    epochs: int = flag(40, rule="positive")
+    bn_recalibrate: bool = flag(False, "recompute BatchNorm statistics on the training set before each validation")
+    clutter: float = flag(0.0, "share of training images given painted distractor boxes (0 = none; README: profiles)",
+                          metavar="SHARE", rule="nonneg")                         # augment.py
+    select: str = flag("best", "which epoch best.pt keeps: the best validation, or the last (default: best; last "
+                       "with --init-from, a fine-tune)", choices=SELECTIONS)      # last: a validation too small to rank
 
     def validate(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -78,6 +91,20 @@ class Recipe:
         return cls().to_dict() | recorded
 
 
+def with_recipe_overrides(cls: type[C]) -> type[C]:
+    """Give a config class (under its @dataclass) one field per Recipe field, typed as the recipe's or None (None:
+    the profile's value), so that the overrides are Recipe's own declaration, not a second list of its names."""
+    for f in fields(Recipe):
+        cls.__annotations__[f.name] = f"{f.type} | None"
+        setattr(cls, f.name, None)
+    return cls
+
+
+def recipe_overrides(config: object) -> dict[str, Any]:
+    """The recipe fields of a config made by with_recipe_overrides (or of parsed flags), by name."""
+    return {f.name: getattr(config, f.name) for f in fields(Recipe)}
+
+
 @dataclass(frozen=True)
 class Profile:
     name: str
@@ -85,7 +112,6 @@ class Profile:
     width: float
     recipe: Recipe
     cache_images: bool = False       # keep decoded, resized first frames in memory after first use
-    collect_resolution: tuple[int, int] = (640, 480)   # what `reproduce` collects at for this profile
     why: str = ""
     study_epochs: int | None = None  # each training of `reproduce` (grid, scaling, views); None = the recipe's
     table_backbones: dict[str, str] = field(default_factory=dict)   # the paper's backbone -> the one `reproduce` trains
@@ -103,40 +129,25 @@ class Profile:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["input_size"] = list(self.input_size)
-        d["collect_resolution"] = list(self.collect_resolution)
         return d
 
 
-# The recipe that learns on a CPU from scratch (measured in docs/results.md): AdamW with a one-cycle
-# schedule at batch 32, and new layers initialised N(0, 0.044) (He-like for the 1024-wide layers) so that
-# the five-layer control module's gradients are not starved.
-# Synthetic clutter on half the training images (augment.py) lifts unseen complex scenes from 24% to 44%
-# Pre-rate(4.5) at no cost on simple ones (docs/results.md). At 30 epochs the schedule ended while the model
-# was still learning: 120 epochs with AdamW's usual weight decay (0.05) reach 98.3% / 88.0% on held-out simple
-# scenes and 91.7% on unseen complex ones, where 30 epochs at 1e-4 reached 88.0% / 62.0% and 43.7% (24 minutes
-# of training on one core, docs/results.md "Longer training").
+# The recipe that learns on a CPU from scratch (the paper's stays at the per-task mean there): AdamW, one-cycle,
+# batch 32, new layers N(0, 0.044) so that the control module's gradients are not starved, synthetic clutter on half
+# the images for unseen distractors; what each piece gains is measured in docs/profiles.md and docs/results.md.
 CPU_RECIPE = Recipe(optimizer="adamw", lr=2e-3, schedule="onecycle", warmup=0.3, momentum=0.95,
                     weight_decay=0.05, batch_size=32, init_std=0.044, epochs=120, clutter=0.5)
-# `reproduce --profile cpu` trains its grid and the scaling study (eleven models) at half that, so that the whole
-# of it fits 90 minutes on 2 cores (measured: 85 with the collection, docs/results.md).
-# 60 epochs at 0.05: 92.0% / 71.7% simple, 64.0% complex.
+# `reproduce --profile cpu` trains eleven models or more: half the epochs, so that it fits 90 minutes on 2 cores
 CPU_STUDY_EPOCHS = 60
 
-# Fine-tuning a trained model (Table II's last row): the profile's recipe at a twentieth of its learning rate,
-# decaying from the first step. At the full one-cycle peak (2e-3) the cpu fine-tune wrecks the model it starts
-# from (validation prediction loss 0.02 -> 145 by epoch 8); at 5e-4 it still loses what it knew.
-# It keeps its last epoch: the complex scenes' validation split holds 10 demos a task (80/10/10 of 100), too few
-# to rank epochs. Selecting on it kept epoch 1 of a 60-epoch fine-tune (86.7% on those 30 demos, 64.0% on the
-# 300 held-out ones) where the last epoch scores 80.0% there (docs/results.md).
+# A fine-tune (Table II's last row) at a twentieth of the profile's learning rate, from the first step: at the
+# one-cycle peak it wrecks the model it starts from; it keeps its last epoch, the complex validation split being too
+# small to rank epochs (docs/results.md, "Unseen distractors" and "Longer training")
 FINETUNE_LR_SCALE = 0.05
 
 
-# From scratch the plain VGG16 never gets below the per-task mean joints at this profile: at lr 2e-3 it reaches
-# that loss by epoch 6, sits there and diverges at the one-cycle peak; at 5e-4 or 2e-4, or without dropout, it
-# sits there still. With BatchNorm after each convolution but read through the fully connected fc6/fc7 it sits
-# there for 20 epochs, then learns slowly and unsteadily (25% by epoch 30, the task lost twice). With BatchNorm
-# and read out as Inception V3's and Darknet53's features are (the last convolution globally average-pooled) it
-# learns as they do (docs/results.md, "VGG16 from scratch"): `vgg16_bn`, the cpu profile's VGG16 row of Table III.
+# The plain VGG16 does not learn from scratch at this profile; with BatchNorm and pooled as the other backbones are
+# it does (docs/results.md, "VGG16 from scratch"): `vgg16_bn` is the cpu profile's VGG16 row of Table III
 CPU_TABLE_BACKBONES = {"vgg16": "vgg16_bn"}
 
 
@@ -146,11 +157,11 @@ def finetune_overrides(recipe: Recipe) -> dict:
 
 PROFILES = {
     "paper": Profile("paper", (640, 480), 1.0, Recipe(), why="the paper's setting (a GPU)"),
-    "cpu": Profile("cpu", (160, 120), 0.25, CPU_RECIPE, cache_images=True, collect_resolution=(160, 120),
+    "cpu": Profile("cpu", (160, 120), 0.25, CPU_RECIPE, cache_images=True,
                    why="one model in under 30 minutes, the whole grid in about 90, on 2 cores",
                    study_epochs=CPU_STUDY_EPOCHS, table_backbones=CPU_TABLE_BACKBONES),
     "smoke": Profile("smoke", (96, 80), 0.125, replace(CPU_RECIPE, batch_size=16, epochs=2), cache_images=True,
-                     collect_resolution=(160, 120), why="seconds, for tests and the quickstart's grid",
+                     why="seconds, for tests and the quickstart's grid",
                      table_backbones=CPU_TABLE_BACKBONES),
 }
 PROFILE_NAMES = tuple(PROFILES)

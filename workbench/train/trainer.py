@@ -8,29 +8,30 @@ trained and selected on (`seen`). An --out that holds a run is refused unless --
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import torch
 from torch import nn
 from torch.utils.data import DataLoader
 
-from workbench.arm import load_arm, tcp_positions
+from workbench.arm import load_arm
 from workbench.cameras import DEFAULT_CAMERAS
 from workbench.device import fast_layout, pick_device
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 from workbench.lock import hold_folder
+from workbench.metrics import pre_hits, rea_hits, score_joints, share
 from workbench.models.backbones import load_imagenet, transfer
-from workbench.models.msrnet import ModelConfig, MSRnet
-from workbench.recorders.hdf5 import env_kwargs, open_dataset, read_header
-from workbench.tasks import PAPER_RADII_CM, TASK_NAMES, get_task
+from workbench.models.msrnet import ModelConfig, MSRnet, one_task
+from workbench.recorders.meta import DatasetMeta, collection_seed, data_resolution, dataset_fingerprint
+from workbench.tasks import PAPER_RADII_CM, PAPER_RADIUS_KEYS, TASK_NAMES
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
 from workbench.train.checkpoint import SEEN, load_checkpoint, save_checkpoint, seen_record
@@ -38,7 +39,6 @@ from workbench.train.data import (
     CMDataset,
     Sample,
     check_demos,
-    collection_seed,
     first_slots,
     refuse_leaks,
     require_views,
@@ -48,7 +48,7 @@ from workbench.train.data import (
 from workbench.train.loss import LossConfig, combined_loss, denormalise
 from workbench.train.optim import make_optimizer, make_scheduler
 from workbench.train.predict import predict
-from workbench.train.profiles import Recipe, get_profile
+from workbench.train.profiles import Recipe, get_profile, recipe_overrides, with_recipe_overrides
 
 TASKS = TASK_NAMES
 # what a run leaves in its --out that a new run would lose (metrics.jsonl once it holds a line; done.json is
@@ -58,31 +58,20 @@ REPLACED = RESULTS + ("config.json", "last.pt.tmp", "best.pt.tmp", "config.json.
 
 
 @dataclass
+@with_recipe_overrides
 class TrainConfig:
-    """One training run. Recipe fields left at None take the profile's value (see profiles.py)."""
+    """One training run. Besides the fields below it has one per Recipe field (epochs, lr, ...: the recipe's
+    declaration, profiles.with_recipe_overrides), each None to take the profile's value."""
     dataset: str
     out: str
     variant: str = "msrnet"
     backbone: str = "inception_v3"
-    cameras: tuple[str, ...] = DEFAULT_CAMERAS       # the views the model fuses (agentview: the paper's)
+    cameras: tuple[str, ...] = DEFAULT_CAMERAS       # the views the model fuses (PAPER_CAMERA: the paper's)
     depth: bool = False                              # RGB-D views
     fusion: str = "concat"                           # how several views are joined (models/fusion.py)
     task: str | None = None
     scenes: str = "all"
     profile: str = "cpu"
-    epochs: int | None = None
-    batch_size: int | None = None
-    lr: float | None = None
-    optimizer: str | None = None
-    schedule: str | None = None
-    warmup: float | None = None
-    momentum: float | None = None
-    weight_decay: float | None = None
-    backbone_lr_scale: float | None = None
-    init_std: float | None = None
-    bn_recalibrate: bool | None = None
-    clutter: float | None = None
-    select: str | None = None
     seed: int = 0
     pretrained: str | None = None
     init_from: str | None = None
@@ -94,14 +83,14 @@ class TrainConfig:
     demos_per_task: int | None = None  # train on the first N slots of each (task, scene) only (data scaling)
     loss: LossConfig = field(default_factory=LossConfig)
 
+    if TYPE_CHECKING:        # what the type checker cannot see: the recipe's fields, added by the decorator
+        def __init__(self, dataset: str, out: str, **options: Any) -> None: ...
+
     def recipe(self) -> Recipe:
         """The profile's recipe with this run's overrides, checked."""
-        r = get_profile(self.profile).recipe.override(
-            optimizer=self.optimizer, lr=self.lr, schedule=self.schedule, warmup=self.warmup,
-            momentum=self.momentum, weight_decay=self.weight_decay, batch_size=self.batch_size,
-            backbone_lr_scale=self.backbone_lr_scale, init_std=self.init_std, epochs=self.epochs,
-            bn_recalibrate=self.bn_recalibrate, clutter=self.clutter,
-            select=self.select or ("last" if self.init_from else None))   # a fine-tune: see FINETUNE_LR_SCALE
+        given = recipe_overrides(self)
+        given["select"] = given["select"] or ("last" if self.init_from else None)   # a fine-tune: see FINETUNE_LR_SCALE
+        r = get_profile(self.profile).recipe.override(**given)
         r.validate()
         return r
 
@@ -109,32 +98,6 @@ class TrainConfig:
         d = asdict(self)
         d["loss"] = self.loss.to_dict()
         return d
-
-
-def data_resolution(path: Path) -> list[int] | None:
-    """The (W, H) a dataset's frames were recorded at (the loader resizes them to the profile's input)."""
-    with open_dataset(path) as f:
-        res = env_kwargs(read_header(f)).get("resolution")
-    return list(res) if isinstance(res, list) else None
-
-
-def dataset_fingerprint(path: Path) -> str:
-    """Changes when the data change: the header, every mask's demo list and every demo's content, known by its
-    stored digest (`demo_identity`: attributes only, no data read, so it stays cheap on a 420-demo file). Labels
-    edited and digests recomputed give another fingerprint, and `--resume` refuses the changed file."""
-    from workbench.recorders.hdf5 import READ_ERRORS, demo_identity, mask_names, unreadable
-
-    with open_dataset(path) as f:
-        h = hashlib.sha256(json.dumps(read_header(f), sort_keys=True, default=str).encode())
-        name = "its masks"
-        try:
-            for k in sorted(f["mask"]) if "mask" in f else []:
-                h.update(f"\0mask/{k}\0{','.join(mask_names(f, k))}".encode())
-            for name in sorted(f["data"]):
-                h.update(f"\0{name}\0{demo_identity(f['data'][name])}".encode())
-        except READ_ERRORS as exc:
-            raise unreadable(path, name, exc) from None
-    return h.hexdigest()[:16]
 
 
 def run_files(out: Path) -> list[str]:
@@ -168,7 +131,7 @@ def claim_out(out: Path, resume: bool, overwrite: bool, remove: bool = False) ->
 
 def refuse_task_option(cfg: TrainConfig) -> None:
     """--task picks a task-specific model's task; a multi-task model ignoring it would train on every task."""
-    if cfg.task is not None and cfg.variant != "task-specific":
+    if cfg.task is not None and not one_task(cfg.variant):
         raise WorkbenchError(f"--task {cfg.task} is for --variant task-specific; {cfg.variant} learns every task "
                              f"(pass --variant task-specific --task {cfg.task} for a model of that task alone)")
 
@@ -187,7 +150,7 @@ def model_config(cfg: TrainConfig, recipe: Recipe | None = None) -> ModelConfig:
     arm = load_arm()
     return ModelConfig(variant=cfg.variant, backbone=cfg.backbone, width=prof.width, input_size=prof.input_size,
                        tasks=TASKS, joints=arm.names, joint_low=tuple(arm.lower.tolist()),
-                       joint_high=tuple(arm.upper.tolist()), task=cfg.task if cfg.variant == "task-specific" else None,
+                       joint_high=tuple(arm.upper.tolist()), task=cfg.task if one_task(cfg.variant) else None,
                        init_std=recipe.init_std, cameras=tuple(cfg.cameras), depth=bool(cfg.depth),
                        fusion=cfg.fusion)
 
@@ -203,20 +166,16 @@ def load_pretrained(model: MSRnet, path: Path) -> int:
     return n
 
 
-def validation_metrics(pred: dict, samples, loss_cfg: LossConfig) -> dict:
-    """Rea-rate, Pre-rate(4.5) and Pre-rate(2.25) (through FK), and the prediction loss."""
-    q = denormalise(torch.from_numpy(pred["joints"]).double())
-    tcp = tcp_positions(q).numpy()
-    scored = [get_task(s.task).score(tcp[i], s.target_xyz, s.height_ref, PAPER_RADII_CM)[1]
-              for i, s in enumerate(samples)]
-    ok = {r: [x[r] for x in scored] for r in ("4.5", "2.25")}
+def validation_metrics(pred: dict, samples: list[Sample], loss_cfg: LossConfig) -> dict:
+    """Pre-rate(4.5) and Pre-rate(2.25) (through FK), Rea-rate (workbench/metrics.py, as `evaluate` scores), and
+    the prediction loss."""
+    q = denormalise(torch.from_numpy(pred["joints"]).double()).numpy()
+    success = [x.success for x in score_joints(samples, q, PAPER_RADII_CM)]
+    rea = rea_hits(None if pred["logits"] is None else pred["logits"].argmax(axis=1), pred["true_task"])
     mu = np.asarray(loss_cfg.mu)
     pred_loss = float((((pred["joints"] - pred["true_joints"]) ** 2) * mu).sum(axis=1).mean())
-    rea = None
-    if pred["logits"] is not None:
-        rea = float((pred["logits"].argmax(axis=1) == pred["true_task"]).mean())
-    return {"n": len(samples), "pre_rate_4.5": float(np.mean(ok["4.5"])), "pre_rate_2.25": float(np.mean(ok["2.25"])),
-            "rea_rate": rea, "prediction_loss": pred_loss}
+    return {"n": len(samples), **{f"pre_rate_{k}": float(share(pre_hits(success, k))) for k in PAPER_RADIUS_KEYS},
+            "rea_rate": None if rea is None else float(share(rea)), "prediction_loss": pred_loss}
 
 
 def _better(m: dict, best: dict | None) -> bool:
@@ -238,8 +197,9 @@ class Session:
     mcfg: ModelConfig
     device: torch.device
     model: MSRnet
+    net: nn.Module                                   # what the batches go through: the model, or its DDP wrapper
     opt: torch.optim.Optimizer
-    sched: object
+    sched: torch.optim.lr_scheduler.LRScheduler
     train_s: list
     valid_s: list
     train_dl: DataLoader
@@ -252,11 +212,7 @@ class Session:
     start_epoch: int = 0
     best: dict | None = None
     ranks: distributed.Ranks = field(default_factory=distributed.Ranks)
-    net: nn.Module | None = None        # what the batches go through: the model, or its DDP wrapper
     sampler: distributed.RankShare | None = None
-
-    def __post_init__(self) -> None:
-        self.net = self.net or self.model
 
 
 def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None,
@@ -273,7 +229,31 @@ def build(cfg: TrainConfig) -> Session:
     """Resolve the configuration, check the --out and every demo to be read, select the demos, make the model,
     optimiser, schedule and loaders."""
     claim_out(Path(cfg.out), cfg.resume, cfg.overwrite)
-    prof = get_profile(cfg.profile)
+    recipe, mcfg = resolve(cfg)
+    dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
+    train_s, valid_s = choose_demos(cfg, mcfg, dataset)
+    ranks = distributed.from_environment()
+    if recipe.batch_size % ranks.world or recipe.batch_size // ranks.world < 2:
+        raise WorkbenchError(f"--batch-size {recipe.batch_size} does not share out among {ranks.world} processes "
+                             "(a multiple of the process count, at least 2 each)")
+    device = distributed.start(ranks, pick_device(cfg.device))
+    model, inherited = make_model(cfg, mcfg, device)
+    gen = torch.Generator().manual_seed(cfg.seed)         # the shuffle order; saved so a resume sees the same batches
+    train_dl, valid_dl, sampler = make_loaders(cfg, mcfg, recipe, dataset, (train_s, valid_s), ranks, gen)
+    model, net = parallel(model, ranks, device)
+    opt = make_optimizer(model, recipe)
+    sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
+    config = {"model": mcfg.to_dict(),
+              "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset)},
+              "recipe": recipe.to_dict(), "profile": get_profile(cfg.profile).to_dict(), "processes": ranks.world}
+    fingerprint = dataset_fingerprint(dataset)
+    seen = seen_demos(train_s + valid_s, fingerprint, collection_seed(dataset), inherited)
+    return Session(cfg, recipe, mcfg, device, model, net, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
+                   fingerprint, Path(cfg.out), config, seen, ranks=ranks, sampler=sampler)
+
+
+def resolve(cfg: TrainConfig) -> tuple[Recipe, ModelConfig]:
+    """The run's recipe and model, every option checked before anything is read."""
     recipe = cfg.recipe()
     cfg.loss.validate()
     mcfg = model_config(cfg, recipe)
@@ -281,70 +261,85 @@ def build(cfg: TrainConfig) -> Session:
     refuse_task_option(cfg)
     if not 0 <= cfg.seed < 2**63:
         raise WorkbenchError(f"--seed must be in [0, 2**63), got {cfg.seed}")
-    dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
-    task_filter = cfg.task if cfg.variant == "task-specific" else None
+    return recipe, mcfg
+
+
+def choose_demos(cfg: TrainConfig, mcfg: ModelConfig, dataset: Path) -> tuple[list[Sample], list[Sample]]:
+    """The training and validation demos of the run's scenes (and a task-specific model's task), every one checked
+    before the work: a file that cannot train is one line now, not an error in an epoch."""
+    task_filter = mcfg.own_task
     require_views(dataset, mcfg.cameras, mcfg.depth)
     train_s = select_demos(dataset, "train", cfg.scenes, task_filter)
     valid_s = select_demos(dataset, "valid", cfg.scenes, task_filter)
     refuse_leaks(dataset)                              # after the demos' structure: a file that is none is said so
     if cfg.demos_per_task is not None:
-        held = slots_per_stratum(dataset, cfg.scenes)
-        short = {k: v for k, v in held.items() if v < cfg.demos_per_task and (task_filter in (None, k[0]))}
-        if short:
-            (task, scene), n = next(iter(short.items()))
-            raise WorkbenchError(f"{dataset}: holds {n} {scene} demos of {task}, fewer than --demos-per-task "
-                                 f"{cfg.demos_per_task}")
-        train_s = first_slots(train_s, cfg.demos_per_task)   # validation stays whole: one yardstick for every size
+        train_s = first_demos(dataset, train_s, cfg.scenes, cfg.demos_per_task, task_filter)
     if len(train_s) < 2:
         raise WorkbenchError(f"{dataset}: {len(train_s)} training demos for scenes={cfg.scenes} task={task_filter};"
                              " at least 2 are needed")
     if not valid_s:
         raise WorkbenchError(f"{dataset}: no validation demos for scenes={cfg.scenes} task={task_filter}")
     check_demos(dataset, train_s + valid_s, mcfg.cameras, mcfg.depth)
-    ranks = distributed.from_environment()
-    if recipe.batch_size % ranks.world or recipe.batch_size // ranks.world < 2:
-        raise WorkbenchError(f"--batch-size {recipe.batch_size} does not share out among {ranks.world} processes "
-                             "(a multiple of the process count, at least 2 each)")
-    device = distributed.start(ranks, pick_device(cfg.device))
+    return train_s, valid_s
+
+
+def first_demos(dataset: Path, train_s: list[Sample], scenes: str, n: int, task_filter: str | None) -> list[Sample]:
+    """The first `n` training slots of each (task, scene) (data scaling), refusing a file that holds fewer;
+    validation stays whole: one yardstick for every size."""
+    held = slots_per_stratum(dataset, scenes)
+    short = {k: v for k, v in held.items() if v < n and (task_filter in (None, k[0]))}
+    if short:
+        (task, scene), have = next(iter(short.items()))
+        raise WorkbenchError(f"{dataset}: holds {have} {scene} demos of {task}, fewer than --demos-per-task {n}")
+    return first_slots(train_s, n)
+
+
+def make_model(cfg: TrainConfig, mcfg: ModelConfig, device: torch.device) -> tuple[MSRnet, dict | None]:
+    """The model on `device` at the run's seed, from ImageNet weights (--pretrained) or the model it fine-tunes
+    (--init-from); with that model's record of the demos it saw, which this run inherits."""
     torch.manual_seed(cfg.seed)
-    model = fast_layout(MSRnet(mcfg).to(device))
+    model = cast(MSRnet, fast_layout(MSRnet(mcfg).to(device)))
     if cfg.pretrained:
         load_pretrained(model, Path(cfg.pretrained))
-    inherited = None
-    if cfg.init_from:
-        src = load_checkpoint(Path(cfg.init_from))
-        if ModelConfig.from_dict(src["config"]["model"]) != mcfg:
-            raise WorkbenchError(f"{cfg.init_from}: its model ({src['config']['model'].get('variant')}, "
-                                 f"{src['config']['model'].get('backbone')}) differs from this run's")
-        model.load_state_dict(src["model"])
-        inherited = src.get(SEEN)
-    gen = torch.Generator().manual_seed(cfg.seed)         # the shuffle order; saved so a resume sees the same batches
-    views = {"cameras": mcfg.cameras, "depth": mcfg.depth}
-    train_ds = CMDataset(dataset, train_s, TASKS, mcfg.input_size, cache=prof.cache_images, **views)
-    valid_ds = CMDataset(dataset, valid_s, TASKS, mcfg.input_size, cache=prof.cache_images, **views)
-    sampler = None
-    if ranks.active:
-        sampler = distributed.RankShare(len(train_ds), gen, recipe.batch_size, ranks)
-        valid_ds = CMDataset(dataset, valid_s[ranks.rank::ranks.world], TASKS, mcfg.input_size,
-                             cache=prof.cache_images, **views)
+    if not cfg.init_from:
+        return model, None
+    src = load_checkpoint(Path(cfg.init_from))
+    if ModelConfig.from_dict(src["config"]["model"]) != mcfg:
+        raise WorkbenchError(f"{cfg.init_from}: its model ({src['config']['model'].get('variant')}, "
+                             f"{src['config']['model'].get('backbone')}) differs from this run's")
+    model.load_state_dict(src["model"])
+    return model, src.get(SEEN)
+
+
+def make_loaders(cfg: TrainConfig, mcfg: ModelConfig, recipe: Recipe, dataset: Path,
+                 demos: tuple[list[Sample], list[Sample]], ranks: distributed.Ranks,
+                 gen: torch.Generator) -> tuple[DataLoader, DataLoader, distributed.RankShare | None]:
+    """Training batches in `gen`'s order and validation batches; under DDP each rank's share of the first and
+    its slice of the validation demos."""
+    train_s, valid_s = demos
+    cache = get_profile(cfg.profile).cache_images
+
+    def frames(samples: list[Sample]) -> CMDataset:
+        return CMDataset(dataset, samples, TASKS, mcfg.input_size, cache=cache, cameras=mcfg.cameras, depth=mcfg.depth)
+
+    train_ds = frames(train_s)
+    valid_ds = frames(valid_s[ranks.rank::ranks.world] if ranks.active else valid_s)
+    sampler = distributed.RankShare(len(train_ds), gen, recipe.batch_size, ranks) if ranks.active else None
     train_dl = _loader(train_ds, recipe.batch_size // ranks.world, cfg.loader_workers, gen, sampler)
     valid_dl = _loader(valid_ds, max(recipe.batch_size, 16), cfg.loader_workers)
-    net = model
-    if ranks.active:
-        if device.type == "cuda":
-            model = nn.SyncBatchNorm.convert_sync_batchnorm(model)     # the same parameter names
-        # the feature branch's classifier head is never used (MSRnet's design): DDP must be told
-        net = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None,
-                                                  find_unused_parameters=True)
-    opt = make_optimizer(model, recipe)
-    sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
-    config = {"model": mcfg.to_dict(),
-              "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset)},
-              "recipe": recipe.to_dict(), "profile": prof.to_dict(), "processes": ranks.world}
-    fingerprint = dataset_fingerprint(dataset)
-    seen = seen_demos(train_s + valid_s, fingerprint, collection_seed(dataset), inherited)
-    return Session(cfg, recipe, mcfg, device, model, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
-                   fingerprint, Path(cfg.out), config, seen, ranks=ranks, net=net, sampler=sampler)
+    return train_dl, valid_dl, sampler
+
+
+def parallel(model: MSRnet, ranks: distributed.Ranks, device: torch.device) -> tuple[MSRnet, nn.Module]:
+    """(the model, what the batches go through): under DDP its wrapper, with BatchNorm synchronised on GPUs."""
+    if not ranks.active:
+        return model, model
+    if device.type == "cuda":
+        model = cast(MSRnet, nn.SyncBatchNorm.convert_sync_batchnorm(model))     # the same parameter names
+    # the feature branch's classifier head is never used (MSRnet's design): DDP must be told
+    net = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None,
+                                              find_unused_parameters=True)
+    return model, net
 
 
 # what a resumed run must share with the run that wrote last.pt
@@ -359,7 +354,8 @@ def restore(s: Session) -> None:
         return
     last = s.out / "last.pt"
     ck = load_checkpoint(last)
-    if ck.get("dataset", {}).get("fingerprint") != s.fingerprint:
+    here = DatasetMeta.read(s.cfg.dataset, fingerprints=True)            # a run from before demo digests counted resumes too
+    if not here.fingerprint_matches(ck.get("dataset", {}).get("fingerprint")):
         raise WorkbenchError(f"{last}: was trained on other data; cannot resume")
     theirs = ck["config"]
     for key, sub in RESUME_KEYS.items():
@@ -468,7 +464,7 @@ def recalibrate_batchnorm(model: nn.Module, loader: DataLoader, device: torch.de
 
 def validate(s: Session) -> dict:
     if s.recipe.bn_recalibrate:
-        ds = s.train_dl.dataset
+        ds = cast(CMDataset, s.train_dl.dataset)
         batches = DataLoader(ds, batch_size=min(s.recipe.batch_size, len(ds)), shuffle=False,
                              drop_last=len(ds) > s.recipe.batch_size)   # equal batches: each counts the same
         recalibrate_batchnorm(s.model, batches, s.device)

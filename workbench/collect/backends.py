@@ -1,12 +1,14 @@
-"""Ray as a backend: connecting to a cluster (or starting a local one) and making demos as Ray tasks.
+"""Where the demos are made: in this process, a local process pool, or as Ray tasks (on a cluster, or a local Ray).
 
-Why the demos travel as bytes: on a cluster the workers do not share the driver's disk, so a task makes its
+Why Ray's demos travel as bytes: on a cluster the workers do not share the driver's disk, so a task makes its
 demo's part file in a temporary folder on its own node and returns it whole; the driver renames it into
 OUT.parts exactly as the local pool's workers do, so resuming, the integrity checks and the final merge are
 the same code for both backends, and a demo's content still depends only on (seed, task, scene, slot).
+The Ray connection (`RayCluster`, `check_backend`, `task_error`) serves the reproduce grid's scheduler too.
 """
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 import socket
 import tempfile
@@ -14,13 +16,69 @@ from itertools import islice
 from pathlib import Path
 from typing import Callable
 
+from workbench.collect import worker
+from workbench.collect.config import CollectConfig
+from workbench.collect.plan import Slot
+from workbench.device import available_cores
 from workbench.errors import WorkbenchError, first_line
+from workbench.recorders.meta import demo_name
 
 BACKENDS = ("local", "ray")    # where collection and the reproduce grid run: this machine, or Ray
 RAY_MISSING = "Ray is not installed: pip install 'msrnet-workbench[ray]' (or pip install ray)"
 IN_FLIGHT_PER_CPU = 2          # tasks queued per cluster CPU: enough to keep every worker busy, few bytes waiting
+PROBE_TIMEOUT_S = 5.0          # Ray itself waits minutes for a head that is not there
+TRACKER_FILTER = "ignore:resource_tracker:UserWarning"
 
 
+def default_workers() -> int:
+    return available_cores()
+
+
+def run(cfg: CollectConfig, todo: list[Slot], parts: Path, head: dict, workers: int, progress: bool, total: int,
+        done: int, backend: str = "local", address: str | None = None) -> list[dict]:
+    """Make every slot of `todo` into a part file in `parts` on `backend`, with a progress bar over the job's
+    `total` demos (`done` of them made before); each made demo's summary (index, attempts, frames)."""
+    from tqdm import tqdm
+
+    results: list[dict] = []
+    bar = tqdm(total=total, initial=done, unit="demo", disable=not progress, dynamic_ncols=True)
+
+    def tick(r: dict) -> None:
+        results.append(r)
+        bar.update(1)
+        att = sum(x["attempts"] for x in results)
+        bar.set_postfix(expert_success=f"{len(results) / att:.0%}", frames=sum(x["frames"] for x in results))
+
+    try:
+        workers = min(workers, len(todo))       # never more processes than demos to make
+        if backend == "ray" and todo:
+            make_demos(cfg, head, todo, parts, tick, address, max(1, workers))
+        elif workers <= 1 or len(todo) <= 1:
+            worker.init_worker(cfg, str(parts), head)
+            for s in todo:
+                tick(worker.make_demo(s))
+        else:
+            ctx = mp.get_context("spawn")
+            quiet_resource_tracker()
+            with ctx.Pool(workers, initializer=worker.init_pool_worker, initargs=(cfg, str(parts), head)) as pool:
+                for r in pool.imap_unordered(worker.make_demo, todo):
+                    tick(r)
+    finally:
+        bar.close()
+    return results
+
+
+def quiet_resource_tracker() -> None:
+    """After a kill -9 of `collect`, multiprocessing's resource tracker reports the pool's semaphores as leaked
+    (and cleans them up): a warning about our own death, not the user's to act on. The tracker takes its
+    warning filters from this interpreter's -W options, so add one before the pool starts it."""
+    import sys
+
+    if TRACKER_FILTER not in sys.warnoptions:
+        sys.warnoptions.append(TRACKER_FILTER)
+
+
+# --- Ray ---------------------------------------------------------------------------------------------------
 def import_ray():
     try:
         import ray
@@ -37,9 +95,6 @@ def check_backend(backend: str, address: str | None) -> None:
         raise WorkbenchError("--address names a Ray cluster; it needs --backend ray")
     if backend == "ray":
         import_ray()
-
-
-PROBE_TIMEOUT_S = 5.0          # Ray itself waits minutes for a head that is not there
 
 
 def probe(address: str) -> None:
@@ -92,25 +147,20 @@ def task_error(ray, exc: BaseException) -> WorkbenchError:
     return WorkbenchError(f"a Ray task failed: {type(exc).__name__}: {first_line(exc)}")
 
 
-def _demo_task(cfg, head: dict, slot) -> tuple[dict, bytes]:
+def _demo_task(cfg: CollectConfig, head: dict, slot: Slot) -> tuple[dict, bytes]:
     """On a Ray worker: make one demo (the local pool's code) and return its part file's bytes."""
-    from workbench import collect as c
-    from workbench.recorders.hdf5 import demo_name
-
-    if c._WORKER.get("cfg") != cfg or c._WORKER.get("header") != head:
-        c._init_worker(cfg, tempfile.mkdtemp(prefix="workbench-ray-"), head)
-    result = c.make_demo(slot)
-    part = Path(c._WORKER["parts"]) / f"{demo_name(slot.index)}.hdf5"
+    if worker.WORKER.get("cfg") != cfg or worker.WORKER.get("header") != head:
+        worker.init_worker(cfg, tempfile.mkdtemp(prefix="workbench-ray-"), head)
+    result = worker.make_demo(slot)
+    part = Path(worker.WORKER["parts"]) / f"{demo_name(slot.index)}.hdf5"
     data = part.read_bytes()
     part.unlink()
     return result, data
 
 
-def make_demos(cfg, head: dict, todo: list, parts: Path, tick: Callable[[dict], None], address: str | None,
-               cpus: int) -> None:
+def make_demos(cfg: CollectConfig, head: dict, todo: list[Slot], parts: Path, tick: Callable[[dict], None],
+               address: str | None, cpus: int) -> None:
     """Every slot of `todo` as a Ray task of one CPU, results written into `parts` as they arrive."""
-    from workbench.recorders.hdf5 import demo_name
-
     with RayCluster(address, cpus) as ray:
         task = ray.remote(num_cpus=1, max_retries=1)(_demo_task)
         window = max(2, IN_FLIGHT_PER_CPU * int(ray.cluster_resources().get("CPU", 1)))

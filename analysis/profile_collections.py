@@ -1,0 +1,57 @@
+"""What the studies collect at each profile: one table, read by the grid (Tables I-III), the data-scaling study
+and the views study.
+
+Every study of a profile collects at one resolution, and the held-out test set of each is collected with the
+training collection's seed + TEST_SEED_OFFSET, so that it holds none of its demos.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+TEST_SEED_OFFSET = 1000        # the held-out test set's seed: the training collection's seed + this
+
+
+@dataclass(frozen=True)
+class Demos:
+    """Demos per task of each scene type in one collection."""
+    simple: int
+    complex: int = 0
+
+    @property
+    def counts(self) -> tuple[tuple[str, int], ...]:
+        """As `CollectConfig.counts` takes them; a scene type without demos is not collected."""
+        return tuple((scenes, n) for scenes, n in (("simple", self.simple), ("complex", self.complex)) if n)
+
+
+@dataclass(frozen=True)
+class Collections:
+    """One profile's row: the resolution every study collects at, then each study's demos."""
+    resolution: tuple[int, int]
+    grid: Demos                    # Tables I-III: the training collection
+    grid_test: Demos               # and its held-out test set
+    grid_simple: int | None        # simple demos per task the grid trains on (the first slots; None: all)
+    scaling: tuple[int, ...]       # demos per task of the data-scaling study (empty: none)
+    views: Demos                   # the views study (every camera, with depth): simple scenes alone
+    views_test: Demos
+
+
+@dataclass(frozen=True)
+class StudyData:
+    """What a study collects into its runs folder when it is not given its files: its two rows' demos,
+    its files' names, its cameras."""
+    train: Demos
+    test: Demos
+    resolution: tuple[int, int]
+    files: tuple[str, str] = ("cm.hdf5", "test.hdf5")     # the training collection's name in runs/, the held-out set's
+    cameras: tuple[str, ...] | None = None                 # None: collect's own (the paper's camera)
+    depth: bool = False
+
+
+COLLECT = {
+    "smoke": Collections((160, 120), grid=Demos(6, 3), grid_test=Demos(2, 2), grid_simple=None, scaling=(),
+                         views=Demos(6), views_test=Demos(2)),
+    "cpu": Collections((160, 120), grid=Demos(1000, 100), grid_test=Demos(100, 100), grid_simple=300,
+                       scaling=(100, 300, 1000), views=Demos(300), views_test=Demos(100)),
+    "paper": Collections((640, 480), grid=Demos(100, 40), grid_test=Demos(100, 100), grid_simple=None, scaling=(),
+                         views=Demos(100), views_test=Demos(100)),
+}

@@ -1,0 +1,67 @@
+"""The header codec: a collection's config, the header `collect` writes from it, and the config read back from a
+header (to resume, repair, merge, and say how to remake a file)."""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+
+from workbench import __version__
+from workbench.arm import load_arm
+from workbench.cameras import DEFAULT_CAMERAS, camera_record
+from workbench.recorders.hdf5 import SCHEMA_VERSION
+from workbench.recorders.meta import DatasetMeta
+from workbench.scenes.catalogue import PAPER_CAMERA, Catalogue
+from workbench.tasks import TASK_NAMES
+from workbench.urdf import urdf_dir
+
+PAPER_COUNTS = {"simple": 100, "complex": 40}   # per task: the CM dataset, 420 demos
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """Everything that decides a dataset's content; two runs with equal configs write equal data."""
+    tasks: tuple[str, ...] = TASK_NAMES
+    counts: tuple[tuple[str, int], ...] = tuple(PAPER_COUNTS.items())   # scene -> demos per task
+    seed: int = 0
+    resolution: tuple[int, int] = (640, 480)
+    record_hz: float = 10.0
+    depth: bool = False
+    cameras: tuple[str, ...] = DEFAULT_CAMERAS       # agentview (the paper's) first; each renders every frame
+
+    def env_args(self, cat: Catalogue) -> dict:
+        digests = {p.name: hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in sorted(urdf_dir().glob("*.urdf"))}
+        c = cat.camera
+        arm = load_arm()
+        w, h = self.resolution
+        return {"env_name": "workbench-coffee-maker", "type": "workbench",
+                "env_kwargs": {"camera": {"name": PAPER_CAMERA, "eye": c.eye, "target": c.target, "up": c.up,
+                                          "fov": c.fov, "near": c.near, "far": c.far},
+                               "cameras": [camera_record(n, cat.cameras[n], w, h, self.depth) for n in self.cameras],
+                               "resolution": list(self.resolution), "record_hz": self.record_hz,
+                               "depth": self.depth, "physics_hz": 240, "renderer": "ER_TINY_RENDERER",
+                               "actions": {"type": "joint_position", "normalized": "2 (q - low) / (high - low) - 1",
+                                           "joints": list(arm.names), "low": arm.lower.tolist(),
+                                           "high": arm.upper.tolist()},
+                               "catalogue": {"version": cat.version, "sha256": cat.digest},
+                               "urdf_sha256": digests}}
+
+    def job(self) -> dict:
+        # counts stay an ordered list: the plan's order (and so every demo's name) follows it
+        return {"tasks": list(self.tasks), "counts": [[scene, n] for scene, n in self.counts], "seed": self.seed}
+
+
+def header(cfg: CollectConfig, cat: Catalogue, shard: tuple[int, int] | None) -> dict:
+    """The /data attributes every part, shard and final file of this job carries (what resuming compares)."""
+    return {"env_args": json.dumps(cfg.env_args(cat), sort_keys=True), "job": json.dumps(cfg.job(), sort_keys=True),
+            "shard": json.dumps(list(shard) if shard else None), "schema_version": SCHEMA_VERSION,
+            "workbench_version": __version__}
+
+
+def config_from_header(head: dict) -> CollectConfig:
+    """Rebuild the collection config a file was made with (for merging and resuming); KeyError, TypeError or
+    ValueError for a header that no `collect` job wrote."""
+    meta = DatasetMeta(head)
+    job, env = meta.job, meta.env_kwargs
+    return CollectConfig(tasks=tuple(job["tasks"]), counts=tuple((scene, int(n)) for scene, n in job["counts"]), seed=job["seed"],
+                         resolution=tuple(env["resolution"]), record_hz=meta.record_hz, depth=meta.depth, cameras=meta.cameras)

@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 TORCH ?= torch==2.13.0
 STAMP := $(VENV)/.installed
 
-.PHONY: quickstart test collect reproduce-cpu bench clean
+.PHONY: quickstart test test-fast collect reproduce-cpu bench clean
 
 $(STAMP): pyproject.toml setup.py
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -35,9 +35,15 @@ quickstart: $(STAMP)
 	@echo "quickstart wrote everything under $(QS)/: the MSRnet run (msrnet/), its heatmap, contact_sheet.png, demo.gif,"
 	@echo "and the smoke grid's tables (smoke-grid/tables.md: untrained-scale models, the tables' structure only)"
 
+# the whole suite, on both cores (pytest-xdist: each test file's tests share a worker, Ray's and DDP's included)
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
+	$(BIN)/mypy
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+
+# the edit-test loop: everything but the collections, trainings and whole studies marked slow
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile -m "not slow"
 
 collect: $(STAMP)
 	$(BIN)/workbench collect --out data/cm.hdf5

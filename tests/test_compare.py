@@ -19,6 +19,8 @@ from workbench.analysis.compare import (
 from workbench.analysis.rates import wilson
 from workbench.errors import WorkbenchError
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 # --- McNemar ---------------------------------------------------------------------------------------------
 
 def test_mcnemar_by_hand():

@@ -17,6 +17,8 @@ from tests.helpers import ROOT, SMALL, assert_same_contents, one_line_error, run
 from workbench.recorders.hdf5 import IMAGE_KEY, mask_names
 from workbench.tasks import TASK_NAMES
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 TASKS = TASK_NAMES
 
 

@@ -10,6 +10,8 @@ from workbench.train.checkpoint import load_checkpoint
 from workbench.train.distributed import Ranks, RankShare, spawn
 from workbench.train.trainer import TrainConfig, model_config, train
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 # one process against two: the same samples in every global step, BatchNorm over 2 samples a rank instead of 4
 FIRST_EPOCH_LOSS_RTOL = 0.10
 

@@ -14,6 +14,8 @@ from workbench.analysis.evaluate import evaluate
 from workbench.recorders.hdf5 import mask_names
 from workbench.train.trainer import TrainConfig, train
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 
 @pytest.fixture(scope="module")
 def checkpoint(train_dataset, tmp_path_factory) -> Path:

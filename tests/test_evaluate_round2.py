@@ -18,6 +18,8 @@ from workbench.recorders.hdf5 import mask_names
 from workbench.train.data import Sample
 from workbench.train.trainer import TrainConfig, train
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 UNWRITABLE = Path("/proc")         # Linux: no file can be made there, not even by root (os.access says it can)
 
 

@@ -3,9 +3,13 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from tests.helpers import one_line_error, run_cli
 from workbench.tasks import TASK_NAMES
 from workbench.train.data import first_slots, select_demos
+
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 
 
 def test_scaling_smoke_study_and_its_refusals(small_dataset, tmp_path):

@@ -7,6 +7,8 @@ from workbench.analysis.scheduler import LOG, Job, Resources, run_jobs
 from workbench.errors import WorkbenchError
 from workbench.train.trainer import TrainConfig
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 
 def jobs(dataset, root):
     cfg = dict(dataset=str(dataset), profile="smoke", epochs=1, scenes="simple")

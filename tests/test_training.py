@@ -18,6 +18,8 @@ from workbench.train.optim import make_optimizer
 from workbench.train.profiles import get_profile
 from workbench.train.trainer import TrainConfig, model_config, train
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 
 def smoke(dataset: Path, out: Path, **kw) -> dict:
     cfg = TrainConfig(dataset=str(dataset), out=str(out), profile="smoke", **kw)

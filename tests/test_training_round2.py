@@ -26,6 +26,8 @@ from workbench.train.checkpoint import load_checkpoint
 from workbench.train.data import check_demos, seen_identity, select_demos
 from workbench.train.trainer import TrainConfig, reconcile_log, train
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 SMOKE = ["--profile", "smoke", "--epochs", "1", "--quiet"]
 
 

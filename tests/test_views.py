@@ -21,6 +21,8 @@ from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import TASKS
 
+pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
+
 CAT = load_catalogue()
 ALL = ("agentview", "sideview", "topview")
 RES = (160, 120)
@@ -295,7 +297,6 @@ def test_a_camera_the_dataset_lacks_is_one_line(train_dataset, views_dataset, tm
     assert "topview" in line
 
 
-@pytest.mark.slow
 def test_views_study_smoke(views_dataset, views_heldout, tmp_path):
     """`reproduce --study views` end to end: four models on one test set, paired against agentview alone, a
     heatmap each and the panels; a second call trains nothing again."""

@@ -95,3 +95,12 @@ def zero_images(path: Path, demo: str) -> None:
         chunks = [ds.id.get_chunk_info(i) for i in range(ds.id.get_num_chunks())]
     for c in chunks:
         zero(path, c.byte_offset, c.size)
+
+
+# the integrity tests' job: 3 simple demos per task (every stratum a train, a valid and a test demo), small frames
+INTEGRITY_JOB = ["--simple", "3", "--complex", "0", "--seed", "5", "--workers", "1", "--resolution", "64x48", "--quiet"]
+
+
+def collect_job(out: Path, *extra: str, check: bool = False) -> subprocess.CompletedProcess:
+    """`collect` of the integrity tests' job into `out` (with `extra` options, e.g. a shard)."""
+    return run_cli("collect", *INTEGRITY_JOB, *extra, "--out", str(out), check=check)

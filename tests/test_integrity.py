@@ -11,32 +11,14 @@ from pathlib import Path
 import h5py
 import pytest
 
+from tests.helpers import INTEGRITY_JOB as JOB
 from tests.helpers import ROOT, assert_same_contents, one_line_error, run_cli, zero, zero_images
+from tests.helpers import collect_job as collect
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import CHECKSUM_ATTR, PLANNED_ATTR, mask_names, merge
 from workbench.recorders.meta import planned_demos
 
 pytestmark = pytest.mark.slow
-JOB = ["--simple", "3", "--complex", "0", "--seed", "5", "--workers", "1", "--resolution", "64x48", "--quiet"]
-
-
-def collect(out: Path, check: bool = False) -> subprocess.CompletedProcess:
-    return run_cli("collect", *JOB, "--out", str(out), check=check)
-
-
-@pytest.fixture(scope="module")
-def original(tmp_path_factory) -> Path:
-    """3 demos per task (every stratum has a train, a valid and a test demo): 9 demos, about 250 KB."""
-    out = tmp_path_factory.mktemp("integrity") / "cm.hdf5"
-    collect(out, check=True)
-    return out
-
-
-@pytest.fixture
-def copy(original, tmp_path) -> Path:
-    out = tmp_path / "cm.hdf5"
-    out.write_bytes(original.read_bytes())
-    return out
 
 
 def first_train_demo(path: Path) -> str:

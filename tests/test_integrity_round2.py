@@ -4,14 +4,15 @@ two splits is a problem `verify` names."""
 from __future__ import annotations
 
 import os
-import subprocess
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
+from tests.helpers import INTEGRITY_JOB as JOB
 from tests.helpers import assert_same_contents, one_line_error, run_cli, zero, zero_images
+from tests.helpers import collect_job as collect
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import (
     CHECKSUM_ATTR,
@@ -26,19 +27,6 @@ from workbench.recorders.meta import dataset_fingerprint, demo_identity
 from workbench.train.trainer import TrainConfig, train
 
 pytestmark = pytest.mark.slow
-JOB = ["--simple", "3", "--complex", "0", "--seed", "5", "--workers", "1", "--resolution", "64x48", "--quiet"]
-
-
-def collect(out: Path, *extra: str, check: bool = False) -> subprocess.CompletedProcess:
-    return run_cli("collect", *JOB, *extra, "--out", str(out), check=check)
-
-
-@pytest.fixture(scope="module")
-def original(tmp_path_factory) -> Path:
-    """3 demos per task: 9 demos, every stratum with a train, a valid and a test demo (about 250 KB)."""
-    out = tmp_path_factory.mktemp("round2") / "cm.hdf5"
-    collect(out, check=True)
-    return out
 
 
 @pytest.fixture(scope="module")
@@ -48,13 +36,6 @@ def shards(tmp_path_factory) -> list[Path]:
     out = [root / f"s{k}.hdf5" for k in range(2)]
     for k, path in enumerate(out):
         collect(path, "--shard", f"{k}/2", check=True)
-    return out
-
-
-@pytest.fixture
-def copy(original, tmp_path) -> Path:
-    out = tmp_path / "cm.hdf5"
-    out.write_bytes(original.read_bytes())
     return out
 
 

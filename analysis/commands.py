@@ -9,7 +9,7 @@ import argparse
 import json
 from pathlib import Path
 
-from workbench.cli_args import bounded, image_path, listing, nonneg_float, positive, seed
+from workbench.cli_args import add_precision_arg, bounded, image_path, listing, nonneg_float, positive, seed
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError
 
@@ -43,6 +43,7 @@ def add_evaluate_args(e: argparse.ArgumentParser) -> None:
     e.add_argument("--out", type=Path, help="folder for results.json and samples.csv (default: beside the checkpoint)")
     e.add_argument("--closed-loop", action="store_true", help="also drive the arm in PyBullet and score that TCP")
     e.add_argument("--device", default="auto")
+    add_precision_arg(e, "the checkpoint's (fp32 where this device cannot run it)")
     e.add_argument("--overwrite", action="store_true",
                    help="replace a results.json in --out that another checkpoint or test set made")
     e.add_argument("--allow-seen", action="store_true",
@@ -144,7 +145,7 @@ def cmd_evaluate(args) -> int:
     if args.floor:
         check_out_folder(out / "floor")                  # evaluate() checks `out` itself, before its work
     result = evaluate(args.checkpoint, args.dataset, args.split, args.scenes, args.radii, args.closed_loop, args.device,
-                      allow_seen=args.allow_seen, out=out, overwrite=args.overwrite)
+                      allow_seen=args.allow_seen, out=out, overwrite=args.overwrite, precision=args.precision)
     path, csv_path = write_results(result, out)
     m = result["model"]
     print(f"{m['variant']}/{m['backbone']} on {args.split} ({args.scenes} scenes) of {result['dataset']}")

@@ -34,6 +34,7 @@ from workbench.tasks import PAPER_RADII_CM, radius_key
 from workbench.train.checkpoint import SEEN, load_checkpoint
 from workbench.train.data import CMDataset, Sample, require_views, select_demos
 from workbench.train.loss import denormalise
+from workbench.train.precision import resolve_precision
 from workbench.train.predict import predict
 from workbench.train.trainer import TASKS
 
@@ -151,6 +152,18 @@ def assemble(rows: list[dict], dataset: Path, split: str, scenes: str, radii: li
     return result
 
 
+def eval_precision(given: str | None, ck: dict, dev: torch.device) -> tuple[str, str | None]:
+    """(the precision to predict at, a note where it is not the one asked for): `given`, else the checkpoint's own
+    (runs from before precisions were recorded trained at fp32), falling back to fp32 where `dev` cannot run it."""
+    if given is not None:
+        return resolve_precision(given, dev), None
+    trained = ck["config"].get("train", {}).get("precision") or "fp32"
+    try:
+        return resolve_precision(trained, dev), None
+    except WorkbenchError:
+        return "fp32", f"trained at {trained}, which {dev.type} cannot run: predicted at fp32"
+
+
 def check_radii(radii: list[float] | None) -> list[float]:
     radii = list(radii or PAPER_RADII_CM)
     if any(not math.isfinite(r) or r <= 0 for r in radii):
@@ -160,13 +173,20 @@ def check_radii(radii: list[float] | None) -> list[float]:
 
 def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test", scenes: str = "all",
              radii: list[float] | None = None, closed_loop: bool = False, device: str = "auto",
-             allow_seen: bool = False, out: Path | None = None, overwrite: bool = False) -> dict:
+             allow_seen: bool = False, out: Path | None = None, overwrite: bool = False,
+             precision: str | None = None) -> dict:
     """The results dict of `checkpoint` on a split of `dataset` (default: the one it names).
 
     Before any prediction: `out` (where the caller will write) is checked, and demos the checkpoint was trained or
-    selected on are refused unless `allow_seen` (or the split is named train/valid); scored, they are labelled."""
+    selected on are refused unless `allow_seen` (or the split is named train/valid); scored, they are labelled.
+    `precision` (default: the one the checkpoint trained at, fp32 where this device cannot run that) is the
+    forward's arithmetic; the weights are fp32 whatever trained them."""
     radii = check_radii(radii)
+    dev = pick_device(device)
+    if precision is not None:
+        resolve_precision(precision, dev)                 # a bad value is one line before the checkpoint is read
     ck = load_checkpoint(checkpoint)
+    precision, precision_note = eval_precision(precision, ck, dev)
     model = model_from_checkpoint(ck, checkpoint)
     dataset = Path(dataset or ck["dataset"]["path"])
     if out is not None:
@@ -179,13 +199,12 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     seen = seen_flags(ck, samples)
     if not allow_seen and split not in SEEN_SPLITS:
         refuse_seen(seen, ck, checkpoint, dataset)
-    dev = pick_device(device)
     model.to(dev)
     w, h = model.cfg.input_size
     ds = CMDataset(dataset, samples, TASKS, (w, h), cameras=tuple(model.cfg.cameras),
                    depth=model.cfg.depth)
     torch.manual_seed(0)
-    pred = predict(model, DataLoader(ds, batch_size=16, shuffle=False), dev)
+    pred = predict(model, DataLoader(ds, batch_size=16, shuffle=False), dev, precision)
     q = denormalise(torch.from_numpy(pred["joints"]).double()).numpy()
     check_finite_predictions(q, samples, checkpoint)
     reached = None
@@ -199,9 +218,10 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     info = {"variant": model.cfg.variant, "backbone": model.cfg.backbone, "task": model.cfg.task,
             "input_size": list(model.cfg.input_size), "width": model.cfg.width,
             "cameras": list(model.cfg.cameras), "depth": model.cfg.depth,
-            "trained_on": ck["dataset"], "recipe": ck["config"].get("recipe"), "epoch": ck["epoch"]}
+            "trained_on": ck["dataset"], "recipe": ck["config"].get("recipe"), "epoch": ck["epoch"],
+            "precision": precision, "trained_precision": ck["config"].get("train", {}).get("precision", "fp32")}
     result = assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
-    notes = label_seen(result, seen)
+    notes = label_seen(result, seen) + ([precision_note] if precision_note else [])
     trained_at, tested_at = ck["config"].get("train", {}).get("data_resolution"), data_resolution(dataset)
     if trained_at and tested_at and list(trained_at) != list(tested_at):
         notes.append(f"trained on frames of {trained_at[0]}x{trained_at[1]}, tested on {tested_at[0]}x"

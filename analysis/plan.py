@@ -34,6 +34,8 @@ def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path], grows: tu
             from workbench.train.profiles import Recipe
 
             old["recipe"] = Recipe.completed(old["recipe"])
+            if "precision" in plan:
+                old.setdefault("precision", "fp32")        # plans from before precisions were recorded ran at fp32
         diff = [k for k in sorted(set(plan) | set(old))
                 if plan.get(k) != old.get(k) and not (k in grows and _grown(plan.get(k), old.get(k)))]
         reason = (f"was made with {diff[0]}={old.get(diff[0])!r}, this call asks {plan.get(diff[0])!r}"

@@ -19,8 +19,10 @@ from workbench.analysis.floor import per_task_mean_results
 from workbench.analysis.plan import check_plan
 from workbench.analysis.profile_collections import COLLECT, TEST_SEED_OFFSET, Collections, StudyData
 from workbench.analysis.scheduler import Job, Resources, run_jobs
+from workbench.device import pick_device
 from workbench.errors import WorkbenchError
 from workbench.recorders.meta import dataset_fingerprint
+from workbench.train.precision import resolve_precision
 from workbench.train.profiles import get_profile
 
 
@@ -68,9 +70,11 @@ class StudyRun:
         return time.perf_counter() - self.t0
 
     def plan_settings(self) -> dict:
-        """What every study's plan records first: the profile, its recipe, the epochs, the seed and both datasets'
-        fingerprints (a study adds its own keys)."""
-        return {"profile": self.profile, "recipe": get_profile(self.profile).recipe.to_dict(), "epochs": self.epochs,
+        """What every study's plan records first: the profile, its recipe and precision (as this machine resolves it:
+        tables of one precision), the epochs, the seed and both datasets' fingerprints (a study adds its own keys)."""
+        prof = get_profile(self.profile)
+        return {"profile": self.profile, "recipe": prof.recipe.to_dict(),
+                "precision": resolve_precision(prof.precision, pick_device("auto")), "epochs": self.epochs,
                 "seed": self.seed, "dataset": dataset_fingerprint(self.dataset),
                 "test_dataset": dataset_fingerprint(self.test_dataset)}
 

@@ -91,6 +91,11 @@ CASES = [
     ("evaluate --checkpoint {ck} --split all", "seen in training"),
     ("evaluate --checkpoint {ck} --out {results}", "not a folder"),
     ("evaluate --checkpoint {ck} --closed-loop --out {results}/ev", "not a folder"),
+    # -- precision (issue 23) --
+    ("train --dataset {data} --profile smoke --precision fp8 --out {root}/p", "--precision"),
+    ("train --dataset {data} --profile smoke --precision fp16 --device cpu --out {root}/p", "needs a GPU"),
+    ("evaluate --checkpoint {ck} --precision bf8 --out {root}/pe", "--precision"),
+    ("evaluate --checkpoint {ck} --precision fp16 --device cpu --out {root}/pe", "needs a GPU"),
 ]
 
 

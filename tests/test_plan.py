@@ -24,6 +24,15 @@ def test_a_plan_from_before_a_recipe_field_existed_is_the_same_plan(tmp_path):
         check_plan(tmp_path, {"recipe": recipe, "seed": 1}, False, [])
 
 
+def test_a_plan_from_before_precisions_ran_at_fp32(tmp_path):
+    """A runs folder of fp32 tables is not continued at bf16 (its tables would mix precisions), but is at fp32."""
+    recipe = get_profile("cpu").recipe.to_dict()
+    (tmp_path / "plan.json").write_text(json.dumps({"recipe": recipe, "seed": 0}))
+    with pytest.raises(WorkbenchError, match="precision='fp32', this call asks 'bf16'"):
+        check_plan(tmp_path, {"recipe": recipe, "precision": "bf16", "seed": 0}, False, [])
+    check_plan(tmp_path, {"recipe": recipe, "precision": "fp32", "seed": 0}, False, [])
+
+
 def test_a_study_may_add_models_at_the_end_but_not_change_them(tmp_path):
     """`grows`: models added after (or left off the end of) those a folder has; another model list is refused."""
     check_plan(tmp_path, {"models": [["a"], ["b"]], "seed": 0}, False, [], grows=("models",))

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from workbench.cli_args import (
     add_dataclass_flags,
+    add_precision_arg,
     bounded,
     finite,
     image_path,
@@ -122,6 +123,10 @@ def add_train_args(t: argparse.ArgumentParser) -> None:
                    help="replace the run in --out (its best.pt, last.pt, metrics.jsonl, config.json); without it, or "
                         "--resume, an --out that holds a run is refused")
     t.add_argument("--device", default="auto")
+    add_precision_arg(t, "the profile's")
+    t.add_argument("--compile", action=argparse.BooleanOptionalAction, default=None,
+                   help="torch.compile the training step (minutes of compiling first; docs/throughput.md). Default: "
+                        "the profile's (off)")
     t.add_argument("--loader-workers", type=nonneg_int, default=0)
     t.add_argument("--nproc", type=bounded(int, 1, 64), default=1, metavar="N",
                    help="data-parallel processes on this machine (gloo on CPU, NCCL on GPU); torchrun works too")
@@ -220,7 +225,8 @@ def cmd_train(args) -> int:
                       task=args.task, scenes=args.scenes, profile=args.profile, **recipe_overrides(args), seed=args.seed,
                       pretrained=str(args.pretrained) if args.pretrained else None,
                       init_from=str(args.init_from) if args.init_from else None, resume=args.resume, overwrite=args.overwrite,
-                      device=args.device, loader_workers=args.loader_workers,
+                      device=args.device, loader_workers=args.loader_workers, precision=args.precision,
+                      compile=args.compile,
                       stop_after=args.stop_after, demos_per_task=args.demos_per_task, loss=loss)
     if args.nproc > 1:
         from workbench.train.distributed import spawn

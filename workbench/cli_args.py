@@ -114,3 +114,11 @@ def add_dataclass_flags(group: Any, cls: type) -> None:
         elif meta.get("rule"):
             kw["type"] = NUMBER_RULES[meta["rule"], kind]
         group.add_argument(f"--{f.name.replace('_', '-')}", **kw)
+
+
+def add_precision_arg(p: argparse.ArgumentParser, default: str) -> None:
+    from workbench.train.precision import PRECISIONS
+
+    p.add_argument("--precision", choices=PRECISIONS, default=None,
+                   help="arithmetic of the model's forward and backward: fp32, bf16 (autocast; weights, loss and FK "
+                        f"stay fp32), fp16 (GPUs), auto (bf16 where the device has it natively). Default: {default}")

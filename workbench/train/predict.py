@@ -7,15 +7,18 @@ import torch
 from torch.utils.data import DataLoader
 
 from workbench.models.msrnet import MSRnet
+from workbench.train.precision import as_fp32, autocast
 
 
 @torch.no_grad()
-def predict(model: MSRnet, loader: DataLoader, device: torch.device) -> dict[str, Any]:
-    """joints, logits, true_joints, true_task: arrays, but `logits` None for a model with no reasoning branch."""
+def predict(model: MSRnet, loader: DataLoader, device: torch.device, precision: str = "fp32") -> dict[str, Any]:
+    """joints, logits, true_joints, true_task: fp32 arrays (whatever `precision` the forward ran at), but `logits`
+    None for a model with no reasoning branch."""
     model.eval()
     joints, logits, true_j, true_t = [], [], [], []
     for x, j, t in loader:
-        out = model(x.to(device))
+        with autocast(precision, device):
+            out = as_fp32(model(x.to(device)))
         joints.append(out["joints"].cpu())
         if out["task_logits"] is not None:
             logits.append(out["task_logits"].cpu())

@@ -115,6 +115,8 @@ class Profile:
     why: str = ""
     study_epochs: int | None = None  # each training of `reproduce` (grid, scaling, views); None = the recipe's
     table_backbones: dict[str, str] = field(default_factory=dict)   # the paper's backbone -> the one `reproduce` trains
+    precision: str = "fp32"          # the arithmetic of training and evaluation (train/precision.py)
+    compile: bool = False            # torch.compile the training step (docs/throughput.md: what it costs and gains)
 
     def table_backbone(self, paper_backbone: str) -> str:
         """The backbone `reproduce` trains for a row of the paper's: the paper's own unless this profile
@@ -140,6 +142,10 @@ CPU_RECIPE = Recipe(optimizer="adamw", lr=2e-3, schedule="onecycle", warmup=0.3,
 # `reproduce --profile cpu` trains eleven models or more: half the epochs, so that it fits 90 minutes on 2 cores
 CPU_STUDY_EPOCHS = 60
 
+# bf16 autocast where the CPU has AVX-512-BF16/AMX (fp32 elsewhere, where bf16 is emulated and slower); its speed
+# and its accuracy against fp32 are in docs/throughput.md and docs/results.md; the paper profile keeps the paper's fp32
+CPU_PRECISION = "auto"
+
 # A fine-tune (Table II's last row) at a twentieth of the profile's learning rate, from the first step: at the
 # one-cycle peak it wrecks the model it starts from; it keeps its last epoch, the complex validation split being too
 # small to rank epochs (docs/results.md, "Unseen distractors" and "Longer training")
@@ -159,10 +165,10 @@ PROFILES = {
     "paper": Profile("paper", (640, 480), 1.0, Recipe(), why="the paper's setting (a GPU)"),
     "cpu": Profile("cpu", (160, 120), 0.25, CPU_RECIPE, cache_images=True,
                    why="one model in under 30 minutes, the whole grid in about 90, on 2 cores",
-                   study_epochs=CPU_STUDY_EPOCHS, table_backbones=CPU_TABLE_BACKBONES),
+                   study_epochs=CPU_STUDY_EPOCHS, table_backbones=CPU_TABLE_BACKBONES, precision=CPU_PRECISION),
     "smoke": Profile("smoke", (96, 80), 0.125, replace(CPU_RECIPE, batch_size=16, epochs=2), cache_images=True,
                      why="seconds, for tests and the quickstart's grid",
-                     table_backbones=CPU_TABLE_BACKBONES),
+                     table_backbones=CPU_TABLE_BACKBONES, precision=CPU_PRECISION),
 }
 PROFILE_NAMES = tuple(PROFILES)
 

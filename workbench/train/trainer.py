@@ -46,7 +46,8 @@ from workbench.train.data import (
     slots_per_stratum,
 )
 from workbench.train.loss import LossConfig, combined_loss, denormalise
-from workbench.train.optim import make_optimizer, make_scheduler
+from workbench.train.optim import FUSED, make_optimizer, make_scheduler
+from workbench.train.precision import as_fp32, autocast, grad_scaler, resolve_precision
 from workbench.train.predict import predict
 from workbench.train.profiles import Recipe, get_profile, recipe_overrides, with_recipe_overrides
 
@@ -79,6 +80,8 @@ class TrainConfig:
     overwrite: bool = False           # replace the run in `out` (its RESULTS and config) instead of refusing
     device: str = "auto"
     loader_workers: int = 0
+    precision: str | None = None      # fp32, bf16, fp16 or auto (train/precision.py); None = the profile's
+    compile: bool | None = None       # torch.compile the training step's model; None = the profile's
     stop_after: int | None = None     # end this run after N more epochs (time-sliced jobs; --resume goes on)
     demos_per_task: int | None = None  # train on the first N slots of each (task, scene) only (data scaling)
     loss: LossConfig = field(default_factory=LossConfig)
@@ -213,6 +216,10 @@ class Session:
     best: dict | None = None
     ranks: distributed.Ranks = field(default_factory=distributed.Ranks)
     sampler: distributed.RankShare | None = None
+    precision: str = "fp32"                          # resolved: fp32, bf16 or fp16 (train/precision.py)
+    scaler: Any = None                               # fp16's gradient scaler, else None
+    step_net: nn.Module | None = None                # what training batches go through: `net`, compiled or not
+    fused: bool = FUSED                              # the optimiser's fused kernel (optim.make_optimizer)
 
 
 def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None,
@@ -237,19 +244,29 @@ def build(cfg: TrainConfig) -> Session:
         raise WorkbenchError(f"--batch-size {recipe.batch_size} does not share out among {ranks.world} processes "
                              "(a multiple of the process count, at least 2 each)")
     device = distributed.start(ranks, pick_device(cfg.device))
+    precision = resolve_precision(cfg.precision or get_profile(cfg.profile).precision, device)
     model, inherited = make_model(cfg, mcfg, device)
     gen = torch.Generator().manual_seed(cfg.seed)         # the shuffle order; saved so a resume sees the same batches
     train_dl, valid_dl, sampler = make_loaders(cfg, mcfg, recipe, dataset, (train_s, valid_s), ranks, gen)
     model, net = parallel(model, ranks, device)
     opt = make_optimizer(model, recipe)
     sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
+    compiled = get_profile(cfg.profile).compile if cfg.compile is None else cfg.compile
     config = {"model": mcfg.to_dict(),
-              "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset)},
+              "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset),
+                                        "precision": precision, "compile": compiled},
               "recipe": recipe.to_dict(), "profile": get_profile(cfg.profile).to_dict(), "processes": ranks.world}
     fingerprint = dataset_fingerprint(dataset)
     seen = seen_demos(train_s + valid_s, fingerprint, collection_seed(dataset), inherited)
     return Session(cfg, recipe, mcfg, device, model, net, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
-                   fingerprint, Path(cfg.out), config, seen, ranks=ranks, sampler=sampler)
+                   fingerprint, Path(cfg.out), config, seen, ranks=ranks, sampler=sampler, precision=precision,
+                   scaler=grad_scaler(precision, device), step_net=compile_model(net) if compiled else net)
+
+
+def compile_model(net: nn.Module) -> nn.Module:
+    """The training step's model through torch.compile (inductor): BatchNorm, ReLU and the casts fused around each
+    convolution. Validation runs the eager model (one graph to compile, not two), on the same weights."""
+    return cast(nn.Module, torch.compile(net))
 
 
 def resolve(cfg: TrainConfig) -> tuple[Recipe, ModelConfig]:
@@ -259,6 +276,7 @@ def resolve(cfg: TrainConfig) -> tuple[Recipe, ModelConfig]:
     mcfg = model_config(cfg, recipe)
     mcfg.validate()
     refuse_task_option(cfg)
+    resolve_precision(cfg.precision or get_profile(cfg.profile).precision, pick_device(cfg.device))
     if not 0 <= cfg.seed < 2**63:
         raise WorkbenchError(f"--seed must be in [0, 2**63), got {cfg.seed}")
     return recipe, mcfg
@@ -415,12 +433,19 @@ def reconcile_log(path: Path, epoch: int, record: dict | None) -> None:
 def train_on_batch(s: Session, x: torch.Tensor, j: torch.Tensor, t: torch.Tensor) -> dict[str, float]:
     """One optimiser step; the loss terms as numbers. Raises NonFinite before a non-finite step is taken."""
     x, j, t = x.to(s.device), j.to(s.device), t.to(s.device)
-    terms = combined_loss(s.net(x), j, t, s.cfg.loss)
+    with autocast(s.precision, s.device):                      # the forward (and so its backward) at the precision
+        out = (s.net if s.step_net is None else s.step_net)(x)
+    terms = combined_loss(as_fp32(out), j, t, s.cfg.loss)      # the loss, and its FK, in fp32
     if not distributed.all_finite(terms["total"], s.ranks):
         raise NonFinite(f"loss {float(terms['total'].detach())}")
     s.opt.zero_grad(set_to_none=True)
-    terms["total"].backward()
-    s.opt.step()
+    if s.scaler is None:
+        terms["total"].backward()
+        s.opt.step()
+    else:                                                      # fp16: scaled, and a step with inf gradients skipped
+        s.scaler.scale(terms["total"]).backward()
+        s.scaler.step(s.opt)
+        s.scaler.update()
     s.sched.step()
     return {k: float(v.detach()) for k, v in terms.items()}
 
@@ -445,7 +470,7 @@ def run_epoch(s: Session, bar=None, epoch: int = 0) -> dict[str, float]:
 
 
 @torch.no_grad()
-def recalibrate_batchnorm(model: nn.Module, loader: DataLoader, device: torch.device) -> None:
+def recalibrate_batchnorm(model: nn.Module, loader: DataLoader, device: torch.device, precision: str = "fp32") -> None:
     """Precise BatchNorm: replace the running statistics by their average over the training set, so that
     eval-mode statistics match the final weights (they lag behind under a fast schedule on small data)."""
     bns = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
@@ -457,7 +482,8 @@ def recalibrate_batchnorm(model: nn.Module, loader: DataLoader, device: torch.de
         m.momentum = None                      # cumulative average over the batches below
     model.train()
     for x, _, _ in loader:
-        model(x.to(device))
+        with autocast(precision, device):
+            model(x.to(device))
     for m, mom in zip(bns, saved):
         m.momentum = mom
 
@@ -467,8 +493,8 @@ def validate(s: Session) -> dict:
         ds = cast(CMDataset, s.train_dl.dataset)
         batches = DataLoader(ds, batch_size=min(s.recipe.batch_size, len(ds)), shuffle=False,
                              drop_last=len(ds) > s.recipe.batch_size)   # equal batches: each counts the same
-        recalibrate_batchnorm(s.model, batches, s.device)
-    pred = distributed.gather_predictions(predict(s.model, s.valid_dl, s.device), s.ranks)
+        recalibrate_batchnorm(s.model, batches, s.device, s.precision)
+    pred = distributed.gather_predictions(predict(s.model, s.valid_dl, s.device, s.precision), s.ranks)
     return validation_metrics(pred, s.valid_s, s.cfg.loss)
 
 

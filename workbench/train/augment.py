@@ -53,6 +53,11 @@ def paste_clutter(x: torch.Tensor, share: float, gen: torch.Generator) -> torch.
     width = torch.clamp(length * (ASPECT[0] + (ASPECT[1] - ASPECT[0]) * u(b, MAX_BOXES)), min=1.5)
     yaw = u(b, MAX_BOXES) * math.pi
     colour = u(b, MAX_BOXES, 3) * (0.1 + 0.9 * u(b, MAX_BOXES, 1))   # any hue, dark (a phone) to bright
+    pick = chosen.nonzero().flatten()                                # paint only the chosen images: the same
+    out = x.clone()                                                  # pictures, half the arithmetic at share 0.5
+    if pick.numel() == 0:
+        return out
+    cx, cy, length, width, yaw, colour, count = (v[pick] for v in (cx, cy, length, width, yaw, colour, count))
     ys = torch.arange(h, dtype=torch.float32).view(1, 1, h, 1) + 0.5
     xs = torch.arange(w, dtype=torch.float32).view(1, 1, 1, w) + 0.5
     dx, dy = xs - cx[..., None, None], ys - cy[..., None, None]
@@ -60,13 +65,12 @@ def paste_clutter(x: torch.Tensor, share: float, gen: torch.Generator) -> torch.
     along, across = dx * c + dy * s, -dx * s + dy * c
     half_w = (width / 2)[..., None, None]
     inside = (along.abs() < (length / 2)[..., None, None]) & (across.abs() < half_w)
-    drawn = (torch.arange(MAX_BOXES).view(1, MAX_BOXES) < count.view(b, 1)) & chosen.view(b, 1)
-    inside &= drawn[..., None, None]
-    shade = SHADE[1] - (SHADE[1] - SHADE[0]) * ((across / half_w).clamp(-1, 1) + 1) / 2     # (B, K, H, W)
-    out = x.clone()
+    inside &= (torch.arange(MAX_BOXES).view(1, MAX_BOXES) < count.view(-1, 1))[..., None, None]
+    shade = SHADE[1] - (SHADE[1] - SHADE[0]) * ((across / half_w).clamp(-1, 1) + 1) / 2     # (n, K, H, W)
+    painted = out[pick]
     for k in range(MAX_BOXES):                                       # later boxes lie on top of earlier ones
-        rgb = colour[:, k, :, None, None] * shade[:, k, None]          # (B, 3, H, W) in 0..1
+        rgb = colour[:, k, :, None, None] * shade[:, k, None]          # (n, 3, H, W) in 0..1
         paint = (rgb - IMAGENET_MEAN) / IMAGENET_STD
-        m = inside[:, k, None].expand_as(out)
-        out = torch.where(m, paint, out)
+        painted = torch.where(inside[:, k, None].expand_as(painted), paint, painted)
+    out[pick] = painted
     return out

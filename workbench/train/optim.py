@@ -26,11 +26,20 @@ def parameter_groups(model: nn.Module, recipe: Recipe) -> list[dict]:
     return [g for g in groups if g["params"]]
 
 
-def make_optimizer(model: nn.Module, recipe: Recipe) -> torch.optim.Optimizer:
+# One kernel over all 571 parameter tensors of the cpu profile's MSRnet instead of a loop of kernels per tensor: the
+# same update, its AdamW step 8 ms instead of 24 (benchmarks/train_roofline.py). A resumed run keeps the kernel its
+# checkpoint names.
+FUSED = True
+
+
+def make_optimizer(model: nn.Module, recipe: Recipe, fused: bool = FUSED) -> torch.optim.Optimizer:
+    """The recipe's optimiser, its fused kernel or (fused=False) torch's per-tensor default."""
     groups = parameter_groups(model, recipe)
     if recipe.optimizer == "sgd":
-        return torch.optim.SGD(groups, lr=recipe.lr, momentum=recipe.momentum, weight_decay=recipe.weight_decay)
-    return torch.optim.AdamW(groups, lr=recipe.lr, betas=(recipe.momentum, 0.999), weight_decay=recipe.weight_decay)
+        return torch.optim.SGD(groups, lr=recipe.lr, momentum=recipe.momentum, weight_decay=recipe.weight_decay,
+                               fused=fused or None)
+    return torch.optim.AdamW(groups, lr=recipe.lr, betas=(recipe.momentum, 0.999), weight_decay=recipe.weight_decay,
+                             fused=fused or None)
 
 
 def make_scheduler(opt: torch.optim.Optimizer, recipe: Recipe, total_steps: int):

@@ -241,7 +241,7 @@ def cmd_train(args) -> int:
             return 0
     b = result["best"]
     rea = "n/a" if b["rea_rate"] is None else f"{b['rea_rate']:.3f}"
-    print(f"trained {cfg.variant}/{cfg.backbone} in {result['wall_s']:.1f} s ({result['epochs']} epochs, "
+    print(f"trained {cfg.variant}/{cfg.backbone} at {result['precision']} in {result['wall_s']:.1f} s ({result['epochs']} epochs, "
           f"{result['train_demos']} train demos): kept epoch's valid Pre-rate(4.5) {b['pre_rate_4.5']:.3f}, "
           f"Pre-rate(2.25) {b['pre_rate_2.25']:.3f}, Rea-rate {rea} (n={b['n']}); wrote {args.out}/best.pt")
     return 0

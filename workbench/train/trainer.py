@@ -588,4 +588,4 @@ def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
         bar.close()
     return {"best": s.best, "epochs": epochs, "wall_s": time.perf_counter() - t0, "out": str(s.out),
             "train_demos": len(s.train_s), "valid_demos": len(s.valid_s), "history": history,
-            "recipe": s.recipe.to_dict()}
+            "recipe": s.recipe.to_dict(), "precision": s.precision}

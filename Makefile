@@ -57,6 +57,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/collect_throughput.py
 	test -f data/cm.hdf5 || $(BIN)/workbench collect --out data/cm.hdf5
 	$(BIN)/python benchmarks/train_throughput.py --dataset data/cm.hdf5
+	$(BIN)/python benchmarks/train_roofline.py --dataset data/cm.hdf5 --profiles cpu
 	$(BIN)/python benchmarks/fk_throughput.py
 	$(BIN)/python benchmarks/views_cost.py
 

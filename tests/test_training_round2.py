@@ -309,11 +309,17 @@ def test_after_ctrl_c_train_prints_the_command_that_resumes(train_dataset, tmp_p
         while not (out / "last.pt").exists() and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.1)
         assert (out / "last.pt").exists(), proc.poll()
-        proc.send_signal(signal.SIGINT)
-        _, stderr = proc.communicate(timeout=120)
+        stderr = None
+        for _ in range(12):         # a Ctrl-C that lands in a finaliser is swallowed by Python: press it again
+            proc.send_signal(signal.SIGINT)
+            try:
+                _, stderr = proc.communicate(timeout=10)
+                break
+            except subprocess.TimeoutExpired:
+                continue
     finally:
         proc.kill()
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == 130 and stderr is not None, stderr
     line = stderr.strip().splitlines()[-1]
     assert line.startswith("workbench train: interrupted; resume with: workbench train ") and "--resume" in line
     command = shlex.split(line.split("resume with: ", 1)[1])

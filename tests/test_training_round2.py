@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shlex
 import shutil
 import signal
@@ -303,7 +304,7 @@ def test_after_ctrl_c_train_prints_the_command_that_resumes(train_dataset, tmp_p
     argv = ["train", "--dataset", str(train_dataset), "--out", str(out), "--profile", "smoke", "--epochs", "400",
             "--quiet"]
     proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", *argv], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, env=os.environ | {"PYTHONFAULTHANDLER": "1"})
     try:
         deadline = time.monotonic() + 300
         while not (out / "last.pt").exists() and proc.poll() is None and time.monotonic() < deadline:
@@ -317,6 +318,10 @@ def test_after_ctrl_c_train_prints_the_command_that_resumes(train_dataset, tmp_p
                 break
             except subprocess.TimeoutExpired:
                 continue
+        if stderr is None:          # it never exited: abort it, so that faulthandler shows where it was stuck
+            proc.send_signal(signal.SIGABRT)
+            _, where = proc.communicate(timeout=60)
+            raise AssertionError(f"train ignored Ctrl-C for 120 s; its threads when aborted:\n{where[-6000:]}")
     finally:
         proc.kill()
     assert proc.returncode == 130 and stderr is not None, stderr

@@ -304,7 +304,10 @@ def test_after_ctrl_c_train_prints_the_command_that_resumes(train_dataset, tmp_p
     argv = ["train", "--dataset", str(train_dataset), "--out", str(out), "--profile", "smoke", "--epochs", "400",
             "--quiet"]
     proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", *argv], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=os.environ | {"PYTHONFAULTHANDLER": "1"})
+                            stderr=subprocess.PIPE, text=True, env=os.environ | {"PYTHONFAULTHANDLER": "1"},
+                            # a suite started in the background (`cmd &`) ignores SIGINT, and Python leaves an
+                            # inherited SIG_IGN alone: give the child the default a user's terminal gives it
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 300
         while not (out / "last.pt").exists() and proc.poll() is None and time.monotonic() < deadline:

@@ -152,12 +152,17 @@ def assemble(rows: list[dict], dataset: Path, split: str, scenes: str, radii: li
     return result
 
 
+def trained_precision(ck: dict) -> str:
+    """The precision a checkpoint trained at; runs from before precisions were recorded trained at fp32."""
+    return ck["config"].get("train", {}).get("precision") or "fp32"
+
+
 def eval_precision(given: str | None, ck: dict, dev: torch.device) -> tuple[str, str | None]:
-    """(the precision to predict at, a note where it is not the one asked for): `given`, else the checkpoint's own
-    (runs from before precisions were recorded trained at fp32), falling back to fp32 where `dev` cannot run it."""
+    """(the precision to predict at, a note where it is not the one asked for): `given` (already resolved), else
+    the checkpoint's own, falling back to fp32 where `dev` cannot run it."""
     if given is not None:
-        return resolve_precision(given, dev), None
-    trained = ck["config"].get("train", {}).get("precision") or "fp32"
+        return given, None
+    trained = trained_precision(ck)
     try:
         return resolve_precision(trained, dev), None
     except WorkbenchError:
@@ -184,7 +189,7 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     radii = check_radii(radii)
     dev = pick_device(device)
     if precision is not None:
-        resolve_precision(precision, dev)                 # a bad value is one line before the checkpoint is read
+        precision = resolve_precision(precision, dev)     # a bad value is one line before the checkpoint is read
     ck = load_checkpoint(checkpoint)
     precision, precision_note = eval_precision(precision, ck, dev)
     model = model_from_checkpoint(ck, checkpoint)
@@ -219,7 +224,7 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
             "input_size": list(model.cfg.input_size), "width": model.cfg.width,
             "cameras": list(model.cfg.cameras), "depth": model.cfg.depth,
             "trained_on": ck["dataset"], "recipe": ck["config"].get("recipe"), "epoch": ck["epoch"],
-            "precision": precision, "trained_precision": ck["config"].get("train", {}).get("precision", "fp32")}
+            "precision": precision, "trained_precision": trained_precision(ck)}
     result = assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
     notes = label_seen(result, seen) + ([precision_note] if precision_note else [])
     trained_at, tested_at = ck["config"].get("train", {}).get("data_resolution"), data_resolution(dataset)

@@ -51,10 +51,9 @@ def session(dataset: Path, profile: str, precision: str, fused: bool, compiled: 
                               backbone=backbone, variant=variant,
                               precision=precision, compile=compiled, batch_size=batch, overwrite=True)
     s = trainer.build(cfg)
-    if fused != s.fused:                                 # the other AdamW kernel, on the same groups and schedule
+    if fused != bool(s.opt.defaults.get("fused")):     # the other AdamW kernel, on the same groups and schedule
         s.opt = make_optimizer(s.model, s.recipe, fused=fused)
         s.sched = make_scheduler(s.opt, s.recipe, s.recipe.epochs * len(s.train_dl))
-        s.fused = fused
     return s
 
 

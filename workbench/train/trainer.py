@@ -46,7 +46,7 @@ from workbench.train.data import (
     slots_per_stratum,
 )
 from workbench.train.loss import LossConfig, combined_loss, denormalise
-from workbench.train.optim import FUSED, make_optimizer, make_scheduler
+from workbench.train.optim import make_optimizer, make_scheduler
 from workbench.train.precision import as_fp32, autocast, grad_scaler, resolve_precision
 from workbench.train.predict import predict
 from workbench.train.profiles import Recipe, get_profile, recipe_overrides, with_recipe_overrides
@@ -219,7 +219,6 @@ class Session:
     precision: str = "fp32"                          # resolved: fp32, bf16 or fp16 (train/precision.py)
     scaler: Any = None                               # fp16's gradient scaler, else None
     step_net: nn.Module | None = None                # what training batches go through: `net`, compiled or not
-    fused: bool = FUSED                              # the optimiser's fused kernel (optim.make_optimizer)
 
 
 def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None,
@@ -236,7 +235,7 @@ def build(cfg: TrainConfig) -> Session:
     """Resolve the configuration, check the --out and every demo to be read, select the demos, make the model,
     optimiser, schedule and loaders."""
     claim_out(Path(cfg.out), cfg.resume, cfg.overwrite)
-    recipe, mcfg = resolve(cfg)
+    recipe, mcfg, precision = resolve(cfg)
     dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
     train_s, valid_s = choose_demos(cfg, mcfg, dataset)
     ranks = distributed.from_environment()
@@ -244,7 +243,6 @@ def build(cfg: TrainConfig) -> Session:
         raise WorkbenchError(f"--batch-size {recipe.batch_size} does not share out among {ranks.world} processes "
                              "(a multiple of the process count, at least 2 each)")
     device = distributed.start(ranks, pick_device(cfg.device))
-    precision = resolve_precision(cfg.precision or get_profile(cfg.profile).precision, device)
     model, inherited = make_model(cfg, mcfg, device)
     gen = torch.Generator().manual_seed(cfg.seed)         # the shuffle order; saved so a resume sees the same batches
     train_dl, valid_dl, sampler = make_loaders(cfg, mcfg, recipe, dataset, (train_s, valid_s), ranks, gen)
@@ -269,17 +267,18 @@ def compile_model(net: nn.Module) -> nn.Module:
     return cast(nn.Module, torch.compile(net))
 
 
-def resolve(cfg: TrainConfig) -> tuple[Recipe, ModelConfig]:
-    """The run's recipe and model, every option checked before anything is read."""
+def resolve(cfg: TrainConfig) -> tuple[Recipe, ModelConfig, str]:
+    """The run's recipe, model and precision (resolved for its device), every option checked before anything is
+    read."""
     recipe = cfg.recipe()
     cfg.loss.validate()
     mcfg = model_config(cfg, recipe)
     mcfg.validate()
     refuse_task_option(cfg)
-    resolve_precision(cfg.precision or get_profile(cfg.profile).precision, pick_device(cfg.device))
+    precision = resolve_precision(cfg.precision or get_profile(cfg.profile).precision, pick_device(cfg.device))
     if not 0 <= cfg.seed < 2**63:
         raise WorkbenchError(f"--seed must be in [0, 2**63), got {cfg.seed}")
-    return recipe, mcfg
+    return recipe, mcfg, precision
 
 
 def choose_demos(cfg: TrainConfig, mcfg: ModelConfig, dataset: Path) -> tuple[list[Sample], list[Sample]]:

@@ -15,7 +15,7 @@ import numpy as np
 from workbench.analysis.evaluate import aggregate, assemble, check_radii, scored_rows
 from workbench.arm import PlanarIK, load_arm
 from workbench.errors import WorkbenchError
-from workbench.expert import execute
+from workbench.expert import perform
 from workbench.recorders.hdf5 import open_dataset
 from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import TASKS
@@ -28,19 +28,8 @@ VARIANT = "labels (closed loop)"
 
 
 def reach(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan) -> np.ndarray:
-    """Build `spec`, put the arm at `start`, run `plan`; the TCP where physics is at the end of its goal segment.
-
-    A grasp is attached when both jaws touch, as the expert does, but a miss is no failure here: the
-    TCP is what is scored."""
-    world.build(spec)
-    world.reset_joints(start)
-    roles = [o.role for o in spec.objects]
-    for seg, _ in execute(world, np.asarray(spec.home, dtype=float), plan):
-        if seg.grasp is not None and world.jaws_touch(body := world.bodies[roles.index(seg.grasp)]):
-            world.attach(body)
-        if seg.goal:
-            break
-    return np.array(world.tcp_pose()[0])
+    """Build `spec`, put the arm at `start`, run `plan`; the TCP where physics is at the end of its goal segment."""
+    return perform(world, spec, start, plan, whole=False)[0]
 
 
 def drive_to(dataset: Path, demos: list[str], joints: np.ndarray) -> np.ndarray:
@@ -55,7 +44,7 @@ def drive_to(dataset: Path, demos: list[str], joints: np.ndarray) -> np.ndarray:
             for demo, q in zip(demos, joints):
                 g = f["data"][demo]
                 spec = SceneSpec.from_meta(json.loads(g.attrs["ep_meta"]))
-                plan = TASKS[spec.task].approach(np.asarray(q, dtype=float), ik)
+                plan = TASKS[spec.task].approach(np.asarray(q, dtype=float), ik, spec, world.cat)
                 out.append(reach(world, spec, np.asarray(g["states"][0][:6], dtype=float), plan))
     finally:
         world.close()

@@ -1,6 +1,7 @@
 """`workbench info`: what a dataset holds, at a glance (counts, splits, resolution, size, schema)."""
 from __future__ import annotations
 
+import json
 from collections import Counter
 from pathlib import Path
 
@@ -25,11 +26,13 @@ def dataset_info(path: Path) -> dict:
             first.visititems(lambda name, obj: schema.__setitem__(name, [list(obj.shape), str(obj.dtype)])
                              if hasattr(obj, "shape") else None)
         lengths = [int(data[d].attrs["num_samples"]) for d in demos]
+        outcomes = expert_outcomes(data, demos)
         return {
             "file": str(path), "size_bytes": path.stat().st_size, "demos": len(demos),
             "transitions": int(data.attrs.get("total", sum(lengths))),
             "mean_length": (sum(lengths) / len(lengths)) if lengths else 0,
             "per_task_scene": {f"{t}/{s}": n for (t, s), n in sorted(by.items())},
+            "expert_outcomes": outcomes,
             "splits": {k: len(mask_names(f, k)) for k in SPLITS},
             "masks": sorted(f["mask"]) if "mask" in f else [],
             "resolution": env["resolution"], "record_hz": meta.record_hz,
@@ -42,6 +45,35 @@ def dataset_info(path: Path) -> dict:
         }
 
 
+def expert_outcomes(data, demos: list[str]) -> dict[str, dict]:
+    """Per task/scene: how many demos the expert physically completed, of those judged (ep_meta["outcome"]).
+
+    Demos from before outcomes were recorded, and pours collected with --water none, are not judged."""
+    out: dict[str, dict] = {}
+    for d in demos:
+        a = data[d].attrs
+        outcome = json.loads(a["ep_meta"]).get("outcome") if "ep_meta" in a else None
+        key = f"{_text(a['task_name'])}/{_text(a['scene'])}"
+        row = out.setdefault(key, {"success": 0, "judged": 0, "demos": 0})
+        row["demos"] += 1
+        if outcome and outcome.get("success") is not None:
+            row["judged"] += 1
+            row["success"] += int(bool(outcome["success"]))
+    return dict(sorted(out.items()))
+
+
+def _text(v) -> str:
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+def format_outcomes(outcomes: dict[str, dict]) -> str:
+    judged = {k: v for k, v in outcomes.items() if v["judged"]}
+    if not judged:
+        return "  expert physical success: not recorded (collected before outcomes, or --water none for every pour)"
+    return "  expert physical success: " + ", ".join(
+        f"{k} {v['success']}/{v['judged']} ({100 * v['success'] / v['judged']:.1f}%)" for k, v in judged.items())
+
+
 def format_info(info: dict) -> str:
     lines = [f"{info['file']}: {info['demos']} demos, {info['transitions']} frames "
              f"(mean {info['mean_length']:.1f}/demo), {info['size_bytes'] / 2**20:.1f} MiB",
@@ -51,6 +83,7 @@ def format_info(info: dict) -> str:
              f"schema v{info['schema_version']}" + (f", shard {info['shard'][0]}/{info['shard'][1]}" if info['shard'] else "")
              + (", per-demo checksums (`workbench verify`)" if info.get("checksums") else ", no checksums (made before them)"),
              "  demos per task/scene: " + ", ".join(f"{k} {v}" for k, v in info["per_task_scene"].items()),
+             format_outcomes(info.get("expert_outcomes", {})),
              "  splits: " + ", ".join(f"{k} {v}" for k, v in info["splits"].items()),
              "  masks: " + " ".join(info["masks"]),
              "  per-demo datasets:"]

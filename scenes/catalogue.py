@@ -13,6 +13,7 @@ else:                              # Python 3.10: tomli, the package tomllib was
     import tomli as tomllib
 
 CATALOGUE_FILE = "catalogue.toml"
+WATER_MODES = ("particles", "none")   # the pour's water: rigid particles (judged), or none (not judged)
 PAPER_CAMERA = "agentview"         # the paper's one fixed camera: the default view of every command
 
 
@@ -36,6 +37,31 @@ class CupGeometry:
 class Content:
     rgba: tuple[float, ...]
     level: float
+
+
+@dataclass(frozen=True)
+class Particles:
+    """The pour's water as rigid spheres (catalogue [particles]); mode "none" leaves them out."""
+    radius: float
+    mass: float
+    friction: float
+    ml_per_particle: float
+    rgba: tuple[float, ...]
+    mode: str = "particles"
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """The thresholds of the tasks' physical success (catalogue [outcomes], Task.outcome)."""
+    pour_share: float
+    settle_s: float
+    lift: float
+    hold_s: float
+    stir_share: float
+    stir_s: float
+    rim_margin: float
+    max_tilt_deg: float
+    max_shift: float
 
 
 @dataclass(frozen=True)
@@ -100,6 +126,8 @@ class Catalogue:
     cups: tuple[CupSpec, ...]
     cup_geometry: CupGeometry
     contents: dict[str, Content]
+    particles: Particles
+    outcomes: Outcomes
     spoons: tuple[SpoonSpec, ...]
     spoon_geometry: SpoonGeometry
     distractors: dict[str, Distractor]
@@ -138,6 +166,8 @@ def load_catalogue(path: Path | None = None) -> Catalogue:
         cups=tuple(CupSpec(**_tuple(c)) for c in d["cups"]),
         cup_geometry=CupGeometry(**d["cup_geometry"]),
         contents={k: Content(**_tuple(v)) for k, v in d["contents"].items()},
+        particles=Particles(**_tuple(d["particles"])),
+        outcomes=Outcomes(**d["outcomes"]),
         spoons=tuple(SpoonSpec(**_tuple(s)) for s in d["spoons"]),
         spoon_geometry=SpoonGeometry(**_tuple(d["spoon_geometry"])),
         distractors={k: Distractor(**_tuple(v)) for k, v in d["distractors"].items()},

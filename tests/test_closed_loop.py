@@ -14,8 +14,9 @@ from workbench.analysis.closed_loop import drive_to, label_ceiling
 from workbench.analysis.criteria import score
 from workbench.analysis.evaluate import load_results, summary_table, write_results
 from workbench.arm import PlanarIK, load_arm
+from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import TASK_NAMES, TASKS
-from workbench.tasks.base import tool_pitch
+from workbench.tasks.base import SceneSpec, tool_pitch
 
 RADII = [4.5, 2.25]
 SPLITS = ("train", "valid", "test")
@@ -113,11 +114,15 @@ def test_a_wild_prediction_does_not_raise(cl_dataset):
 def test_an_approach_ends_exactly_at_the_goal_joints(task, cl_dataset):
     arm = load_arm()
     ik = PlanarIK(arm)
-    _, goals, _ = labels(cl_dataset, task)
+    _, goals, metas = labels(cl_dataset, task)
+    spec, cat = SceneSpec.from_meta(metas[0]), load_catalogue()
     rng = np.random.default_rng(5)
     for q in [*goals, *rng.uniform(arm.lower - 0.5, arm.upper + 0.5, size=(300, 6))]:
-        plan = TASKS[task].approach(q, ik)
+        plan = TASKS[task].approach(q, ik, spec, cat)
         assert plan.segments[-1].goal and np.array_equal(plan.goal_joints, arm.clamp(q))
         assert all(arm.within_limits(k) for s in plan.segments for k in s.keyframes)
+        whole = TASKS[task].approach(q, ik, spec, cat, whole=True)      # then the rest of the task, limits kept
+        assert np.array_equal(whole.goal_joints, arm.clamp(q))
+        assert all(arm.within_limits(k) for s in whole.segments for k in s.keyframes)
     for q in goals:   # a label is reached from above: no detour
-        assert TASKS[task].approach(q, ik).segments[0].name == "approach"
+        assert TASKS[task].approach(q, ik, spec, cat).segments[0].name == "approach"

@@ -39,4 +39,13 @@ def connect() -> BulletClient:
         return BulletClient(connection_mode=p.DIRECT)
 
 
-__all__ = ["p", "connect", "BulletClient", "quiet_fds"]
+def link_frame(bc: BulletClient, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(position, quaternion) of a body's base link frame, its URDF origin (a cup's bottom centre, a spoon's grasp
+    point). PyBullet reports a base's pose at its centre of mass, which for a cup is a third of the way up."""
+    pos, orn = bc.getBasePositionAndOrientation(body)
+    info = bc.getDynamicsInfo(body, -1)
+    inv_pos, inv_orn = bc.invertTransform(info[3], info[4])
+    return bc.multiplyTransforms(pos, orn, inv_pos, inv_orn)
+
+
+__all__ = ["p", "connect", "BulletClient", "quiet_fds", "link_frame"]

@@ -32,7 +32,7 @@ from workbench.cli_args import (
 )
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError, one_line
-from workbench.scenes.catalogue import PAPER_CAMERA
+from workbench.scenes.catalogue import PAPER_CAMERA, WATER_MODES
 
 COMMANDS: dict = {}
 # the machine refused a write (read-only folder, full disk, quota): the user's to fix, said in one line
@@ -86,6 +86,9 @@ def add_collect_args(c: argparse.ArgumentParser) -> None:
                    help=f"cameras to record, comma-separated, {PAPER_CAMERA} first (scenes/catalogue.toml: agentview, "
                         "sideview, topview); each renders every recorded frame")
     c.add_argument("--depth", action="store_true", help="also record depth of every camera (obs/<camera>_depth, metres)")
+    c.add_argument("--water", choices=WATER_MODES, default="particles",
+                   help="the pour's water: rigid particles, judged by where they land (the default), or none: "
+                        "cheaper, and pour outcomes are then not judged")
     c.add_argument("--shard", type=shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
     c.add_argument("--repair", action="store_true",
                    help="mend a damaged --out of this job: keep its good demos, move it to OUT.damaged, make the rest")
@@ -195,6 +198,7 @@ def cmd_collect(args) -> int:
 
     cfg = CollectConfig(tasks=tuple(t for t in TASK_NAMES if t in args.tasks), counts=_counts(args),
                         seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth,
+                        water=args.water,
                         cameras=parse_cameras(args.cameras, load_catalogue()))
     workers = args.workers or default_workers()
     summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet, backend=args.backend,

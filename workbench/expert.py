@@ -11,6 +11,7 @@ import numpy as np
 
 from workbench.tasks import get_task
 from workbench.tasks.base import Plan, SceneSpec, Segment
+from workbench.tasks.outcome import Judge, Outcome
 from workbench.world import PHYSICS_HZ, World
 
 GRASP_RADIUS = 0.0225   # the paper's tighter radius: a demo is kept only if the expert meets it
@@ -30,6 +31,7 @@ class Episode:
     goal_error: float = float("inf")          # |reached TCP - commanded goal TCP|, metres
     kept: bool = False
     failure: str | None = None
+    outcome: Outcome | None = None            # the task's physical result (tasks/outcome.py), once run to the end
 
     def __len__(self) -> int:
         return len(self.actions)
@@ -48,11 +50,13 @@ def _along(path: list[np.ndarray], s: float) -> np.ndarray:
 
 
 def execute(world: World, start: np.ndarray, plan: Plan,
-            before_step: Callable[[np.ndarray], None] | None = None) -> Iterator[tuple[Segment, np.ndarray]]:
+            before_step: Callable[[np.ndarray], None] | None = None,
+            judge: Judge | None = None) -> Iterator[tuple[Segment, np.ndarray]]:
     """Drive `plan` from the command `start`, yielding (segment, last command) as each segment ends.
 
     The one executor of plans: the expert records and grasps around it, closed-loop scoring reads the
-    TCP at its goal. `before_step` sees the command in force before every physics step."""
+    TCP at its goal. `before_step` sees the command in force before every physics step; `judge` sees
+    every step after it."""
     cmd = np.array(start, dtype=float)
     for seg in plan.segments:
         path = [cmd.copy(), *seg.keyframes]
@@ -63,12 +67,49 @@ def execute(world: World, start: np.ndarray, plan: Plan,
             cmd = _along(path, smoothstep(i / n))
             world.command(cmd)
             world.step()
+            if judge is not None:
+                judge.step()
         yield seg, cmd
 
 
+def settle(world: World, judge: Judge) -> Outcome:
+    """After the last motion physics runs on, unrendered, until the judge has decided (at most its `wait_s`)."""
+    for i in range(round(judge.wait_s * PHYSICS_HZ)):
+        if i % 12 == 0 and judge.decided():
+            break
+        world.step()
+        judge.step()
+    return judge.outcome()
+
+
+def perform(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan,
+            whole: bool = True) -> tuple[np.ndarray, Outcome | None]:
+    """Build `spec`, put the arm at `start`, run `plan`: (the TCP where physics is at the end of its goal segment,
+    the task's outcome). `whole=False` stops at the goal and judges nothing (a reach).
+
+    A grasp is attached when both jaws touch, as the expert does, but a miss is no failure here: the
+    outcome judges what came of it."""
+    world.build(spec)
+    world.reset_joints(start)
+    judge = get_task(spec.task).judge(world, spec) if whole else None
+    roles = [o.role for o in spec.objects]
+    tcp = None
+    for seg, _ in execute(world, np.asarray(spec.home, dtype=float), plan, judge=judge):
+        if seg.grasp is not None:
+            world.try_grasp(world.bodies[roles.index(seg.grasp)])
+        if seg.goal:
+            tcp = np.array(world.tcp_pose()[0])
+            if judge is None:
+                break
+    tcp = np.array(world.tcp_pose()[0]) if tcp is None else tcp
+    return tcp, (settle(world, judge) if judge is not None else None)
+
+
 def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, render: bool = True) -> Episode:
-    """Execute `plan` from `spec`'s home pose; keep the episode only if the goal meets the criterion."""
+    """Execute `plan` from `spec`'s home pose to the end of its task, then judge its outcome (physics runs on,
+    unrecorded, until the judge has decided); keep the episode only if the goal meets the paper's criterion."""
     ep = Episode()
+    judge = get_task(spec.task).judge(world, spec)
     every = max(1, round(PHYSICS_HZ / record_hz))
     step = 0
     cmd = np.array(spec.home, dtype=float)
@@ -90,7 +131,7 @@ def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, rend
             record(cmd)
         step += 1
 
-    for seg, cmd in execute(world, cmd, plan, tick):
+    for seg, cmd in execute(world, cmd, plan, tick, judge):
         if seg.grasp is not None:
             body = world.bodies[[o.role for o in spec.objects].index(seg.grasp)]
             if not world.jaws_touch(body):
@@ -103,6 +144,7 @@ def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, rend
             commanded = world.arm_spec.fk(seg.keyframes[-1])[:3, 3]
             ep.goal_error = float(np.linalg.norm(ep.goal_tcp - commanded))
     record(cmd)
+    ep.outcome = settle(world, judge)
     if ep.goal_joints is None:
         ep.failure = "plan has no goal segment"
     elif not get_task(spec.task).success(ep.goal_tcp, np.array(spec.target_xyz), spec.height_ref, GRASP_RADIUS):

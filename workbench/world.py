@@ -7,15 +7,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from workbench import water
 from workbench.arm import JOINT_NAMES, TCP_LINK, load_arm
 from workbench.bullet import connect, p
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key, linear_depth, pybullet_matrices
-from workbench.scenes.catalogue import Catalogue
+from workbench.scenes.catalogue import Catalogue, CupSpec
 from workbench.tasks.base import SceneSpec
 from workbench.urdf import ARM, urdf_path
 
 PHYSICS_HZ = 240
 GRIPPER_LINKS = ("gripper", "jaw", TCP_LINK)
+FREE_ROLES = ("spoon", "target_cup", "stir_cup")   # what physics may move: the grasped spoon, the cups a task acts on
 
 
 class World:
@@ -33,6 +35,8 @@ class World:
         self.arm = -1
         self.bodies: list[int] = []          # spec.objects order, then the held object
         self.held_constraint: int | None = None
+        self.held_body: int | None = None     # what the gripper holds (a held object, or a grasped spoon)
+        self.particles: list[int] = []        # the pour's water, once it is poured (water.py)
 
     # --- building -------------------------------------------------------------------------------
     def build(self, spec: SceneSpec) -> None:
@@ -44,14 +48,16 @@ class World:
         self.arm = bc.loadURDF(str(urdf_path(ARM)), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
         self._index_links()
         self.bodies = []
+        self.particles = []
         for obj in spec.objects:
             quat = bc.getQuaternionFromEuler((0, 0, obj.yaw))
-            fixed = obj.kind != "spoon"          # the spoon is grasped; cups and distractors stand still
+            fixed = obj.role not in FREE_ROLES   # the other cup and the distractors stand still
             body = bc.loadURDF(str(urdf_path(obj.urdf)), obj.xyz, quat, useFixedBase=fixed)
             bc.changeDynamics(body, -1, lateralFriction=1.0)
             self.bodies.append(body)
         self.reset_joints(np.array(spec.home))
         self.held_constraint = None
+        self.held_body = None
         if spec.held is not None:
             pos, orn = self.tcp_pose()
             rel = bc.getQuaternionFromEuler(spec.held.offset_rpy)
@@ -98,6 +104,18 @@ class World:
         self.held_constraint = self.bc.createConstraint(self.arm, self.tcp, body, -1, p.JOINT_FIXED, (0, 0, 0),
                                                         rel_pos, (0, 0, 0), rel_orn)
         self.bc.changeConstraint(self.held_constraint, maxForce=50)
+        self.held_body = body
+
+    def try_grasp(self, body: int) -> bool:
+        """The expert's grasp rule: `body` is attached when both jaws touch it. Whether the gripper holds it now."""
+        if self.held_body is None and self.jaws_touch(body):
+            self.attach(body)
+        return self.held_body == body
+
+    def pour_water(self, cup_body: int, cup: CupSpec) -> None:
+        """Fill `cup_body` with the catalogue's particles (once; water.py), unless they are switched off."""
+        if not self.particles and self.cat.particles.mode == "particles":
+            self.particles = water.spawn(self.bc, self.cat, cup_body, cup, self.arm)
 
     def jaws_touch(self, body: int, tol: float = 0.002) -> bool:
         """Both jaws (the fixed one on `gripper`, the moving `jaw`) within `tol` of `body`."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from workbench import __version__
 from workbench.arm import load_arm
@@ -28,6 +28,11 @@ class CollectConfig:
     record_hz: float = 10.0
     depth: bool = False
     cameras: tuple[str, ...] = DEFAULT_CAMERAS       # agentview (the paper's) first; each renders every frame
+    water: str = "particles"                         # the pour's water: rigid particles, or "none" (not judged)
+
+    def catalogue(self, cat: Catalogue) -> Catalogue:
+        """The catalogue this collection runs on: its particles switched to this config's `water`."""
+        return replace(cat, particles=replace(cat.particles, mode=self.water))
 
     def env_args(self, cat: Catalogue) -> dict:
         digests = {p.name: hashlib.sha256(p.read_bytes()).hexdigest()[:16] for p in sorted(urdf_dir().glob("*.urdf"))}
@@ -39,7 +44,7 @@ class CollectConfig:
                                           "fov": c.fov, "near": c.near, "far": c.far},
                                "cameras": [camera_record(n, cat.cameras[n], w, h, self.depth) for n in self.cameras],
                                "resolution": list(self.resolution), "record_hz": self.record_hz,
-                               "depth": self.depth, "physics_hz": 240, "renderer": "ER_TINY_RENDERER",
+                               "depth": self.depth, "water": self.water, "physics_hz": 240, "renderer": "ER_TINY_RENDERER",
                                "actions": {"type": "joint_position", "normalized": "2 (q - low) / (high - low) - 1",
                                            "joints": list(arm.names), "low": arm.lower.tolist(),
                                            "high": arm.upper.tolist()},
@@ -64,4 +69,5 @@ def config_from_header(head: dict) -> CollectConfig:
     meta = DatasetMeta(head)
     job, env = meta.job, meta.env_kwargs
     return CollectConfig(tasks=tuple(job["tasks"]), counts=tuple((scene, int(n)) for scene, n in job["counts"]), seed=job["seed"],
-                         resolution=tuple(env["resolution"]), record_hz=meta.record_hz, depth=meta.depth, cameras=meta.cameras)
+                         resolution=tuple(env["resolution"]), record_hz=meta.record_hz, depth=meta.depth, cameras=meta.cameras,
+                         water=env.get("water", "none"))

@@ -21,6 +21,7 @@ def remake_command(head: dict, out: Path) -> str:
                      f"--complex {counts.get('complex', 0)}", f"--seed {cfg.seed}",
                      f"--resolution {cfg.resolution[0]}x{cfg.resolution[1]}", f"--record-hz {cfg.record_hz:g}",
                      *(["--depth"] if cfg.depth else []),
+                     *([f"--water {cfg.water}"] if cfg.water != "particles" else []),
                      *([f"--cameras {','.join(cfg.cameras)}"] if cfg.cameras != DEFAULT_CAMERAS else []),
                      *([f"--shard {shard[0]}/{shard[1]}"] if shard else []),
                      f"--out {shlex.quote(str(out))}"])

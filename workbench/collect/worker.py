@@ -22,7 +22,7 @@ WORKER: dict = {}            # this process's config, catalogue, IK, world, part
 def init_worker(cfg: CollectConfig, parts: str, head: dict) -> None:
     from workbench.world import World
 
-    cat = load_catalogue()
+    cat = cfg.catalogue(load_catalogue())
     WORKER.update(cfg=cfg, cat=cat, ik=PlanarIK(load_arm()), parts=Path(parts), header=head,
                   world=World(cat, cfg.resolution, cfg.depth, cfg.cameras))
 
@@ -57,6 +57,7 @@ def make_demo(s: Slot) -> dict:
             continue
         meta = spec.meta() | {"attempts": attempt + 1, "goal_tcp": ep.goal_tcp.tolist(),
                               "goal_error": ep.goal_error, "expert_success": True,
+                              "outcome": ep.outcome.meta() if ep.outcome else None,
                               "object_order": [o.role for o in spec.objects] + (["held"] if spec.held else [])}
         attrs = {"task": task.index, "task_name": task.name, "scene": s.scene, "seed": seed,
                  "slot": s.slot, "ep_meta": json.dumps(meta)}

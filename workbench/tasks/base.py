@@ -182,17 +182,32 @@ class Task(ABC):
         return float(goal[4]), float(goal[5])
 
     @abstractmethod
-    def finish(self, goal: np.ndarray, last: np.ndarray) -> list[Segment]:
+    def finish(self, goal: np.ndarray, last: np.ndarray, spec: SceneSpec, cat: Catalogue,
+               ik: PlanarIK) -> list[Segment]:
         """The expert's segments from the end of its descent (`last`) to the goal joints, the goal one last."""
 
-    def approach(self, goal_q: np.ndarray, ik: PlanarIK) -> Plan:
-        """A plan from home that ends exactly at `goal_q` (clamped to the limits), reached as the expert does.
+    def complete(self, goal: np.ndarray, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> list[Segment]:
+        """What the task does after its goal pose (lift the spoon, stir): none by default."""
+        return []
+
+    @abstractmethod
+    def judge(self, world: Any, spec: SceneSpec) -> Any:
+        """A fresh `outcome.Judge` of this task for one episode in `world` (built from `spec`)."""
+
+    def approach(self, goal_q: np.ndarray, ik: PlanarIK, spec: SceneSpec, cat: Catalogue,
+                 whole: bool = False) -> Plan:
+        """A plan from home that ends exactly at `goal_q` (clamped to the limits), reached as the expert does;
+        `whole`: then the rest of the task from there (`complete`), as the expert goes on.
 
         Above the goal's TCP with its pitch (or the task's), then a straight TCP line down, then `finish`;
         a goal with no such descent (a prediction can be anywhere) gets a detour instead, never an error."""
         goal = self._sane(goal_q, ik)
         down = self._descent(goal, ik)
-        return Plan(down + self.finish(goal, down[-1].keyframes[-1])) if down else self._detour(goal, ik)
+        plan = (Plan(down + self.finish(goal, down[-1].keyframes[-1], spec, cat, ik)) if down
+                else self._detour(goal, ik, spec, cat))
+        if whole:
+            plan.segments += self.complete(goal, spec, cat, ik)
+        return plan
 
     def _sane(self, goal_q: np.ndarray, ik: PlanarIK) -> np.ndarray:
         """The goal within the joint limits; a non-finite angle takes the home pose's."""
@@ -215,7 +230,7 @@ class Task(ABC):
                 return [Segment("approach", [pre], d.reach_s), Segment("descend", down, d.descend_s)]
         return None
 
-    def _detour(self, goal: np.ndarray, ik: PlanarIK) -> Plan:
+    def _detour(self, goal: np.ndarray, ik: PlanarIK, spec: SceneSpec, cat: Catalogue) -> Plan:
         """Rise from home, turn to the goal's pan up there, then go to the goal in joint space.
 
         Not the expert's way, but it keeps a goal IK cannot come down onto from sweeping across the table."""
@@ -226,7 +241,7 @@ class Task(ABC):
         over = np.array([goal[0], *high[1:4], roll, gripper])
         last = np.array([*goal[:4], roll, gripper])
         return Plan([Segment("lift", [high], DETOUR_S), Segment("over", [over], DETOUR_S),
-                     Segment("descend", [last], 2 * DETOUR_S), *self.finish(goal, last)])
+                     Segment("descend", [last], 2 * DETOUR_S), *self.finish(goal, last, spec, cat, ik)])
 
     @abstractmethod
     def wants(self, rng: np.random.Generator, cat: Catalogue, ik: PlanarIK, held: Held | None) -> list[Want]:

@@ -1,19 +1,35 @@
-"""Task 1, pour: the gripper holds a water cup; carry it over the cup of coffee powder and tilt it."""
+"""Task 1, pour: the gripper holds a water cup; carry it over the cup of coffee powder and tilt it.
+
+The label (the goal pose) is the paper's: the TCP over the target's rim, the cup tilted. The jaws hold the cup
+by its wall, so a cup tilted about the tool's axis pours from its mouth, a cup's height beyond the TCP: the
+expert pours from there (`pour_point`) and comes back onto the label once the cup is empty. Its water is
+rigid particles (water.py), judged by `PourJudge`.
+"""
 from __future__ import annotations
 
 import numpy as np
 
 from workbench.arm import PlanarIK
+from workbench.bullet import link_frame
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
 from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line
+from workbench.tasks.outcome import Judge, Outcome, tilt_deg
 from workbench.urdf import cup_urdf
+from workbench.water import inside, positions, speeds
 
 PITCHES = [0.0, 0.1, -0.1, 0.2, -0.2, 0.3]   # forward-pointing tool keeps the held cup upright
 TILT = -1.9                                  # wrist_roll while pouring: the cup's body swings up, its lip stays at the TCP
 GRIP_BELOW_RIM = 0.02                        # the jaws hold the cup's wall this far below its rim
 CLEARANCE = 0.02                             # held cup's bottom above the target rim
 APPROACH = 0.04
+# Where a TILT pour's stream lands, measured (docs/results.md): beyond the TCP along the tilt by the held cup's
+# height, and this far out from the arm; the expert pours from the point that puts the stream on the target.
+STREAM_PER_HEIGHT = 1.0
+STREAM_OUT = 0.024
+SHIFT_S, TILT_S, POUR_S, BACK_S = 0.5, 1.0, 0.6, 0.4
+SPAWN_TILT_DEG = 10.0    # the water is poured into the held cup (spawned settled) once it tilts this far
+REST = 0.05              # m/s: particles slower than this are at rest
 
 
 class Pour(Task):
@@ -60,14 +76,79 @@ class Pour(Task):
         tilted = down[-1].copy()
         tilted[4] = TILT
         return Plan([Segment("carry", [pre], d.reach_s), Segment("lower", down, d.descend_s),
-                     *self.finish(tilted, down[-1])])
+                     *self.finish(tilted, down[-1], spec, cat, ik)])
 
     def carried(self, goal: np.ndarray) -> tuple[float, float]:
         """The held cup stays upright until it is over the target: tilt only at the end."""
         return 0.0, float(goal[5])
 
-    def finish(self, goal: np.ndarray, last: np.ndarray) -> list[Segment]:
-        return [Segment("tilt", [goal], 0.7), Segment("pour", [goal], 0.3, goal=True)]
+    def pour_point(self, goal: np.ndarray, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> np.ndarray:
+        """The TCP from which a TILT pour lands where `goal`'s TCP is: back along the tilt, in towards the arm."""
+        upright = np.array([*goal[:4], 0.0, goal[5]])
+        frame = ik.arm.fk(upright)
+        along, out = frame[:3, 1].copy(), frame[:3, 0].copy()
+        along[2] = out[2] = 0.0
+        height = cat.cup(spec.held.variant).height if spec.held else 0.0
+        return frame[:3, 3] - STREAM_PER_HEIGHT * height * along / np.linalg.norm(along) \
+            - STREAM_OUT * out / np.linalg.norm(out)
+
+    def finish(self, goal: np.ndarray, last: np.ndarray, spec: SceneSpec, cat: Catalogue,
+               ik: PlanarIK) -> list[Segment]:
+        """Over to the pour point, tilt and pour there, then onto the goal (the label). Where IK finds no pour
+        point (a prediction can be anywhere) the cup is tilted where the goal is."""
+        at = self.pour_point(goal, spec, cat, ik)
+        up = ik.solve_near(at, PITCHES, 0.0, float(goal[5]))
+        tilted = ik.solve_near(at, PITCHES, float(goal[4]), float(goal[5]))
+        if up is None or tilted is None:
+            return [Segment("tilt", [goal], TILT_S), Segment("pour", [goal], POUR_S + BACK_S, goal=True)]
+        return [Segment("shift", [up], SHIFT_S), Segment("tilt", [tilted], TILT_S), Segment("pour", [tilted], POUR_S),
+                Segment("back", [goal], BACK_S, goal=True)]
+
+    def judge(self, world, spec: SceneSpec) -> "PourJudge":
+        return PourJudge(world, spec, world.cat)
+
+
+class PourJudge(Judge):
+    """The share of the water at rest inside the target cup (its rim cylinder, below its rim), and the share spilt.
+
+    The water is poured into the held cup, settled, the moment it first tilts: the carry costs no particles."""
+
+    def __init__(self, world, spec: SceneSpec, cat: Catalogue):
+        super().__init__(world, spec, cat)
+        assert spec.held is not None
+        self.held, self.target = world.bodies[-1], world.bodies[0]
+        self.held_cup, self.target_cup = cat.cup(spec.held.variant), cat.cup(spec.objects[0].variant)
+
+    def step(self) -> None:
+        super().step()
+        if not self.world.particles and self.t % 4 == 0:
+            if tilt_deg(self.world.bc.getBasePositionAndOrientation(self.held)[1]) > SPAWN_TILT_DEG:
+                self.world.pour_water(self.held, self.held_cup)
+
+    def _in(self, body: int, cup, pts: np.ndarray) -> np.ndarray:
+        pos, orn = link_frame(self.world.bc, body)
+        return inside(pts, pos, orn, self.world.bc, cup.rim_diameter / 2 - self.cat.cup_geometry.wall, cup.height)
+
+    def shares(self) -> dict[str, float]:
+        pts = positions(self.world.bc, self.world.particles)
+        poured, held = self._in(self.target, self.target_cup, pts), self._in(self.held, self.held_cup, pts)
+        return {"poured": float(poured.mean()), "held": float(held.mean()),
+                "spilt": float((~poured & ~held).mean()), "particles": float(len(pts))}
+
+    def decided(self) -> bool:
+        ids = self.world.particles
+        if not ids or speeds(self.world.bc, ids).max() > REST:
+            return False
+        s = self.shares()
+        return s["poured"] >= self.o.pour_share or s["poured"] + s["held"] < self.o.pour_share
+
+    def outcome(self) -> Outcome:
+        if self.cat.particles.mode != "particles":
+            return Outcome(None, {})
+        if not self.world.particles:
+            return Outcome(False, {"poured": 0.0, "held": 1.0, "spilt": 0.0, "particles": 0.0})
+        s = self.shares()
+        return Outcome(s["poured"] >= self.o.pour_share, s)
 
 
 def _lift(cat: Catalogue, held: Held) -> float:

@@ -6,9 +6,11 @@ import math
 import numpy as np
 
 from workbench.arm import PlanarIK
+from workbench.bullet import link_frame
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
 from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
+from workbench.tasks.outcome import Judge, Outcome, in_cup_frame, local_point, seconds, tilt_deg
 from workbench.urdf import cup_urdf, spoon_urdf
 
 GOAL_PITCHES = pitch_range(math.pi / 2, math.radians(65))   # steep enough for the spoon to sit in the cup
@@ -55,15 +57,76 @@ class Stir(Task):
         down = line(ik, goal + [0, 0, d.offset], goal, PATH_PITCHES, 0.0, 0.0, n=d.steps)
         if down is not None and ik.solve_near(goal, GOAL_PITCHES) is None:
             return None
-        angles = np.linspace(0, 2 * math.pi * TURNS, 12 * TURNS + 1)[1:]
-        circle = [ik.solve_near(goal + CIRCLE * np.array([math.sin(a), 1 - math.cos(a), 0]), GOAL_PITCHES)
-                  for a in angles]
-        reached = [c for c in circle if c is not None]
-        if q_pre is None or down is None or len(reached) < len(circle):
+        if q_pre is None or down is None:
+            return None
+        circles = self.complete(down[-1], spec, cat, ik, strict=True)
+        if not circles:
             return None
         return Plan([Segment("approach", [q_pre], d.reach_s), Segment("lower", down, d.descend_s),
-                     *self.finish(down[-1], down[-1]), Segment("stir", reached, 1.0),
-                     Segment("centre", [down[-1]], 0.15)])
+                     *self.finish(down[-1], down[-1], spec, cat, ik), *circles])
 
-    def finish(self, goal: np.ndarray, last: np.ndarray) -> list[Segment]:
+    def complete(self, goal: np.ndarray, spec: SceneSpec, cat: Catalogue, ik: PlanarIK,
+                 strict: bool = False) -> list[Segment]:
+        """TURNS circles of radius CIRCLE beside the goal's TCP, then back onto it. `strict` (the expert): every
+        point of the circles reached, else none; a prediction stirs through the points IK reaches."""
+        at = ik.arm.fk(goal)[:3, 3]
+        angles = np.linspace(0, 2 * math.pi * TURNS, 12 * TURNS + 1)[1:]
+        circle = [ik.solve_near(at + CIRCLE * np.array([math.sin(a), 1 - math.cos(a), 0]), GOAL_PITCHES)
+                  for a in angles]
+        reached = [c for c in circle if c is not None]
+        if not reached or (strict and len(reached) < len(circle)):
+            return []
+        return [Segment("stir", reached, 1.0), Segment("centre", [goal], 0.15)]
+
+    def finish(self, goal: np.ndarray, last: np.ndarray, spec: SceneSpec, cat: Catalogue,
+               ik: PlanarIK) -> list[Segment]:
         return [Segment("in_cup", [goal], 0.15, goal=True)]
+
+    def judge(self, world, spec: SceneSpec) -> "StirJudge":
+        return StirJudge(world, spec, world.cat)
+
+
+class StirJudge(Judge):
+    """Success: the spoon's tip inside the cup (within the inner rim radius less a margin, below the rim) for at
+    least `stir_share` of the stirring time, the cup upright (tilt under `max_tilt_deg`) and within `max_shift`
+    of where it stood. The stirring time is `stir_s` from the moment the tip first goes below the rim."""
+    EVERY = 2
+
+    def __init__(self, world, spec: SceneSpec, cat: Catalogue):
+        super().__init__(world, spec, cat)
+        g, sg = cat.cup_geometry, cat.spoon_geometry
+        self.cup_spec = cat.cup(spec.objects[0].variant)
+        self.cup, self.spoon = world.bodies[0], world.bodies[-1]
+        self.tip = (sg.bowl_offset + sg.bowl_radius, 0.0, -sg.handle[2] / 2 + sg.bowl_thickness / 2)
+        self.radius = self.cup_spec.rim_diameter / 2 - g.wall - self.o.rim_margin
+        self.home = np.asarray(link_frame(world.bc, self.cup)[0])
+        self.start: int | None = None
+        self.looks = self.ins = 0
+        self.tilt = self.shift = 0.0
+
+    def step(self) -> None:
+        super().step()
+        if self.t % self.EVERY:
+            return
+        pos, orn = link_frame(self.world.bc, self.cup)
+        self.tilt = max(self.tilt, tilt_deg(orn))
+        self.shift = max(self.shift, float(np.linalg.norm(np.asarray(pos)[:2] - self.home[:2])))
+        tip = in_cup_frame(self.world, self.cup, local_point(self.world, self.spoon, self.tip))
+        below = tip[2] < self.cup_spec.height
+        if self.start is None and below:
+            self.start = self.t
+        if self.start is not None and not self._over():
+            self.looks += 1
+            self.ins += int(below and tip[2] > 0 and math.hypot(tip[0], tip[1]) < self.radius)
+
+    def _over(self) -> bool:
+        return self.start is not None and seconds(self.t - self.start) >= self.o.stir_s
+
+    def decided(self) -> bool:
+        return self._over()
+
+    def outcome(self) -> Outcome:
+        share = self.ins / self.looks if self.looks else 0.0
+        ok = (self._over() and share >= self.o.stir_share and self.tilt < self.o.max_tilt_deg
+              and self.shift < self.o.max_shift)
+        return Outcome(ok, {"inside": share, "cup_tilt_deg": self.tilt, "cup_shift": self.shift})

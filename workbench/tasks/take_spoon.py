@@ -20,11 +20,13 @@ from workbench.tasks.base import (
     pitch_range,
     tool_pitch,
 )
+from workbench.tasks.outcome import Judge, Outcome, seconds
 from workbench.urdf import cup_urdf, spoon_urdf
 
 PITCHES = pitch_range(math.pi / 2, math.pi / 2 - 0.45)   # from the vertical, tilting back
 OPEN, CLOSED = 0.7, -0.1
 APPROACH = 0.07
+LIFT_S = 0.5
 
 
 def roll_across(ik: PlanarIK, q: np.ndarray, yaw: float) -> float:
@@ -82,18 +84,59 @@ class TakeSpoon(Task):
         pre = grasp + [0, 0, d.offset]
         q_pre = ik.solve_near(pre, PITCHES, roll, OPEN)
         down = line(ik, pre, grasp, PITCHES, roll, OPEN, n=d.steps)
-        up = line(ik, grasp, pre, PITCHES, roll, CLOSED)
-        if q_pre is None or down is None or up is None:
+        if q_pre is None or down is None:
             return None
         closed = down[-1].copy()
         closed[5] = CLOSED
+        lift = self.complete(closed, spec, cat, ik)
+        if not lift:
+            return None
         return Plan([Segment("approach", [q_pre], d.reach_s), Segment("descend", down, d.descend_s),
-                     *self.finish(closed, down[-1]), Segment("lift", up, 0.5)])
+                     *self.finish(closed, down[-1], spec, cat, ik), *lift])
+
+    def complete(self, goal: np.ndarray, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> list[Segment]:
+        """Straight up by APPROACH with the jaws closed: the spoon leaves the table."""
+        at = ik.arm.fk(goal)[:3, 3]
+        up = line(ik, at, at + [0, 0, self.descent.offset], PITCHES, float(goal[4]), float(goal[5]))
+        return [Segment("lift", up, LIFT_S)] if up is not None else []
 
     def carried(self, goal: np.ndarray) -> tuple[float, float]:
         """Down with the jaws open (the goal's gripper is the closed one), so they pass either side of the handle."""
         return float(goal[4]), OPEN
 
-    def finish(self, goal: np.ndarray, last: np.ndarray) -> list[Segment]:
+    def finish(self, goal: np.ndarray, last: np.ndarray, spec: SceneSpec, cat: Catalogue,
+               ik: PlanarIK) -> list[Segment]:
         return [Segment("settle", [last], 0.15), Segment("close", [goal], 0.3, grasp="spoon"),
                 Segment("grasp", [goal], 0.1, goal=True)]
+
+    def judge(self, world, spec: SceneSpec) -> "TakeSpoonJudge":
+        return TakeSpoonJudge(world, spec, world.cat)
+
+
+class TakeSpoonJudge(Judge):
+    """Success: the spoon held by the gripper (the expert's attach rule) with its lowest point at least `lift`
+    above the table, for `hold_s` without a break. Figures: the highest lowest point while held, the longest hold."""
+    EVERY = 4                          # physics steps between looks
+
+    def __init__(self, world, spec: SceneSpec, cat: Catalogue):
+        super().__init__(world, spec, cat)
+        self.spoon = world.bodies[[o.role for o in spec.objects].index("spoon")]
+        self.run = self.best = 0
+        self.lift = 0.0
+
+    def step(self) -> None:
+        super().step()
+        if self.t % self.EVERY:
+            return
+        held = self.world.held_body == self.spoon
+        low = float(self.world.bc.getAABB(self.spoon)[0][2])
+        if held:
+            self.lift = max(self.lift, low)
+        self.run = self.run + self.EVERY if held and low >= self.o.lift else 0
+        self.best = max(self.best, self.run)
+
+    def decided(self) -> bool:
+        return seconds(self.best) >= self.o.hold_s
+
+    def outcome(self) -> Outcome:
+        return Outcome(self.decided(), {"lift": self.lift, "held_s": seconds(self.best)})

@@ -1,0 +1,129 @@
+"""Each task's physical outcome: the experts do their tasks (the water lands in the cup, the spoon comes up, the
+coffee is stirred), and outcomes that did not happen are not success: a pour over the table, a spoon left lying,
+a stir beside the cup. Collected demos carry their outcome, and `info` counts them."""
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from conftest import run_cli
+
+from workbench.arm import PlanarIK, load_arm
+from workbench.expert import perform, run_expert
+from workbench.scenes.catalogue import load_catalogue
+from workbench.tasks import TASKS
+from workbench.tasks.outcome import Outcome
+from workbench.tasks.take_spoon import OPEN
+from workbench.world import World
+
+CAT = load_catalogue()
+IK = PlanarIK(load_arm())
+SEEDS = range(6)
+
+
+@pytest.fixture(scope="module")
+def world():
+    w = World(CAT, (64, 48))
+    yield w
+    w.close()
+
+
+def scene(task: str, seed: int):
+    spec = TASKS[task].sample(seed, "complex" if seed % 2 else "simple", CAT, IK)
+    return spec, TASKS[task].plan(spec, CAT, IK)
+
+
+def whole(world: World, spec, goal: np.ndarray) -> Outcome:
+    """The task performed from home onto `goal` and on to its end, as closed-loop scoring does."""
+    plan = TASKS[spec.task].approach(goal, IK, spec, CAT, whole=True)
+    outcome = perform(world, spec, np.asarray(spec.home), plan)[1]
+    assert outcome is not None
+    return outcome
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_the_expert_does_its_task(world, task):
+    for seed in SEEDS:
+        spec, plan = scene(task, seed)
+        world.build(spec)
+        ep = run_expert(world, spec, plan, record_hz=10, render=False)
+        assert ep.kept and ep.outcome is not None and ep.outcome.success, (seed, ep.outcome)
+        f = ep.outcome.figures
+        if task == "pour":
+            assert f["poured"] >= CAT.outcomes.pour_share and f["particles"] >= 8
+            assert abs(f["poured"] + f["spilt"] + f["held"] - 1) < 1e-6
+        elif task == "take_spoon":
+            assert f["lift"] >= CAT.outcomes.lift and f["held_s"] >= CAT.outcomes.hold_s
+        else:
+            assert f["inside"] >= CAT.outcomes.stir_share and f["cup_shift"] < CAT.outcomes.max_shift
+
+
+def test_the_labels_done_in_closed_loop_succeed(world):
+    """A label driven the closed-loop way (approach, then the task's finish) does the task, as the expert does."""
+    for task in TASKS:
+        spec, plan = scene(task, 2)
+        assert whole(world, spec, plan.goal_joints).success, task
+
+
+def test_a_pour_over_the_table_is_not_success(world):
+    spec, plan = scene("pour", 0)
+    goal = plan.goal_joints.copy()
+    goal[0] += 0.6                                  # the pan swung away: the cup is tilted over the table
+    out = whole(world, spec, goal)
+    assert out.success is False and out.figures["poured"] < 0.2 and out.figures["spilt"] > 0.5
+
+
+def test_a_spoon_left_on_the_table_is_not_success(world):
+    spec, plan = scene("take_spoon", 1)
+    goal = plan.goal_joints.copy()
+    goal[5] = OPEN                                  # the jaws never close: the arm rises without the spoon
+    out = whole(world, spec, goal)
+    assert out.success is False and out.figures["held_s"] == 0.0 and out.figures["lift"] == 0.0
+
+
+def test_a_stir_beside_the_cup_is_not_success(world):
+    spec, plan = scene("stir", 0)
+    goal = plan.goal_joints.copy()
+    goal[0] += 0.5                                  # the spoon goes down beside the cup
+    out = whole(world, spec, goal)
+    assert out.success is False and out.figures["inside"] < 0.5
+
+
+def test_a_pour_without_water_is_not_judged():
+    cat = replace(CAT, particles=replace(CAT.particles, mode="none"))
+    w = World(cat, (64, 48))
+    try:
+        spec, plan = scene("pour", 0)
+        w.build(spec)
+        ep = run_expert(w, spec, plan, record_hz=10, render=False)
+        assert ep.kept and ep.outcome == Outcome(None, {}) and not w.particles
+    finally:
+        w.close()
+
+
+def test_outcome_records_round_trip():
+    o = Outcome(True, {"poured": 0.97, "spilt": 0.03})
+    assert Outcome.from_meta(json.loads(json.dumps(o.meta()))) == o
+
+
+def test_collected_demos_carry_their_outcome_and_info_counts_them(tmp_path: Path):
+    out = tmp_path / "o.hdf5"
+    run_cli("collect", "--simple", "2", "--complex", "0", "--seed", "31", "--workers", "1", "--out", str(out),
+            "--resolution", "64x48", "--quiet", check=True)
+    with h5py.File(out, "r") as f:
+        metas = [json.loads(f["data"][d].attrs["ep_meta"]) for d in f["data"]]
+    assert all(m["outcome"]["success"] is True for m in metas)
+    assert {m["task"] for m in metas if "poured" in m["outcome"]} == {"pour"}
+    info = run_cli("info", str(out), "--json", check=True)
+    got = json.loads(info.stdout)["expert_outcomes"]
+    assert got["pour/simple"] == {"success": 2, "judged": 2, "demos": 2}
+    text = run_cli("info", str(out), check=True).stdout
+    assert "expert physical success: pour/simple 2/2 (100.0%)" in text
+    dry = tmp_path / "dry.hdf5"
+    run_cli("collect", "--simple", "1", "--complex", "0", "--tasks", "pour", "--water", "none", "--workers", "1",
+            "--out", str(dry), "--resolution", "64x48", "--quiet", check=True)
+    assert "not recorded" in run_cli("info", str(dry), check=True).stdout

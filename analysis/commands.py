@@ -26,8 +26,12 @@ def register(sub) -> dict:
                                                     "(McNemar)"))
     add_tables_args(sub.add_parser("tables", help="Tables I-III beside the paper's numbers, and their figures"))
     add_heatmap_args(sub.add_parser("heatmap", help="failure heatmap over the table from a results.json"))
+    from workbench.analysis.rollout import add_rollout_args, cmd_rollout
+
+    add_rollout_args(sub.add_parser("rollout", help="score a policy (expert, replay, msrnet, or your own) in the "
+                                                    "Gymnasium environments by physical outcome; eval_info.json"))
     return {"evaluate": cmd_evaluate, "reproduce": cmd_reproduce, "scaling": cmd_scaling, "compare": cmd_compare,
-            "tables": cmd_tables, "heatmap": cmd_heatmap}
+            "tables": cmd_tables, "heatmap": cmd_heatmap, "rollout": cmd_rollout}
 
 
 def add_evaluate_args(e: argparse.ArgumentParser) -> None:

@@ -58,18 +58,38 @@ def execute(world: World, start: np.ndarray, plan: Plan,
     TCP at its goal. `before_step` sees the command in force before every physics step; `judge` sees
     every step after it."""
     cmd = np.array(start, dtype=float)
+    for seg, last, nxt in commands(start, plan):
+        if before_step is not None:
+            before_step(cmd)
+        cmd = nxt
+        world.command(cmd)
+        world.step()
+        if judge is not None:
+            judge.step()
+        if last:
+            yield seg, cmd
+
+
+def commands(start: np.ndarray, plan: Plan) -> Iterator[tuple[Segment, bool, np.ndarray]]:
+    """The command of every physics step of `plan` from `start`: (segment, whether it is the segment's last, joints)."""
+    cmd = np.array(start, dtype=float)
     for seg in plan.segments:
         path = [cmd.copy(), *seg.keyframes]
         n = max(1, round(seg.duration * PHYSICS_HZ))
         for i in range(1, n + 1):
-            if before_step is not None:
-                before_step(cmd)
             cmd = _along(path, smoothstep(i / n))
-            world.command(cmd)
-            world.step()
-            if judge is not None:
-                judge.step()
-        yield seg, cmd
+            yield seg, i == n, cmd
+
+
+def plan_actions(start: np.ndarray, plan: Plan, hz: float, arm) -> np.ndarray:
+    """`plan` as the actions a policy sends at `hz` (normalised joint targets, one a control step): the command in
+    force at the end of each control period, the plan's last command at the end."""
+    every = max(1, round(PHYSICS_HZ / hz))
+    cmds = [c for _, _, c in commands(start, plan)]
+    picked = cmds[every - 1::every]
+    if not picked or not np.array_equal(picked[-1], cmds[-1]):
+        picked.append(cmds[-1])
+    return np.array([arm.normalize(c) for c in picked], dtype=np.float32)
 
 
 def settle(world: World, judge: Judge) -> Outcome:

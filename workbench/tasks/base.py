@@ -154,6 +154,8 @@ class Task(ABC):
     home_pitch: float
     home_gripper: float
     descent: Descent
+    grasp_role: str | None = None      # what a closing gripper takes (both jaws touching), for any policy
+    grasp_below: float = 0.0           # ... once the gripper command is under this (its jaws are closing)
 
     def height_ok(self, tcp_z, height_ref) -> np.ndarray:
         return np.asarray(tcp_z) > height_ref if self.tcp_above else np.asarray(tcp_z) <= height_ref

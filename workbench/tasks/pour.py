@@ -88,7 +88,7 @@ class Pour(Task):
         frame = ik.arm.fk(upright)
         along, out = frame[:3, 1].copy(), frame[:3, 0].copy()
         along[2] = out[2] = 0.0
-        height = cat.cup(spec.held.variant).height if spec.held else 0.0
+        height = cat.cup(spec.held.variant).height if spec.held and spec.held.kind == "cup" else 0.0
         return frame[:3, 3] - STREAM_PER_HEIGHT * height * along / np.linalg.norm(along) \
             - STREAM_OUT * out / np.linalg.norm(out)
 

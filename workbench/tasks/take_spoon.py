@@ -49,6 +49,8 @@ class TakeSpoon(Task):
     home_pitch = math.pi / 2
     home_gripper = OPEN
     descent = Descent(APPROACH, PITCHES, reach_s=0.9, descend_s=0.5, steps=6)
+    grasp_role = "spoon"
+    grasp_below = (OPEN + CLOSED) / 2
 
     def held(self, rng, cat):
         return None

@@ -268,6 +268,28 @@ def require_views(path: Path, cameras: tuple[str, ...], depth: bool) -> None:
         DatasetMeta.of(f).check_views(path, cameras, depth)
 
 
+def assemble_input(img: torch.Tensor | tuple[torch.Tensor, torch.Tensor | None], views: int) -> torch.Tensor:
+    """A model's input from resized frames: the paper's one RGB view (3, h, w) uint8 -> normalised (3, H, W); else
+    every view's colour (V, 3, h, w) and depth (V, 1, h, w) or None -> (V, C, H, W), or (C, H, W) for one view."""
+    if isinstance(img, torch.Tensor):                  # the paper's one RGB view
+        return normalise_pixels(img)
+    rgb, d = img
+    x = normalise_pixels(rgb)
+    if d is not None:
+        x = torch.cat([x, normalise_depth(d)], dim=1)
+    return x if views > 1 else x[0]
+
+
+def frames_input(rgb: list[np.ndarray], depth: list[np.ndarray] | None, size: tuple[int, int]) -> torch.Tensor:
+    """A model's input from raw camera frames (one per view, the model's cameras in order), as CMDataset makes it
+    from a demo's first frames: what a policy does with an environment's observation."""
+    if len(rgb) == 1 and depth is None:
+        return assemble_input(resize_frame(rgb[0], size), 1)
+    colour = torch.stack([resize_frame(f, size) for f in rgb])
+    d = torch.stack([resize_depth(f, size) for f in depth]).half() if depth is not None else None
+    return assemble_input((colour, d), len(rgb))
+
+
 class CMDataset(Dataset):
     """(image, normalised goal joints, task index) per demo; the HDF5 file is opened once per process."""
 
@@ -321,14 +343,7 @@ class CMDataset(Dataset):
 
     def inputs(self, i: int) -> torch.Tensor:
         """The model's input: normalised (3, H, W) for the paper's one RGB view, else (V, C, H, W)."""
-        img = self.image(i)
-        if isinstance(img, torch.Tensor):                  # the paper's one RGB view
-            return normalise_pixels(img)
-        rgb, d = img
-        x = normalise_pixels(rgb)
-        if d is not None:
-            x = torch.cat([x, normalise_depth(d)], dim=1)
-        return x if len(self.cameras) > 1 else x[0]
+        return assemble_input(self.image(i), len(self.cameras))
 
     def __getitem__(self, i: int) -> tuple[torch.Tensor, torch.Tensor, int]:
         s = self.samples[i]

@@ -1,0 +1,147 @@
+"""The Gymnasium environments: they pass gymnasium's own checker, an episode of seed s starts as the recorded demo
+of seed s does, a demo's actions replayed reach its outcome, and `workbench rollout` scores any policy (the
+expert, a replay, MSRnet, a user's module:factory) into a LeRobot-shaped eval_info.json."""
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import h5py
+import numpy as np
+import pytest
+from conftest import run_cli
+from gymnasium.utils.env_checker import check_env
+from helpers import one_line_error
+
+import workbench.envs  # noqa: F401
+from workbench.envs.coffee import ENV_IDS
+from workbench.envs.policies import ExpertPolicy, ReplayPolicy
+
+REFERENCE = Path(__file__).parent / "reference"
+RES = (64, 48)
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("env") / "d.hdf5"
+    run_cli("collect", "--simple", "2", "--complex", "1", "--seed", "41", "--workers", "1", "--out", str(out),
+            "--resolution", "64x48", "--quiet", check=True)
+    return out
+
+
+def episode(env, policy, seed: int | None = None, options: dict | None = None) -> tuple[dict, int, bool]:
+    obs, info = env.reset(seed=seed, options=options)
+    policy.reset()
+    steps = 0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+        steps += 1
+        if terminated or truncated:
+            return info, steps, terminated
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_every_environment_passes_gymnasiums_checker(env_id):
+    env = gym.make(env_id, resolution=RES, render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")              # the checker's warnings too (unbounded spaces, dtypes...)
+        check_env(env.unwrapped)
+    obs, info = env.reset(seed=3)
+    assert set(obs) == {"pixels", "agent_pos"} and obs["pixels"]["agentview"].shape == (48, 64, 3)
+    assert obs["agent_pos"].dtype == np.float32 and info["task"] == (ENV_IDS[env_id] or info["task"])
+    assert env.render().shape == (48, 64, 3) and env.metadata["render_fps"] == 10.0
+    env.close()
+
+
+def test_an_episode_starts_as_the_demo_of_its_seed_and_a_replay_reaches_its_outcome(demos):
+    env = gym.make("workbench/CoffeeMaker-v0", resolution=RES)
+    done = 0
+    with h5py.File(demos, "r") as f:
+        names = sorted(f["data"])
+        for name in names:
+            g = f["data"][name]
+            meta = json.loads(g.attrs["ep_meta"])
+            options = {"task": meta["task"], "scene": meta["scene"]}
+            obs, _ = env.reset(seed=int(g.attrs["seed"]), options=options)
+            assert np.array_equal(obs["pixels"]["agentview"], g["obs/agentview_image"][0]), name
+            assert np.allclose(obs["agent_pos"], g["obs/joint_pos"][0], atol=1e-6)
+            info, _, terminated = episode(env, ReplayPolicy(g["actions"][()]), int(g.attrs["seed"]), options)
+            assert terminated and info["task"] == meta["task"]
+            done += info["is_success"] == meta["outcome"]["success"]
+    assert done == len(names)
+    env.close()
+
+
+def test_the_expert_succeeds_and_a_policy_that_does_nothing_is_truncated():
+    env = gym.make("workbench/TakeSpoon-v0", resolution=RES, max_episode_steps=40)
+    info, steps, terminated = episode(env, ExpertPolicy(env), seed=2)
+    assert terminated and info["is_success"] and info["outcome"]["held_s"] >= 1.0
+    still = type("Still", (), {"reset": lambda self: None, "act": lambda self, obs: np.zeros(6, np.float32)})()
+    info, steps, terminated = episode(env, still, seed=2)
+    assert not terminated and steps == 40 and info["is_success"] is False
+    env.close()
+
+
+def test_the_task_of_coffeemaker_is_drawn_from_the_seed():
+    env = gym.make("workbench/CoffeeMaker-v0", resolution=RES)
+    tasks = [env.reset(seed=s)[1]["task"] for s in range(12)]
+    assert len(set(tasks)) == 3 and tasks == [env.reset(seed=s)[1]["task"] for s in range(12)]
+    env.close()
+
+
+def test_rollout_writes_eval_info_and_videos(tmp_path: Path, demos: Path):
+    out = tmp_path / "expert"
+    run_cli("rollout", "--policy", "expert", "--episodes", "3", "--seed", "7", "--resolution", "64x48",
+            "--videos", "1", "--out", str(out), "--quiet", check=True)
+    info = json.loads((out / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 3 and info["overall"]["pc_success"] == 100.0
+    assert info["overall"]["ci95"][1] == 100.0 and info["overall"]["ci95"][0] < 100.0
+    assert sum(b["n_episodes"] for b in info["per_task"].values()) == 3
+    assert [e["seed"] for e in info["per_episode"]] == [7, 8, 9]
+    assert info["overall"]["eval_ep_s"] > 0 and (out / "videos" / "eval_episode_0.gif").exists()
+    assert not (out / "videos" / "eval_episode_1.gif").exists()
+    rep = tmp_path / "replay"
+    run_cli("rollout", "--policy", "replay", "--dataset", str(demos), "--env", "workbench/Pour-v0", "--out", str(rep),
+            "--videos", "0", "--quiet", check=True)
+    r = json.loads((rep / "eval_info.json").read_text())
+    assert set(r["per_task"]) == {"pour"} and r["overall"]["n_episodes"] == 3 and r["overall"]["pc_success"] == 100.0
+
+
+def test_a_users_policy_and_msrnet_roll_out(tmp_path: Path, monkeypatch):
+    (tmp_path / "my_policy.py").write_text(
+        "import numpy as np\n"
+        "class Hold:\n"
+        "    def reset(self): pass\n"
+        "    def act(self, obs): return np.zeros(6, np.float32)\n"
+        "def make(): return Hold()\n")
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path))
+    out = tmp_path / "mine"
+    run_cli("rollout", "--policy", "my_policy:make", "--episodes", "1", "--resolution", "64x48",
+            "--max-episode-steps", "5", "--videos", "0", "--out", str(out), "--quiet", check=True)
+    info = json.loads((out / "eval_info.json").read_text())
+    assert info["overall"]["pc_success"] == 0.0 and info["per_episode"][0]["steps"] == 5
+    ms = tmp_path / "msrnet"
+    run_cli("rollout", "--policy", "msrnet", "--checkpoint", str(REFERENCE / "checkpoint_before_views.pt"),
+            "--episodes", "1", "--resolution", "96x80", "--videos", "0", "--out", str(ms), "--quiet", check=True)
+    ep = json.loads((ms / "eval_info.json").read_text())["per_episode"][0]
+    assert ep["pred_task"] in ("pour", "take_spoon", "stir") and ep["steps"] >= 1
+
+
+@pytest.mark.parametrize("args", [
+    ["--policy", "nope"],
+    ["--policy", "msrnet"],
+    ["--policy", "replay"],
+    ["--policy", "no_such_module:make"],
+    ["--cameras", "nosuchcam"],
+    ["--resolution", "64by48"],
+])
+def test_bad_rollout_input_is_one_line(tmp_path: Path, args):
+    one_line_error(run_cli("rollout", *args, "--episodes", "1", "--out", str(tmp_path / "o")))
+
+
+def test_a_checkpoint_of_the_wrong_kind_is_one_line(tmp_path: Path):
+    bad = tmp_path / "bad.pt"
+    bad.write_text("not a checkpoint")
+    one_line_error(run_cli("rollout", "--policy", "msrnet", "--checkpoint", str(bad), "--out", str(tmp_path / "o")))

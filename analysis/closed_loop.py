@@ -32,23 +32,29 @@ def reach(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan) -> np.nd
     return perform(world, spec, start, plan, whole=False)[0]
 
 
-def drive_to(dataset: Path, demos: list[str], joints: np.ndarray) -> np.ndarray:
-    """(N, 3) TCP positions that physics reached driving from each demo's first state to `joints[i]`.
+def drive_to(dataset: Path, demos: list[str], joints: np.ndarray,
+             tasks: list[str | None] | None = None) -> tuple[np.ndarray, list[dict]]:
+    """Each demo's scene driven from its first state onto `joints[i]` and on to the end of the task:
+    ((N, 3) TCP positions physics reached at the goal, each episode's physical outcome as a record).
 
-    Each scene is reached with its own task's approach (the scene decides what the gripper holds)."""
+    The plan is task `tasks[i]`'s (the model's predicted task: a wrong task inferred is a task not done), or
+    the scene's own where it is None; the outcome is always judged by the scene's task."""
     world = World(load_catalogue(), RESOLUTION)
     ik = PlanarIK(load_arm())
-    out = []
+    reached, outcomes = [], []
     try:
         with open_dataset(dataset) as f:
-            for demo, q in zip(demos, joints):
+            for i, (demo, q) in enumerate(zip(demos, joints)):
                 g = f["data"][demo]
                 spec = SceneSpec.from_meta(json.loads(g.attrs["ep_meta"]))
-                plan = TASKS[spec.task].approach(np.asarray(q, dtype=float), ik, spec, world.cat)
-                out.append(reach(world, spec, np.asarray(g["states"][0][:6], dtype=float), plan))
+                task = (tasks[i] if tasks is not None else None) or spec.task
+                plan = TASKS[task].approach(np.asarray(q, dtype=float), ik, spec, world.cat, whole=True)
+                tcp, outcome = perform(world, spec, np.asarray(g["states"][0][:6], dtype=float), plan)
+                reached.append(tcp)
+                outcomes.append((outcome.meta() if outcome else {"success": None}) | {"executed": task})
     finally:
         world.close()
-    return np.array(out).reshape(len(out), 3)
+    return np.array(reached).reshape(len(reached), 3), outcomes
 
 
 def _closed_loop_first(row: dict) -> dict:
@@ -70,8 +76,9 @@ def label_ceiling(dataset: Path, split: str = "test", scenes: str = "all", radii
         raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes}")
     with open_dataset(dataset) as f:
         labels = np.array([f["data"][s.demo]["goal_joints"][()] for s in samples], dtype=np.float64)
-    reached = drive_to(dataset, [s.demo for s in samples], labels)
-    rows = [_closed_loop_first(r) for r in scored_rows(samples, labels, [None] * len(samples), radii, reached)]
+    reached, outcomes = drive_to(dataset, [s.demo for s in samples], labels)
+    rows = [_closed_loop_first(r) for r in scored_rows(samples, labels, [None] * len(samples), radii, reached,
+                                                       outcomes)]
     result = assemble(rows, dataset, split, scenes, radii, {"variant": VARIANT, "backbone": None, "task": None}, None)
     _add_fk_rates(result, rows, radii)
     return result

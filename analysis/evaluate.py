@@ -116,7 +116,7 @@ def aggregate(rows: list[dict], radii: list[float]) -> dict:
 
 
 def scored_rows(samples: list[Sample], q: np.ndarray, pred_tasks: list[str | None], radii: list[float],
-                reached: np.ndarray | None = None) -> list[dict]:
+                reached: np.ndarray | None = None, outcomes: list[dict] | None = None) -> list[dict]:
     """One results row per sample: predicted joints (rad) through FK, scored by the task's criterion
     (workbench/metrics.py, as the trainer's validation scores)."""
     rows = []
@@ -127,6 +127,8 @@ def scored_rows(samples: list[Sample], q: np.ndarray, pred_tasks: list[str | Non
         if reached is not None:
             cl = score_tcp(s, reached[i], radii)
             row["closed_loop"] = {"tcp_xyz": reached[i].tolist(), "distance_xy": cl.distance_xy, "success": cl.success}
+            if outcomes is not None:
+                row["closed_loop"]["outcome"] = outcomes[i]
         rows.append(row)
     return rows
 
@@ -149,7 +151,18 @@ def assemble(rows: list[dict], dataset: Path, split: str, scenes: str, radii: li
         result["overall"]["closed_loop"] = aggregate(cl, radii)["pre_rate"]
         for t in result["per_task"]:
             result["per_task"][t]["closed_loop"] = aggregate([r for r in cl if r["task"] == t], radii)["pre_rate"]
+    if rows and all("outcome" in r.get("closed_loop", {}) for r in rows):
+        result["overall"]["task_done"] = task_done(rows)
+        for t in result["per_task"]:
+            result["per_task"][t]["task_done"] = task_done([r for r in rows if r["task"] == t])
     return result
+
+
+def task_done(rows: list[dict]) -> dict:
+    """The physical success rate of closed-loop rows ("task done (physics)"), over the rows the physics judged."""
+    judged = [r["closed_loop"]["outcome"]["success"] for r in rows
+              if r["closed_loop"]["outcome"].get("success") is not None]
+    return rate(judged)
 
 
 def trained_precision(ck: dict) -> str:
@@ -212,14 +225,14 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     pred = predict(model, DataLoader(ds, batch_size=16, shuffle=False), dev, precision)
     q = denormalise(torch.from_numpy(pred["joints"]).double()).numpy()
     check_finite_predictions(q, samples, checkpoint)
-    reached = None
+    pred_tasks: list[str | None] = ([TASKS[int(i)] for i in pred["logits"].argmax(axis=1)] if pred["logits"] is not None
+                                    else [None] * len(samples))
+    reached = outcomes = None
     if closed_loop:
         from workbench.analysis.closed_loop import drive_to
 
-        reached = drive_to(dataset, [s.demo for s in samples], q)
-    pred_tasks: list[str | None] = ([TASKS[int(i)] for i in pred["logits"].argmax(axis=1)] if pred["logits"] is not None
-                                    else [None] * len(samples))
-    rows = scored_rows(samples, q, pred_tasks, radii, reached)
+        reached, outcomes = drive_to(dataset, [s.demo for s in samples], q, pred_tasks)
+    rows = scored_rows(samples, q, pred_tasks, radii, reached, outcomes)
     info = {"variant": model.cfg.variant, "backbone": model.cfg.backbone, "task": model.cfg.task,
             "input_size": list(model.cfg.input_size), "width": model.cfg.width,
             "cameras": list(model.cfg.cameras), "depth": model.cfg.depth,
@@ -454,7 +467,8 @@ def summary_table(result: dict) -> str:
         lines.append(f"{name:12}{agg['n']:>4}" + "".join(f"  {fmt(agg['pre_rate'][r]):>22}" for r in radii)
                      + f"  {fmt(agg['rea_rate']):>22}")
         if "closed_loop" in agg:
-            lines.append(f"{'  physics':12}{agg['n']:>4}" + "".join(f"  {fmt(agg['closed_loop'][r]):>22}" for r in radii))
+            lines.append(f"{'  physics':12}{agg['n']:>4}" + "".join(f"  {fmt(agg['closed_loop'][r]):>22}" for r in radii)
+                         + (f"  task done {fmt(agg['task_done'])}" if "task_done" in agg else ""))
     if result.get("seen_in_training"):
         lines.append(f"{result['seen_in_training']} of {result['overall']['n']} demos seen in training: these are not "
                      "held-out rates (each such sample is \"seen\": true in results.json)")

@@ -37,15 +37,21 @@ def task_means(dataset: Path, scenes: str, demos_per_task: int | None = None) ->
 
 def per_task_mean_results(train_dataset: Path, train_scenes: str, dataset: Path, split: str, scenes: str,
                           radii: list[float] | None = None, task: str | None = None,
-                          demos_per_task: int | None = None) -> dict:
-    """Results (README: Results) of the per-task-mean predictor on a test set; pred_task is None (it is told)."""
+                          demos_per_task: int | None = None, closed_loop: bool = False) -> dict:
+    """Results (README: Results) of the per-task-mean predictor on a test set; pred_task is None (it is told).
+    `closed_loop`: each mean also performed in physics, onto the end of the task (its physical outcome)."""
     radii = check_radii(radii)
     means = task_means(Path(train_dataset), train_scenes, demos_per_task)
     samples = select_demos(Path(dataset), split, scenes, task)
     if not samples:
         raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes}")
     q = np.stack([means[s.task] for s in samples])
-    rows = scored_rows(samples, q, [None] * len(samples), radii)
+    reached = outcomes = None
+    if closed_loop:
+        from workbench.analysis.closed_loop import drive_to
+
+        reached, outcomes = drive_to(Path(dataset), [s.demo for s in samples], q)
+    rows = scored_rows(samples, q, [None] * len(samples), radii, reached, outcomes)
     model = {"variant": VARIANT, "backbone": None, "task": task,
              "trained_on": {"path": str(train_dataset), "fingerprint": dataset_fingerprint(Path(train_dataset)),
                             "scenes": train_scenes, "demos_per_task": demos_per_task}}

@@ -144,7 +144,7 @@ class GridStudy:
                     f"[reproduce] evaluating {run} on {key} {split}/{scenes}", self.closed_loop)
             for scenes in SCENES:
                 rows[f"floor/{scenes}"] = ctx.floor_evaluation(path, split, scenes, ctx.runs / "floor" / f"eval_{key}_{scenes}",
-                                                               self.grid_simple)
+                                                               self.grid_simple, self.closed_loop)
                 rows[f"ceiling/{scenes}"] = Evaluation(
                     ctx.runs / "ceiling" / f"eval_{key}_{scenes}", partial(label_ceiling, path, split, scenes),
                     f"[reproduce] ceiling: the labels in closed loop on {key} {split}/{scenes}")

@@ -79,11 +79,13 @@ class StudyRun:
                 "test_dataset": dataset_fingerprint(self.test_dataset)}
 
     def floor_evaluation(self, test_set: Path, split: str, scenes: str, folder: Path,
-                         demos_per_task: int | None = None) -> Evaluation:
+                         demos_per_task: int | None = None, closed_loop: bool = False) -> Evaluation:
         """The per-task-mean floor on `split`/`scenes` of a test set, into `folder`: the means of the training
-        collection's simple scenes (its first `demos_per_task` slots, as the study's models saw them)."""
+        collection's simple scenes (its first `demos_per_task` slots, as the study's models saw them); `closed_loop`:
+        also performed in physics (a floor written without it is made again)."""
         return Evaluation(folder, partial(per_task_mean_results, self.dataset, "simple", test_set, split, scenes,
-                                          demos_per_task=demos_per_task))
+                                          demos_per_task=demos_per_task, closed_loop=closed_loop),
+                          closed_loop=closed_loop)
 
 
 def start_study(runs: Path, profile: str, data: Callable[[Collections], StudyData] | None, dataset: Path | None,
@@ -115,14 +117,14 @@ class Evaluation:
     folder: Path
     make: Callable[[], dict]
     announce: str = ""             # logged before it is made
-    closed_loop: bool = False      # one written without closed-loop rates is made again
+    closed_loop: bool = False      # one written without closed-loop rates (and task done) is made again
 
     @property
     def path(self) -> Path:
         return self.folder / "results.json"
 
     def done(self) -> bool:
-        return self.path.exists() and (not self.closed_loop or "closed_loop" in load_results(self.path)["overall"])
+        return self.path.exists() and (not self.closed_loop or "task_done" in load_results(self.path)["overall"])
 
     def ensure(self, log) -> Path:
         """Its results.json, made now unless it is there already (a resumed study scores nothing twice)."""

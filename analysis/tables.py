@@ -80,7 +80,8 @@ def collect_rows(runs: Path) -> dict:
                 scenes_seen.append(res["scenes"])
                 pvals = dict(zip(cols, ptab["rows"].get(label, [None] * len(cols))))
                 block["rows"].append({"label": row_label(label, res), "test_set": _test_set(res), "n": res["overall"]["n"],
-                                      "ours": _ours(res, cols), "paper": pvals})
+                                      "ours": _ours(res, cols), "paper": pvals,
+                                      "task_done": res["overall"].get("task_done")})
             for name, label in (("floor", FLOOR), ("ceiling", CEILING)):
                 for scenes in dict.fromkeys(scenes_seen):
                     rel = index.get(name, {}).get(key, {}).get(scenes)
@@ -89,7 +90,8 @@ def collect_rows(runs: Path) -> dict:
                     res = load_results(runs / rel)
                     tag = f"{label}, {scenes}" if len(set(scenes_seen)) > 1 else label
                     block["rows"].append({"label": tag, "test_set": _test_set(res), "n": res["overall"]["n"],
-                                          "ours": _ours(res, cols), "paper": dict.fromkeys(cols)})
+                                          "ours": _ours(res, cols), "paper": dict.fromkeys(cols),
+                                          "task_done": res["overall"].get("task_done")})
             out[f"{table}/{key}"] = block
     return out
 
@@ -113,10 +115,12 @@ def format_tables(tables: dict, fmt: str = "md") -> str:
     blocks = []
     for key, t in tables.items():
         cols = t["columns"]
+        physics = any(r.get("task_done") for r in t["rows"])      # where the closed loop was run
         head = ["", "test set", "n"] + [f"{COLUMNS[c][0]} % ours" for c in cols] + \
-               [f"{COLUMNS[c][0]} % paper" for c in cols]
+               [f"{COLUMNS[c][0]} % paper" for c in cols] + (["task done (physics) %"] if physics else [])
         body = [[r["label"], r["test_set"], str(r["n"])] + [_cell(r["ours"][c]) for c in cols]
-                + [_paper(r["paper"][c]) for c in cols] for r in t["rows"]]
+                + [_paper(r["paper"][c]) for c in cols] + ([_cell(r.get("task_done"))] if physics else [])
+                for r in t["rows"]]
         title = _title(key, t)
         if fmt == "md":
             lines = [f"### {title}", "", md_table(head, body)]

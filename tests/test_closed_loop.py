@@ -90,7 +90,7 @@ def test_an_off_prediction_is_scored_where_physics_put_it(cl_dataset):
     for task, deltas, expected in cases:
         names, goals, metas = labels(cl_dataset, task)
         off = np.array([shifted(task, q, deltas, ik) for q in goals])
-        reached = drive_to(cl_dataset, names, off)
+        reached, _ = drive_to(cl_dataset, names, off)
         want = np.array([arm.fk(q)[:3, 3] for q in off])
         label_fk = np.array([arm.fk(q)[:3, 3] for q in goals])
         assert np.linalg.norm(reached - want, axis=1).max() < 0.003, task
@@ -106,8 +106,9 @@ def test_a_wild_prediction_does_not_raise(cl_dataset):
     wild = rng.uniform(arm.lower, arm.upper, size=goals.shape)
     wild[:3] = [arm.lower, arm.upper, arm.upper + 1.0]                 # the limits' corners, and beyond them
     wild[3, 1] = np.nan
-    reached = drive_to(cl_dataset, names, wild)
+    reached, outcomes = drive_to(cl_dataset, names, wild)
     assert reached.shape == (len(names), 3) and np.isfinite(reached).all()
+    assert len(outcomes) == len(names) and all(isinstance(o["success"], bool) for o in outcomes)
 
 
 @pytest.mark.parametrize("task", TASK_NAMES)
@@ -126,3 +127,12 @@ def test_an_approach_ends_exactly_at_the_goal_joints(task, cl_dataset):
         assert all(arm.within_limits(k) for s in whole.segments for k in s.keyframes)
     for q in goals:   # a label is reached from above: no detour
         assert TASKS[task].approach(q, ik, spec, cat).segments[0].name == "approach"
+
+
+def test_the_closed_loop_performs_the_predicted_task_and_judges_the_scenes(cl_dataset):
+    """A wrong task inferred is executed (the model's plan), and judged by the scene's task: here a take_spoon plan
+    in pour scenes, whose pour judge still reports the water; no grasp is attempted at a spoon that is not there."""
+    names, goals, _ = labels(cl_dataset, "pour")
+    _, outcomes = drive_to(cl_dataset, names[:2], goals[:2], ["take_spoon", None])
+    assert [o["executed"] for o in outcomes] == ["take_spoon", "pour"]
+    assert all("poured" in o for o in outcomes) and outcomes[1]["success"] is True

@@ -59,11 +59,13 @@ def test_closed_loop_reaches_the_labels_and_is_reported(checkpoint, train_datase
         demos = mask_names(f, "test")
         goals = np.array([f["data"][d]["goal_joints"][()] for d in demos], dtype=float)
         targets = np.array([json.loads(f["data"][d].attrs["ep_meta"])["goal_tcp"] for d in demos])
-    reached = drive_to(train_dataset, demos, goals)
+    reached, outcomes = drive_to(train_dataset, demos, goals)
     # driving to the label from the first state lands where the expert's TCP was, within 1.5 cm
     assert np.linalg.norm(reached - targets, axis=1).max() < 0.015
     res = evaluate(checkpoint, closed_loop=True)
     assert "closed_loop" in res["overall"] and "closed_loop" in res["samples"][0]
+    assert all(o["success"] for o in outcomes)               # the labels, performed to the end, do their tasks
+    assert res["overall"]["task_done"]["n"] == len(res["samples"]) and "outcome" in res["samples"][0]["closed_loop"]
 
 
 def test_task_specific_is_scored_on_its_own_task(train_dataset, tmp_path):

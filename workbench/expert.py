@@ -115,7 +115,7 @@ def perform(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan,
     roles = [o.role for o in spec.objects]
     tcp = None
     for seg, _ in execute(world, np.asarray(spec.home, dtype=float), plan, judge=judge):
-        if seg.grasp is not None:
+        if seg.grasp is not None and seg.grasp in roles:        # a task predicted wrongly may grasp at nothing
             world.try_grasp(world.bodies[roles.index(seg.grasp)])
         if seg.goal:
             tcp = np.array(world.tcp_pose()[0])

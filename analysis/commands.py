@@ -30,8 +30,12 @@ def register(sub) -> dict:
 
     add_rollout_args(sub.add_parser("rollout", help="score a policy (expert, replay, msrnet, or your own) in the "
                                                     "Gymnasium environments by physical outcome; eval_info.json"))
+    from workbench.analysis.proxy import add_proxy_args, cmd_proxy
+
+    add_proxy_args(sub.add_parser("proxy", help="the paper's criterion against physical success, from a closed-loop "
+                                                "results.json: 2x2 tables, kappa, the best-agreeing radius"))
     return {"evaluate": cmd_evaluate, "reproduce": cmd_reproduce, "scaling": cmd_scaling, "compare": cmd_compare,
-            "tables": cmd_tables, "heatmap": cmd_heatmap, "rollout": cmd_rollout}
+            "tables": cmd_tables, "heatmap": cmd_heatmap, "rollout": cmd_rollout, "proxy": cmd_proxy}
 
 
 def add_evaluate_args(e: argparse.ArgumentParser) -> None:
@@ -45,7 +49,9 @@ def add_evaluate_args(e: argparse.ArgumentParser) -> None:
     e.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
     e.add_argument("--radii", type=positive(float), nargs="+", default=list(PAPER_RADII_CM), metavar="CM")
     e.add_argument("--out", type=Path, help="folder for results.json and samples.csv (default: beside the checkpoint)")
-    e.add_argument("--closed-loop", action="store_true", help="also drive the arm in PyBullet and score that TCP")
+    e.add_argument("--closed-loop", action="store_true",
+                   help="also perform each task in PyBullet from the prediction to its end: the TCP physics reached "
+                        "and whether the task was done (its physical outcome)")
     e.add_argument("--device", default="auto")
     add_precision_arg(e, "the checkpoint's (fp32 where this device cannot run it)")
     e.add_argument("--overwrite", action="store_true",
@@ -163,7 +169,7 @@ def cmd_evaluate(args) -> int:
         trained = load_checkpoint(args.checkpoint)["config"]["train"]
         floor = per_task_mean_results(Path(trained["dataset"]), trained["scenes"], Path(result["dataset"]),
                                       args.split, args.scenes, args.radii, m["task"],
-                                      demos_per_task=trained.get("demos_per_task"))
+                                      demos_per_task=trained.get("demos_per_task"), closed_loop=args.closed_loop)
         fpath, _ = write_results(floor, out / "floor")
         print(f"the floor: per-task mean joints of {Path(trained['dataset']).name} (train/{trained['scenes']}), "
               "told the true task")

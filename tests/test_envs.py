@@ -109,13 +109,10 @@ def test_rollout_writes_eval_info_and_videos(tmp_path: Path, demos: Path):
     assert set(r["per_task"]) == {"pour"} and r["overall"]["n_episodes"] == 3 and r["overall"]["pc_success"] == 100.0
 
 
-def test_a_users_policy_and_msrnet_roll_out(tmp_path: Path, monkeypatch):
-    (tmp_path / "my_policy.py").write_text(
-        "import numpy as np\n"
-        "class Hold:\n"
-        "    def reset(self): pass\n"
-        "    def act(self, obs): return np.zeros(6, np.float32)\n"
-        "def make(): return Hold()\n")
+def test_the_readmes_policy_and_msrnet_roll_out(tmp_path: Path, monkeypatch):
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    start = readme.index("# my_policy.py")
+    (tmp_path / "my_policy.py").write_text(readme[start:readme.index("```", start)])      # the README's example
     monkeypatch.setenv("PYTHONPATH", str(tmp_path))
     out = tmp_path / "mine"
     run_cli("rollout", "--policy", "my_policy:make", "--episodes", "1", "--resolution", "64x48",

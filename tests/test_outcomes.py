@@ -127,3 +127,21 @@ def test_collected_demos_carry_their_outcome_and_info_counts_them(tmp_path: Path
     run_cli("collect", "--simple", "1", "--complex", "0", "--tasks", "pour", "--water", "none", "--workers", "1",
             "--out", str(dry), "--resolution", "64x48", "--quiet", check=True)
     assert "not recorded" in run_cli("info", str(dry), check=True).stdout
+
+
+def test_the_proxy_report_counts_agreement_and_finds_the_radius_physics_agrees_with():
+    from workbench.analysis.proxy import agreement, proxy_report
+
+    a = agreement([True, True, True, False], [True, False, True, False])
+    assert (a["both"], a["criterion_only"], a["physics_only"], a["neither"]) == (2, 1, 0, 1)
+    assert a["agreement"] == 0.75 and abs(a["kappa"] - 0.5) < 1e-9
+    target, rim = [0.2, 0.0, 0.08], 0.08
+    dists = [0.005, 0.01, 0.02, 0.027, 0.035, 0.04, 0.06, 0.08]         # physics pours in within 3 cm, say
+    samples = [{"task": "pour", "target_xyz": target, "height_ref": rim, "pred_tcp_xyz": [0.2 + d, 0.0, 0.15],
+                "closed_loop": {"outcome": {"success": d < 0.03}}} for d in dists]
+    rep = proxy_report({"dataset": "x", "samples": samples})["per_task"]["pour"]
+    assert rep["best"]["kappa"] == 1.0 and rep["best_radius_cm"] == 2.75      # the smallest radius that agrees
+    paper = rep["paper"]["4.5"]
+    assert (paper["both"], paper["criterion_only"], paper["neither"]) == (4, 2, 2) and abs(paper["kappa"] - 0.5) < 1e-9
+    below = [s | {"pred_tcp_xyz": [0.2, 0.0, 0.05]} for s in samples]     # under the rim: the criterion says no
+    assert proxy_report({"dataset": "x", "samples": below})["per_task"]["pour"]["paper"]["4.5"]["both"] == 0

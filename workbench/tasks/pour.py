@@ -75,8 +75,10 @@ class Pour(Task):
             return None
         tilted = down[-1].copy()
         tilted[4] = TILT
-        return Plan([Segment("carry", [pre], d.reach_s), Segment("lower", down, d.descend_s),
-                     *self.finish(tilted, down[-1], spec, cat, ik)])
+        finish = self.finish(tilted, down[-1], spec, cat, ik)
+        if finish[0].name != "shift":                # no pour point: the expert would pour beside the cup
+            return None
+        return Plan([Segment("carry", [pre], d.reach_s), Segment("lower", down, d.descend_s), *finish])
 
     def carried(self, goal: np.ndarray) -> tuple[float, float]:
         """The held cup stays upright until it is over the target: tilt only at the end."""

@@ -35,7 +35,7 @@ def add_rollout_args(r: argparse.ArgumentParser) -> None:
     r.add_argument("--dataset", type=Path, help="replay: the collection whose demos are replayed")
     r.add_argument("--episodes", type=positive(int), default=10)
     r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--scene", choices=SCENE_TYPES, default="simple")
+    r.add_argument("--scene", choices=SCENE_TYPES, default="simple", help="of every episode (a replay: of its demos)")
     r.add_argument("--resolution", help="WxH (default: the checkpoint's data resolution, the dataset's, or 160x120)")
     r.add_argument("--cameras", help="comma-separated (default: the model's, else agentview)")
     r.add_argument("--depth", action="store_true")
@@ -68,8 +68,8 @@ def _checkpoint_views(path: Path) -> tuple[tuple[str, ...], bool, tuple[int, int
     return tuple(model.get("cameras") or ("agentview",)), bool(model.get("depth")), tuple(res) if res else None
 
 
-def _replay_demos(path: Path, episodes: int, env_task: str | None) -> list[dict]:
-    """The first `episodes` demos (of the env's task, if it has one): seed, task, scene and actions."""
+def _replay_demos(path: Path, episodes: int, env_task: str | None, scene: str) -> list[dict]:
+    """The first `episodes` demos of `scene` (and of the env's task, if it has one): seed, task, scene, actions."""
     from workbench.recorders.meta import demo_order
     from workbench.recorders.reading import open_dataset
 
@@ -78,14 +78,14 @@ def _replay_demos(path: Path, episodes: int, env_task: str | None) -> list[dict]
         for name in sorted(f["data"], key=demo_order):
             g = f["data"][name]
             meta = json.loads(g.attrs["ep_meta"])
-            if env_task is not None and meta["task"] != env_task:
+            if (env_task is not None and meta["task"] != env_task) or meta["scene"] != scene:
                 continue
             out.append({"demo": name, "seed": int(g.attrs["seed"]), "task": meta["task"], "scene": meta["scene"],
                         "actions": g["actions"][()], "outcome": meta.get("outcome")})
             if len(out) == episodes:
                 break
     if not out:
-        raise WorkbenchError(f"{path}: no demos to replay" + (f" of {env_task}" if env_task else ""))
+        raise WorkbenchError(f"{path}: no {scene} demos to replay" + (f" of {env_task}" if env_task else ""))
     return out
 
 
@@ -105,7 +105,8 @@ def rollout(args) -> dict[str, Any]:
             raise WorkbenchError("--policy msrnet needs --checkpoint")
         cameras, ck_depth, ck_res = _checkpoint_views(args.checkpoint)
         depth, res = depth or ck_depth, ck_res or res
-    demos = _replay_demos(args.dataset, args.episodes, ENV_IDS[args.env]) if args.policy == "replay" else None
+    demos = (_replay_demos(args.dataset, args.episodes, ENV_IDS[args.env], args.scene) if args.policy == "replay"
+             else None)
     if demos is not None:
         from workbench.recorders.meta import data_resolution
 

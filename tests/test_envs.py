@@ -106,7 +106,8 @@ def test_rollout_writes_eval_info_and_videos(tmp_path: Path, demos: Path):
     run_cli("rollout", "--policy", "replay", "--dataset", str(demos), "--env", "workbench/Pour-v0", "--out", str(rep),
             "--videos", "0", "--quiet", check=True)
     r = json.loads((rep / "eval_info.json").read_text())
-    assert set(r["per_task"]) == {"pour"} and r["overall"]["n_episodes"] == 3 and r["overall"]["pc_success"] == 100.0
+    assert set(r["per_task"]) == {"pour"} and r["overall"]["n_episodes"] == 2 and r["overall"]["pc_success"] == 100.0
+    assert {e["scene"] for e in r["per_episode"]} == {"simple"}            # --scene (default simple) picks the demos
 
 
 def test_the_readmes_policy_and_msrnet_roll_out(tmp_path: Path, monkeypatch):

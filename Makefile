@@ -20,14 +20,15 @@ $(STAMP): pyproject.toml setup.py
 	$(BIN)/python -m pip install -q termcolor psutil
 	touch $@
 
-# the whole loop on its small default: one MSRnet that learns *where* (reduced resolution, the cpu recipe),
+# the whole loop on its small default: one MSRnet that learns *where* (reduced resolution, the cpu recipe at fp32: its
+# 20 epochs scored 82.7% at fp32 and 67.3% at bf16, one seed each, docs/throughput.md),
 # scored on a held-out test set beside the per-task-mean floor, its heatmap; then the Tables I-III grid at the
 # smoke profile (seconds a model: the tables' structure, not their numbers)
 QS := out/quickstart
 quickstart: $(STAMP)
 	$(BIN)/workbench collect --scenes simple --demos-per-task 300 --resolution 160x120 --out $(QS)/cm.hdf5 --quiet
 	$(BIN)/workbench collect --scenes simple --demos-per-task 50 --seed 1000 --resolution 160x120 --out $(QS)/test.hdf5 --quiet
-	$(BIN)/workbench train --dataset $(QS)/cm.hdf5 --scenes simple --profile cpu --epochs 20 --out $(QS)/msrnet --quiet
+	$(BIN)/workbench train --dataset $(QS)/cm.hdf5 --scenes simple --profile cpu --epochs 20 --precision fp32 --out $(QS)/msrnet --quiet
 	$(BIN)/workbench evaluate --checkpoint $(QS)/msrnet/best.pt --dataset $(QS)/test.hdf5 --split all --floor --out $(QS)/msrnet/eval_heldout
 	$(BIN)/workbench heatmap --results $(QS)/msrnet/eval_heldout/results.json --out $(QS)/heatmap_msrnet.png
 	$(BIN)/workbench show $(QS)/cm.hdf5 --out $(QS)/contact_sheet.png --gif $(QS)/demo.gif

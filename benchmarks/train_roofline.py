@@ -122,8 +122,8 @@ def loader_rate(s: trainer.Session, clutter: float, batches: int) -> float:
 def epoch_rates(dataset: Path, tmp: Path, epochs: int) -> list[dict]:
     """Samples/s of whole training epochs of the cpu profile's MSRnet (the real loader, its clutter, the step, and
     the epoch's validation; not the checkpoint writes), today's fp32 against the new defaults, epochs interleaved."""
-    configs = [("fp32 (before: per-tensor AdamW)", "fp32", False), ("fp32 + fused AdamW", "fp32", True),
-               ("bf16 + fused AdamW (the default)", "bf16", True)]
+    configs = [("fp32 (per-tensor AdamW)", "fp32", False), ("fp32 + fused AdamW", "fp32", True),
+               ("bf16 (the default)", "bf16", False)]
     sessions = [session(dataset, "cpu", p, f, False, tmp / f"e{k}", None) for k, (_, p, f) in enumerate(configs)]
     times: list[list[float]] = [[] for _ in sessions]
     for epoch in range(epochs + 1):                      # the first epoch fills each loader's cache: not counted

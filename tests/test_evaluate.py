@@ -102,6 +102,8 @@ def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dat
         for scenes in ("simple", "complex"):
             res = json.loads((runs / index["ceiling"][key][scenes]).read_text())
             assert all(res["overall"]["pre_rate"][r]["rate"] == 1.0 for r in ("4.5", "2.25")), (key, scenes)
+            assert res["overall"]["task_done"]["n"] == res["overall"]["n"], (key, scenes)   # performed to the end
+    assert "task done (physics) %" in md                   # the column appears where the closed loop was run
     again = run_cli(*base, check=True)
     assert again.stdout.count("done already") == 9         # resumable: nothing is trained twice (8 + scaling)
     csv = run_cli("tables", "--runs", str(runs), "--format", "csv", "--no-figures", check=True).stdout

@@ -134,6 +134,7 @@ def test_the_readmes_policy_and_msrnet_roll_out(tmp_path: Path, monkeypatch):
     ["--policy", "no_such_module:make"],
     ["--cameras", "nosuchcam"],
     ["--resolution", "64by48"],
+    ["--env", "workbench/Nope-v0"],
 ])
 def test_bad_rollout_input_is_one_line(tmp_path: Path, args):
     one_line_error(run_cli("rollout", *args, "--episodes", "1", "--out", str(tmp_path / "o")))

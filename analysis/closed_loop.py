@@ -19,17 +19,12 @@ from workbench.expert import perform
 from workbench.recorders.hdf5 import open_dataset
 from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import TASKS
-from workbench.tasks.base import Plan, SceneSpec
+from workbench.tasks.base import SceneSpec
 from workbench.train.data import select_demos
 from workbench.world import World
 
 RESOLUTION = (64, 48)       # nothing is rendered; the world only needs a camera to exist
 VARIANT = "labels (closed loop)"
-
-
-def reach(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan) -> np.ndarray:
-    """Build `spec`, put the arm at `start`, run `plan`; the TCP where physics is at the end of its goal segment."""
-    return perform(world, spec, start, plan, whole=False)[0]
 
 
 def drive_to(dataset: Path, demos: list[str], joints: np.ndarray,
@@ -51,7 +46,7 @@ def drive_to(dataset: Path, demos: list[str], joints: np.ndarray,
                 plan = TASKS[task].approach(np.asarray(q, dtype=float), ik, spec, world.cat, whole=True)
                 tcp, outcome = perform(world, spec, np.asarray(g["states"][0][:6], dtype=float), plan)
                 reached.append(tcp)
-                outcomes.append((outcome.meta() if outcome else {"success": None}) | {"executed": task})
+                outcomes.append(outcome.meta() | {"executed": task})
     finally:
         world.close()
     return np.array(reached).reshape(len(reached), 3), outcomes

@@ -9,6 +9,8 @@ import contextlib
 import os
 import sys
 
+import numpy as np
+
 
 @contextlib.contextmanager
 def quiet_fds():
@@ -48,4 +50,11 @@ def link_frame(bc: BulletClient, body: int) -> tuple[tuple[float, ...], tuple[fl
     return bc.multiplyTransforms(pos, orn, inv_pos, inv_orn)
 
 
-__all__ = ["p", "connect", "BulletClient", "quiet_fds", "link_frame"]
+def in_frame(bc: BulletClient, body: int, points) -> np.ndarray:
+    """(n, 3) world points in `body`'s link frame (`link_frame`): where they are relative to a cup, however it stands."""
+    pos, orn = link_frame(bc, body)
+    rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+    return (np.asarray(points, dtype=float).reshape(-1, 3) - np.asarray(pos)) @ rot
+
+
+__all__ = ["p", "connect", "BulletClient", "quiet_fds", "link_frame", "in_frame"]

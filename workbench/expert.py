@@ -102,16 +102,15 @@ def settle(world: World, judge: Judge) -> Outcome:
     return judge.outcome()
 
 
-def perform(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan,
-            whole: bool = True) -> tuple[np.ndarray, Outcome | None]:
+def perform(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan) -> tuple[np.ndarray, Outcome]:
     """Build `spec`, put the arm at `start`, run `plan`: (the TCP where physics is at the end of its goal segment,
-    the task's outcome). `whole=False` stops at the goal and judges nothing (a reach).
+    the task's outcome).
 
     A grasp is attached when both jaws touch, as the expert does, but a miss is no failure here: the
     outcome judges what came of it."""
     world.build(spec)
     world.reset_joints(start)
-    judge = get_task(spec.task).judge(world, spec) if whole else None
+    judge = get_task(spec.task).judge(world, spec)
     roles = [o.role for o in spec.objects]
     tcp = None
     for seg, _ in execute(world, np.asarray(spec.home, dtype=float), plan, judge=judge):
@@ -119,10 +118,8 @@ def perform(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan,
             world.try_grasp(world.bodies[roles.index(seg.grasp)])
         if seg.goal:
             tcp = np.array(world.tcp_pose()[0])
-            if judge is None:
-                break
     tcp = np.array(world.tcp_pose()[0]) if tcp is None else tcp
-    return tcp, (settle(world, judge) if judge is not None else None)
+    return tcp, settle(world, judge)
 
 
 def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, render: bool = True) -> Episode:
@@ -153,11 +150,9 @@ def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, rend
 
     for seg, cmd in execute(world, cmd, plan, tick, judge):
         if seg.grasp is not None:
-            body = world.bodies[[o.role for o in spec.objects].index(seg.grasp)]
-            if not world.jaws_touch(body):
+            if not world.try_grasp(world.bodies[[o.role for o in spec.objects].index(seg.grasp)]):
                 ep.failure = f"jaws missed the {seg.grasp}"
                 return ep
-            world.attach(body)
         if seg.goal:
             ep.goal_joints = seg.keyframes[-1].astype(np.float32)
             ep.goal_tcp = np.array(world.tcp_pose()[0])

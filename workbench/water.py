@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from workbench.bullet import BulletClient, link_frame, p
+from workbench.bullet import BulletClient, in_frame, link_frame, p
 from workbench.scenes.catalogue import Catalogue, CupSpec
 
 BATCH = 64           # createMultiBody's batchPositions: one call makes this many spheres
@@ -75,9 +75,7 @@ def speeds(bc: BulletClient, ids: list[int]) -> np.ndarray:
     return np.array([np.linalg.norm(bc.getBaseVelocity(b)[0]) for b in ids])
 
 
-def inside(points: np.ndarray, cup_pos, cup_orn, bc: BulletClient, inner_radius: float, height: float) -> np.ndarray:
+def inside(bc: BulletClient, cup_body: int, points: np.ndarray, inner_radius: float, height: float) -> np.ndarray:
     """Which points lie inside a cup's rim cylinder (in its own frame, so a tipped cup counts as tipped)."""
-    inv_pos, inv_orn = bc.invertTransform(cup_pos, cup_orn)
-    local = np.array([bc.multiplyTransforms(inv_pos, inv_orn, tuple(x), (0, 0, 0, 1))[0] for x in points])
-    local = local.reshape(len(points), 3)
+    local = in_frame(bc, cup_body, points)
     return (np.hypot(local[:, 0], local[:, 1]) < inner_radius) & (local[:, 2] > -0.002) & (local[:, 2] < height)

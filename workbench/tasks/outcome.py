@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workbench.bullet import link_frame, p
+from workbench.bullet import in_frame, link_frame, p
 
 if TYPE_CHECKING:
     from workbench.scenes.catalogue import Catalogue
@@ -89,5 +89,4 @@ def local_point(world: "World", body: int, xyz) -> np.ndarray:
 
 def in_cup_frame(world: "World", cup: int, point) -> np.ndarray:
     """`point` in the frame of `cup` (origin at its bottom centre, z along its axis)."""
-    pos, orn = link_frame(world.bc, cup)
-    return _rotation(orn).T @ (np.asarray(point, dtype=float) - np.asarray(pos))
+    return in_frame(world.bc, cup, point)[0]

@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.arm import PlanarIK
-from workbench.bullet import link_frame
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
 from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line
@@ -120,6 +119,7 @@ class PourJudge(Judge):
         assert spec.held is not None
         self.held, self.target = world.bodies[-1], world.bodies[0]
         self.held_cup, self.target_cup = cat.cup(spec.held.variant), cat.cup(spec.objects[0].variant)
+        self._shares: tuple[int, dict[str, float]] | None = None
 
     def step(self) -> None:
         super().step()
@@ -128,14 +128,18 @@ class PourJudge(Judge):
                 self.world.pour_water(self.held, self.held_cup)
 
     def _in(self, body: int, cup, pts: np.ndarray) -> np.ndarray:
-        pos, orn = link_frame(self.world.bc, body)
-        return inside(pts, pos, orn, self.world.bc, cup.rim_diameter / 2 - self.cat.cup_geometry.wall, cup.height)
+        return inside(self.world.bc, body, pts, cup.rim_diameter / 2 - self.cat.cup_geometry.wall, cup.height)
 
     def shares(self) -> dict[str, float]:
+        """Where the water is now; read once a physics step however often it is asked (decided, then outcome)."""
+        if self._shares is not None and self._shares[0] == self.t:
+            return self._shares[1]
         pts = positions(self.world.bc, self.world.particles)
         poured, held = self._in(self.target, self.target_cup, pts), self._in(self.held, self.held_cup, pts)
-        return {"poured": float(poured.mean()), "held": float(held.mean()),
-                "spilt": float((~poured & ~held).mean()), "particles": float(len(pts))}
+        out = {"poured": float(poured.mean()), "held": float(held.mean()),
+               "spilt": float((~poured & ~held).mean()), "particles": float(len(pts))}
+        self._shares = (self.t, out)
+        return out
 
     def decided(self) -> bool:
         ids = self.world.particles

@@ -40,6 +40,8 @@ def add_rollout_args(r: argparse.ArgumentParser) -> None:
     r.add_argument("--cameras", help="comma-separated (default: the model's, else agentview)")
     r.add_argument("--depth", action="store_true")
     r.add_argument("--water", choices=WATER_MODES, default="particles")
+    r.add_argument("--perturb", nargs="+", default=[], metavar="FACTOR[=LEVEL]",
+                   help="draw these perturbation factors per episode from its seed, as `collect --perturb` does")
     r.add_argument("--max-episode-steps", type=positive(int), default=MAX_EPISODE_STEPS)
     r.add_argument("--videos", type=int, default=2, metavar="K", help="GIFs of the first K episodes (0: none)")
     r.add_argument("--device", default="cpu")
@@ -114,7 +116,8 @@ def rollout(args) -> dict[str, Any]:
     if args.cameras:
         cameras = tuple(c.strip() for c in args.cameras.split(",") if c.strip())
     env = gym.make(args.env, max_episode_steps=args.max_episode_steps, render_mode="rgb_array", cameras=cameras,
-                   resolution=_resolution(args.resolution, res), depth=depth, scene=args.scene, water=args.water)
+                   resolution=_resolution(args.resolution, res), depth=depth, scene=args.scene, water=args.water,
+                   perturb=args.perturb)
     try:
         return _run(env, args, demos, make_policy)
     finally:
@@ -168,7 +171,8 @@ def _run(env, args, demos: list[dict] | None, make_policy) -> dict[str, Any]:
                                           "dataset": str(args.dataset) if args.dataset else None,
                                           "scene": args.scene, "seed": args.seed,
                                           "control_hz": env.unwrapped.control_hz,
-                                          "max_episode_steps": args.max_episode_steps}
+                                          "max_episode_steps": args.max_episode_steps,
+                                          "perturb": list(args.perturb)}
     info["overall"]["video_paths"] = [str(v) for v in videos]
     write_json(out / "eval_info.json", info)
     return info

@@ -74,6 +74,15 @@ def format_outcomes(outcomes: dict[str, dict]) -> str:
         f"{k} {v['success']}/{v['judged']} ({100 * v['success'] / v['judged']:.1f}%)" for k, v in judged.items())
 
 
+def format_looks(job: dict) -> str:
+    """What the collection draws per demo (collect --perturb / --randomise), or that it is clean."""
+    said = [f"{what} " + ", ".join(f"{n}" + (f"={lv:g}" if lv != 1 else "") for n, lv in job[key])
+            for key, what in (("perturb", "perturbed (held-out ranges):"), ("randomise", "randomised (training ranges):"))
+            if job.get(key)]
+    return "  looks: " + ("; ".join(said) + " (each demo's draw in its ep_meta['perturb'])" if said
+                          else "clean (the catalogue's light, colours and cameras)")
+
+
 def format_info(info: dict) -> str:
     lines = [f"{info['file']}: {info['demos']} demos, {info['transitions']} frames "
              f"(mean {info['mean_length']:.1f}/demo), {info['size_bytes'] / 2**20:.1f} MiB",
@@ -84,6 +93,7 @@ def format_info(info: dict) -> str:
              + (", per-demo checksums (`workbench verify`)" if info.get("checksums") else ", no checksums (made before them)"),
              "  demos per task/scene: " + ", ".join(f"{k} {v}" for k, v in info["per_task_scene"].items()),
              format_outcomes(info.get("expert_outcomes", {})),
+             format_looks(info.get("job") or {}),
              "  splits: " + ", ".join(f"{k} {v}" for k, v in info["splits"].items()),
              "  masks: " + " ".join(info["masks"]),
              "  per-demo datasets:"]

@@ -120,6 +120,23 @@ class Camera:
 
 
 @dataclass(frozen=True)
+class Light:
+    """The light of every rendered frame (catalogue [light]: the renderer's own defaults, passed explicitly)."""
+    direction: tuple[float, float, float]
+    colour: tuple[float, float, float]
+    distance: float
+    ambient: float
+    diffuse: float
+    specular: float
+
+    def render_args(self) -> dict:
+        """getCameraImage's light keywords."""
+        return {"lightDirection": list(self.direction), "lightColor": list(self.colour),
+                "lightDistance": self.distance, "lightAmbientCoeff": self.ambient,
+                "lightDiffuseCoeff": self.diffuse, "lightSpecularCoeff": self.specular}
+
+
+@dataclass(frozen=True)
 class Catalogue:
     version: int
     table: Table
@@ -134,6 +151,8 @@ class Catalogue:
     regions: dict[str, Region]
     placement: Placement
     cameras: dict[str, Camera]
+    light: Light
+    perturb: dict                  # factor -> its ranges (catalogue [perturb.*]; perturb.py reads them)
     digest: str
 
     @property
@@ -174,5 +193,7 @@ def load_catalogue(path: Path | None = None) -> Catalogue:
         regions={k: Region(**_tuple(v)) for k, v in d["regions"].items()},
         placement=Placement(**_tuple(d["placement"])),
         cameras={k: Camera(**_tuple(v)) for k, v in d["cameras"].items()},
+        light=Light(**_tuple(d["light"])),
+        perturb=dict(d["perturb"]),
         digest=hashlib.sha256(raw).hexdigest(),
     )

@@ -89,6 +89,12 @@ def add_collect_args(c: argparse.ArgumentParser) -> None:
     c.add_argument("--water", choices=WATER_MODES, default="particles",
                    help="the pour's water: rigid particles, judged by where they land (the default), or none: "
                         "cheaper, and pour outcomes are then not judged")
+    c.add_argument("--perturb", nargs="+", metavar="FACTOR[=LEVEL]", default=[],
+                   help="record a held-out test set under these factors (light, table, objects, camera, distractors, "
+                        "background, sensor, or all; LEVEL 0-1, default 1): the same scenes as without, each factor "
+                        "drawn per demo from catalogue [perturb.*] (docs/robustness.md)")
+    c.add_argument("--randomise", nargs="+", metavar="FACTOR[=LEVEL]", default=[],
+                   help="domain randomisation: draw these factors per demo from their training ranges")
     c.add_argument("--shard", type=shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
     c.add_argument("--repair", action="store_true",
                    help="mend a damaged --out of this job: keep its good demos, move it to OUT.damaged, make the rest")
@@ -193,13 +199,16 @@ def _counts(args) -> tuple[tuple[str, int], ...]:
 def cmd_collect(args) -> int:
     from workbench.cameras import parse_cameras
     from workbench.collect import CollectConfig, collect, default_workers
+    from workbench.perturb import parse_factors
     from workbench.scenes.catalogue import load_catalogue
     from workbench.tasks import TASK_NAMES
 
     cfg = CollectConfig(tasks=tuple(t for t in TASK_NAMES if t in args.tasks), counts=_counts(args),
                         seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth,
-                        water=args.water,
-                        cameras=parse_cameras(args.cameras, load_catalogue()))
+                        water=args.water, cameras=parse_cameras(args.cameras, load_catalogue()),
+                        perturb=parse_factors(args.perturb, "--perturb"),
+                        randomise=parse_factors(args.randomise, "--randomise"))
+    cfg.looks()                                      # a factor both perturbed and randomised: one line, now
     workers = args.workers or default_workers()
     summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet, backend=args.backend,
                       address=args.address, repair=args.repair)

@@ -7,17 +7,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench import water
+from workbench import perturb, water
 from workbench.arm import JOINT_NAMES, TCP_LINK, load_arm
 from workbench.bullet import connect, p
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key, linear_depth, pybullet_matrices
-from workbench.scenes.catalogue import Catalogue, CupSpec
+from workbench.scenes.catalogue import Catalogue, CupSpec, Light
 from workbench.tasks.base import SceneSpec
 from workbench.urdf import ARM, urdf_path
 
 PHYSICS_HZ = 240
 GRIPPER_LINKS = ("gripper", "jaw", TCP_LINK)
 FREE_ROLES = ("spoon", "target_cup", "stir_cup")   # what physics may move: the grasped spoon, the cups a task acts on
+# The backdrop the background factor colours (visual only), where the renderer's white shows round the table:
+# (centre xyz, size xyz) of a floor below the table and of four walls around it, metres.
+FLOOR = ((0.0, 0.0, -0.76), (8.0, 8.0, 0.02))
+WALLS = (((-1.2, 0.0, 0.5), (0.02, 8.0, 2.6)), ((0.0, 1.5, 0.5), (8.0, 0.02, 2.6)),
+         ((0.0, -1.5, 0.5), (8.0, 0.02, 2.6)), ((1.8, 0.0, 0.5), (0.02, 8.0, 2.6)))
 
 
 class World:
@@ -30,7 +35,13 @@ class World:
         self.depth = depth
         self.cameras = tuple(cameras)
         self.bc = connect()
-        self.matrices = {c: pybullet_matrices(cat.cameras[c], self.width, self.height) for c in self.cameras}
+        self.nominal = {c: pybullet_matrices(cat.cameras[c], self.width, self.height) for c in self.cameras}
+        self.matrices = dict(self.nominal)
+        self.light = cat.light.render_args()
+        self.perturbation: perturb.Perturbation | None = None
+        self.frame = 0                        # frames rendered since the build (a sensor's noise is drawn per frame)
+        self._textures: dict[tuple, str] = {}  # a generated table pattern's file, by what it shows
+        self._texture_dir: str | None = None
         self.arm_spec = load_arm()
         self.arm = -1
         self.bodies: list[int] = []          # spec.objects order, then the held object
@@ -39,12 +50,13 @@ class World:
         self.particles: list[int] = []        # the pour's water, once it is poured (water.py)
 
     # --- building -------------------------------------------------------------------------------
-    def build(self, spec: SceneSpec) -> None:
+    def build(self, spec: SceneSpec, perturbation: perturb.Perturbation | None = None) -> None:
+        """The scene of `spec`, looking as `perturbation` says (perturb.py; None: as the catalogue says)."""
         bc = self.bc
         bc.resetSimulation()
         bc.setGravity(0, 0, -9.81)
         bc.setTimeStep(1.0 / PHYSICS_HZ)
-        bc.loadURDF(str(urdf_path("table.urdf")), useFixedBase=True)
+        self.table = bc.loadURDF(str(urdf_path("table.urdf")), useFixedBase=True)
         self.arm = bc.loadURDF(str(urdf_path(ARM)), useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE)
         self._index_links()
         self.bodies = []
@@ -65,6 +77,67 @@ class World:
             body = bc.loadURDF(str(urdf_path(spec.held.urdf)), wpos, worn)
             self.bodies.append(body)
             self.attach(body)
+        self._look(perturbation)
+
+    def _look(self, pert: perturb.Perturbation | None) -> None:
+        """Apply a demo's perturbation to what the cameras see (the light, colours, visual-only objects, the
+        cameras, the sensor); physics is left as it was. Every build starts from the catalogue's look."""
+        self.perturbation, self.frame = pert, 0
+        self.light, self.matrices = self.cat.light.render_args(), dict(self.nominal)
+        if pert is None:
+            return
+        bc = self.bc
+        if (light := pert.get("light")) is not None:
+            self.light = Light(**{k: light[k] for k in Light.__dataclass_fields__}).render_args()
+        if pert.get("camera") is not None:
+            cams = pert.cameras(self.cat)
+            self.matrices = {c: pybullet_matrices(cams[c], self.width, self.height) for c in self.cameras}
+        if (table := pert.get("table")) is not None:
+            texture = table["texture"]
+            args = {"rgbaColor": table["rgba"]} if texture is None else {
+                "rgbaColor": [1, 1, 1, 1], "textureUniqueId": bc.loadTexture(self._pattern(table["rgba"], texture))}
+            bc.changeVisualShape(self.table, -1, **args)
+        if (objects := pert.get("objects")) is not None:
+            for item in objects["recoloured"]:
+                body = self.bodies[item["body"]]
+                for k, shape in enumerate(bc.getVisualShapeData(body)):
+                    if np.allclose(shape[7], item["from"], atol=1e-3):       # the object's own colour, not its contents
+                        bc.changeVisualShape(body, shape[1], shapeIndex=k, rgbaColor=item["rgba"])
+        if (extra := pert.get("distractors")) is not None:
+            for d in extra["added"]:
+                self._decor(d["shape"], d["size"], d["rgba"], d["xyz"], d["yaw"])
+        if (bg := pert.get("background")) and "floor" in bg:
+            self._decor("box", FLOOR[1], bg["floor"], FLOOR[0], 0.0)
+            for xyz, size in WALLS:
+                self._decor("box", size, bg["wall"], xyz, 0.0)
+
+    def _decor(self, shape: str, size, rgba, xyz, yaw: float) -> int:
+        """A visual-only body (no collision shape: physics never meets it), standing at `xyz`."""
+        if shape == "sphere":
+            vis = self.bc.createVisualShape(p.GEOM_SPHERE, radius=size[0] / 2, rgbaColor=rgba)
+        elif shape == "cylinder":
+            vis = self.bc.createVisualShape(p.GEOM_CYLINDER, radius=size[0] / 2, length=size[2], rgbaColor=rgba)
+        else:
+            vis = self.bc.createVisualShape(p.GEOM_BOX, halfExtents=[s / 2 for s in size], rgbaColor=rgba)
+        z = xyz[2] if shape != "sphere" else size[0] / 2
+        return self.bc.createMultiBody(0, -1, vis, [xyz[0], xyz[1], z], self.bc.getQuaternionFromEuler((0, 0, yaw)))
+
+    def _pattern(self, rgba, texture: dict) -> str:
+        """A two-colour checker of the drawn period, written once per process as a PNG the renderer loads."""
+        import tempfile
+
+        import matplotlib.image
+
+        key = (tuple(np.round(rgba, 6)), tuple(np.round(texture["second"], 6)), texture["period"])
+        if key not in self._textures:
+            n, k = 256, texture["period"]
+            cells = ((np.arange(n)[:, None] // k + np.arange(n)[None, :] // k) % 2).astype(bool)
+            img = np.where(cells[..., None], np.asarray(texture["second"][:3]), np.asarray(rgba[:3]))
+            self._texture_dir = self._texture_dir or tempfile.mkdtemp(prefix="workbench-textures-")
+            path = f"{self._texture_dir}/table_{len(self._textures)}.png"
+            matplotlib.image.imsave(path, (np.clip(img, 0, 1) * 255).astype(np.uint8))
+            self._textures[key] = path
+        return self._textures[key]
 
     def _index_links(self) -> None:
         self.joint_index: dict[str, int] = {}
@@ -147,15 +220,28 @@ class World:
             view, proj = self.matrices[cam]
             _, _, rgba, zbuf, _ = self.bc.getCameraImage(self.width, self.height, view, proj,
                                                          renderer=p.ER_TINY_RENDERER,
-                                                         flags=p.ER_NO_SEGMENTATION_MASK, shadow=0)
+                                                         flags=p.ER_NO_SEGMENTATION_MASK, shadow=0, **self.light)
             # a view: the recorder's np.stack makes the one copy that is needed
-            out[image_key(cam)] = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[:, :, :3]
+            rgb = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[:, :, :3]
+            pert = self.perturbation
+            sensed = pert.get("sensor") if pert else None
+            out[image_key(cam)] = rgb if pert is None or sensed is None else perturb.sensor(
+                rgb, sensed, pert.seed, self.frame * len(self.cameras) + self.cameras.index(cam))
             if self.depth:
                 z = np.asarray(zbuf, dtype=np.float64).reshape(self.height, self.width, 1)
-                out[depth_key(cam)] = linear_depth(z, self.cat.cameras[cam])
+                out[depth_key(cam)] = linear_depth(z, self.camera(cam))
+        self.frame += 1
         return out
 
+    def camera(self, name: str):
+        """A camera as this demo renders it (moved, where the camera factor is on)."""
+        return self.perturbation.cameras(self.cat)[name] if self.perturbation else self.cat.cameras[name]
+
     def close(self) -> None:
+        if self._texture_dir:
+            import shutil
+
+            shutil.rmtree(self._texture_dir, ignore_errors=True)
         try:
             self.bc.disconnect()
         except p.error:

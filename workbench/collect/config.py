@@ -29,6 +29,14 @@ class CollectConfig:
     depth: bool = False
     cameras: tuple[str, ...] = DEFAULT_CAMERAS       # agentview (the paper's) first; each renders every frame
     water: str = "particles"                         # the pour's water: rigid particles, or "none" (not judged)
+    perturb: tuple[tuple[str, float], ...] = ()      # (factor, level) drawn from the held-out ranges (perturb.py)
+    randomise: tuple[tuple[str, float], ...] = ()    # (factor, level) drawn from the training ranges
+
+    def looks(self) -> dict[str, tuple[str, float]]:
+        """factor -> (mode, level) each demo draws (perturb.draw); empty for a clean collection."""
+        from workbench.perturb import looks
+
+        return looks(self.perturb, self.randomise)
 
     def catalogue(self, cat: Catalogue) -> Catalogue:
         """The catalogue this collection runs on: its particles switched to this config's `water`."""
@@ -52,8 +60,10 @@ class CollectConfig:
                                "urdf_sha256": digests}}
 
     def job(self) -> dict:
-        # counts stay an ordered list: the plan's order (and so every demo's name) follows it
-        return {"tasks": list(self.tasks), "counts": [[scene, n] for scene, n in self.counts], "seed": self.seed}
+        # counts stay an ordered list: the plan's order (and so every demo's name) follows it; a clean job's header
+        # is the one it was before there were factors
+        looks = {k: [[n, lv] for n, lv in v] for k, v in (("perturb", self.perturb), ("randomise", self.randomise)) if v}
+        return {"tasks": list(self.tasks), "counts": [[scene, n] for scene, n in self.counts], "seed": self.seed} | looks
 
 
 def header(cfg: CollectConfig, cat: Catalogue, shard: tuple[int, int] | None) -> dict:
@@ -70,4 +80,6 @@ def config_from_header(head: dict) -> CollectConfig:
     job, env = meta.job, meta.env_kwargs
     return CollectConfig(tasks=tuple(job["tasks"]), counts=tuple((scene, int(n)) for scene, n in job["counts"]), seed=job["seed"],
                          resolution=tuple(env["resolution"]), record_hz=meta.record_hz, depth=meta.depth, cameras=meta.cameras,
-                         water=env.get("water", "none"))
+                         water=env.get("water", "none"),
+                         perturb=tuple((n, float(lv)) for n, lv in job.get("perturb", [])),
+                         randomise=tuple((n, float(lv)) for n, lv in job.get("randomise", [])))

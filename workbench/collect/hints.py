@@ -23,6 +23,8 @@ def remake_command(head: dict, out: Path) -> str:
                      *(["--depth"] if cfg.depth else []),
                      *([f"--water {cfg.water}"] if cfg.water != "particles" else []),
                      *([f"--cameras {','.join(cfg.cameras)}"] if cfg.cameras != DEFAULT_CAMERAS else []),
+                     *(["--perturb", *(f"{n}={lv:g}" for n, lv in cfg.perturb)] if cfg.perturb else []),
+                     *(["--randomise", *(f"{n}={lv:g}" for n, lv in cfg.randomise)] if cfg.randomise else []),
                      *([f"--shard {shard[0]}/{shard[1]}"] if shard else []),
                      f"--out {shlex.quote(str(out))}"])
 

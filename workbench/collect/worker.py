@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from workbench import perturb
 from workbench.arm import PlanarIK, load_arm
+from workbench.cameras import camera_record
 from workbench.collect.config import CollectConfig
 from workbench.collect.plan import Slot, attempt_seed
 from workbench.errors import WorkbenchError
@@ -23,7 +25,7 @@ def init_worker(cfg: CollectConfig, parts: str, head: dict) -> None:
     from workbench.world import World
 
     cat = cfg.catalogue(load_catalogue())
-    WORKER.update(cfg=cfg, cat=cat, ik=PlanarIK(load_arm()), parts=Path(parts), header=head,
+    WORKER.update(cfg=cfg, cat=cat, ik=PlanarIK(load_arm()), parts=Path(parts), header=head, looks=cfg.looks(),
                   world=World(cat, cfg.resolution, cfg.depth, cfg.cameras))
 
 
@@ -51,7 +53,8 @@ def make_demo(s: Slot) -> dict:
         plan = task.plan(spec, cat, ik)
         if plan is None:
             continue
-        world.build(spec)
+        pert = perturb.draw(seed, WORKER["looks"], cat, spec)
+        world.build(spec, pert)
         ep = run_expert(world, spec, plan, cfg.record_hz)
         if not ep.kept or ep.goal_tcp is None:      # a kept episode reached its goal, so it has a goal TCP
             continue
@@ -59,6 +62,10 @@ def make_demo(s: Slot) -> dict:
                               "goal_error": ep.goal_error, "expert_success": True,
                               "outcome": ep.outcome.meta() if ep.outcome else None,
                               "object_order": [o.role for o in spec.objects] + (["held"] if spec.held else [])}
+        if pert is not None:            # a clean demo's ep_meta is as it was before there were factors
+            w, h = cfg.resolution
+            meta["perturb"] = pert.meta() | {"cameras": [camera_record(c, world.camera(c), w, h, cfg.depth)
+                                                          for c in cfg.cameras]}
         attrs = {"task": task.index, "task_name": task.name, "scene": s.scene, "seed": seed,
                  "slot": s.slot, "ep_meta": json.dumps(meta)}
         name = demo_name(s.index)

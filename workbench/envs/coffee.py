@@ -8,6 +8,8 @@ its control period, so a demo's recorded actions replayed at its record rate ret
 `reset(seed=s)` builds the scene `collect` builds for seed s (a demo's `seed` attribute); `options` may name the
 `scene` and, for CoffeeMaker-v0, the `task`, to replay a recorded demo. `info["is_success"]` is the outcome;
 `terminated` once the task's judge has decided, `truncated` at `max_episode_steps` (gymnasium's TimeLimit).
+`perturb` / `randomise` (["light=0.5", "camera", ...], as `collect` takes them) draw perturbation factors per episode
+from its seed, as collection does: episode s under `perturb` looks as the perturbed demo of seed s (perturb.py).
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ from gymnasium import spaces
 from workbench.arm import PlanarIK, load_arm
 from workbench.cameras import depth_key, image_key
 from workbench.errors import WorkbenchError
+from workbench.perturb import draw, looks, parse_factors
 from workbench.scenes.catalogue import PAPER_CAMERA, WATER_MODES, load_catalogue
 from workbench.tasks import SCENE_TYPES, TASK_NAMES, TASKS
 from workbench.tasks.base import SceneSpec
@@ -45,8 +48,10 @@ class CoffeeMakerEnv(gym.Env):
 
     def __init__(self, task: str | None = None, scene: str = "simple", cameras: tuple[str, ...] | list[str] = (PAPER_CAMERA,),
                  resolution: tuple[int, int] | list[int] = (640, 480), depth: bool = False, control_hz: float = RECORD_HZ,
-                 render_mode: str | None = None, water: str = "particles"):
+                 render_mode: str | None = None, water: str = "particles", perturb: tuple[str, ...] | list[str] = (),
+                 randomise: tuple[str, ...] | list[str] = ()):
         cat = load_catalogue()
+        self.looks = looks(parse_factors(perturb, "perturb"), parse_factors(randomise, "randomise"))
         if task is not None and task not in TASKS:
             raise WorkbenchError(f"unknown task {task!r}: one of {', '.join(TASK_NAMES)}")
         if scene not in SCENE_TYPES:
@@ -100,7 +105,7 @@ class CoffeeMakerEnv(gym.Env):
         if self.task is not None and task != self.task:
             raise WorkbenchError(f"this environment is {self.task}'s; reset asked for {task}")
         spec = TASKS[task].sample(s, scene, self.cat, self.ik)
-        self.world.build(spec)
+        self.world.build(spec, draw(s, self.looks, self.cat, spec))
         self.scene_spec, self.task_name, self.seed_used = spec, task, s
         self.judge = TASKS[task].judge(self.world, spec)
         self.cmd = np.array(spec.home, dtype=float)

@@ -13,7 +13,7 @@ from workbench.cli_args import add_precision_arg, bounded, image_path, listing, 
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError
 
-STUDIES = ("grid", "views")
+STUDIES = ("grid", "views", "robustness")
 
 
 def register(sub) -> dict:
@@ -72,8 +72,10 @@ def add_reproduce_args(r: argparse.ArgumentParser) -> None:
     r.add_argument("--profile", default="smoke", choices=PROFILE_NAMES)
     r.add_argument("--study", choices=STUDIES, default="grid",
                    help="grid: Tables I-III (and the data-scaling study); views: MSRnet by camera and depth "
-                        "(README: views)")
-    r.add_argument("--runs", type=Path, help="default: runs/reproduce-PROFILE (views: runs/views-PROFILE)")
+                        "(README: views); robustness: MSRnet plain and domain-randomised under each perturbation "
+                        "factor, paired with the clean scenes (docs/robustness.md)")
+    r.add_argument("--runs", type=Path, help="default: runs/reproduce-PROFILE (views: runs/views-PROFILE, robustness: "
+                                             "runs/robustness-PROFILE)")
     r.add_argument("--dataset", type=Path, help="training collection (default: collect one into the runs folder)")
     r.add_argument("--test-dataset", type=Path,
                    help="held-out test set, used whole (default: collect one with seed + 1000 into the runs folder)")
@@ -91,6 +93,9 @@ def add_reproduce_args(r: argparse.ArgumentParser) -> None:
                         f"concatenation ({listing(FUSIONS)}; README: views)")
     r.add_argument("--workers", type=positive(int), help="collection workers (default: all cores)")
     r.add_argument("--closed-loop", action="store_true")
+    r.add_argument("--randomise", nargs="+", metavar="FACTOR[=LEVEL]", default=None,
+                   help="robustness: the factors the randomised model's training collection draws (default: all); "
+                        "another set wants its own --runs")
     r.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
     r.add_argument("--pretrained", nargs="+", default=[], metavar="BACKBONE=PATH",
                    help=f"ImageNet files, e.g. {files}")
@@ -194,8 +199,12 @@ def cmd_reproduce(args) -> int:
     cpus = args.cpus_per_run or 1
     parallel = args.parallel or (1 if args.backend == "local" else max(1, default_workers() // cpus))
     resources = Resources(args.backend, parallel, args.cpus_per_run, args.gpus_per_run, args.address)
+    if args.randomise is not None and args.study != "robustness":
+        raise WorkbenchError("--randomise belongs to --study robustness")
     if args.study == "views":
         return _views(args, resources)
+    if args.study == "robustness":
+        return _robustness(args, resources)
     if args.train_seeds != 1:
         raise WorkbenchError("--train-seeds belongs to --study views (the grid trains one seed a row)")
     if args.fusion != "concat":
@@ -223,6 +232,25 @@ def _views(args, resources) -> int:
                       fusions=tuple(f.strip() for f in args.fusion.split(",") if f.strip()))
     print(format_views(index), end="")
     print(f"wrote {runs / 'views.json'}, {runs / 'views.md'}, {', '.join(index['wrote'])} "
+          f"({index['wall_s_this_call']:.0f} s this call)")
+    return 0
+
+
+def _robustness(args, resources) -> int:
+    from workbench.analysis.robustness import format_robustness, run_robustness
+    from workbench.collect import default_workers
+    from workbench.perturb import parse_factors
+
+    if args.scaling or args.pretrained or args.train_seeds != 1 or args.fusion != "concat":
+        raise WorkbenchError("--scaling, --pretrained, --train-seeds and --fusion belong to other studies, not "
+                             "--study robustness")
+    randomise = parse_factors(args.randomise or ["all"], "--randomise")
+    runs = args.runs or Path("runs") / f"robustness-{args.profile}"
+    index = run_robustness(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
+                           args.workers or default_workers(), progress=not args.quiet, force=args.force,
+                           resources=resources, closed_loop=args.closed_loop, randomise=randomise)
+    print(format_robustness(index), end="")
+    print(f"wrote {runs / 'robustness.json'}, {runs / 'robustness.md'}, {', '.join(index['wrote'])} "
           f"({index['wall_s_this_call']:.0f} s this call)")
     return 0
 

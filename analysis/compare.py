@@ -150,10 +150,17 @@ def _radius_key(radius, results: dict, label: str) -> str:
 
 # --- comparison ---------------------------------------------------------------------------------------
 
-def compare(results_a: dict, results_b: dict, radius: str, label_a: str = "A", label_b: str = "B") -> dict:
-    """Paired comparison of two results at one radius: rates, difference with 95% CI, exact McNemar p."""
+def compare(results_a: dict, results_b: dict, radius: str, label_a: str = "A", label_b: str = "B",
+            twins: bool = False) -> dict:
+    """Paired comparison of two results at one radius: rates, difference with 95% CI, exact McNemar p.
+
+    `twins`: the two test sets are different files holding the same scenes demo for demo (a perturbed set and its
+    clean twin, which the caller has checked: analysis/robustness.py); the split, scenes and demos must still agree."""
     ta, tb = describe_test_set(results_a), describe_test_set(results_b)
-    check_same_test_set(ta, tb, label_a, label_b)
+    if twins:
+        check_same_test_set(ta, ta | {k: tb[k] for k in ("split", "scenes")}, label_a, label_b)
+    else:
+        check_same_test_set(ta, tb, label_a, label_b)
     da, db = _by_demo(results_a, label_a), _by_demo(results_b, label_b)
     _check_same_demos(da, db, label_a, label_b)
     if not da:

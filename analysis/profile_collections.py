@@ -33,6 +33,8 @@ class Collections:
     scaling: tuple[int, ...]       # demos per task of the data-scaling study (empty: none)
     views: Demos                   # the views study (every camera, with depth): simple scenes alone
     views_test: Demos
+    robustness: Demos              # the robustness study's training collection (clean, and its randomised twin)
+    robustness_test: Demos         # its held-out set, collected clean and once under each factor
 
 
 @dataclass(frozen=True)
@@ -49,9 +51,10 @@ class StudyData:
 
 COLLECT = {
     "smoke": Collections((160, 120), grid=Demos(6, 3), grid_test=Demos(2, 2), grid_simple=None, scaling=(),
-                         views=Demos(6), views_test=Demos(2)),
+                         views=Demos(6), views_test=Demos(2), robustness=Demos(6), robustness_test=Demos(2)),
     "cpu": Collections((160, 120), grid=Demos(1000, 100), grid_test=Demos(100, 100), grid_simple=300,
-                       scaling=(100, 300, 1000), views=Demos(300), views_test=Demos(100)),
+                       scaling=(100, 300, 1000), views=Demos(300), views_test=Demos(100), robustness=Demos(300),
+                       robustness_test=Demos(100)),
     "paper": Collections((640, 480), grid=Demos(100, 40), grid_test=Demos(100, 100), grid_simple=None, scaling=(),
-                         views=Demos(100), views_test=Demos(100)),
+                         views=Demos(100), views_test=Demos(100), robustness=Demos(100), robustness_test=Demos(100)),
 }

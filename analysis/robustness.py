@@ -14,7 +14,6 @@ from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from workbench.analysis.compare import compare, format_p
@@ -26,7 +25,7 @@ from workbench.analysis.scheduler import Job, Resources
 from workbench.analysis.study import Evaluation, Plan, StudyRun, checkpoint_evaluation, run_study, start_study
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
-from workbench.perturb import ALL, FACTORS
+from workbench.perturb import ALL, FACTORS, describe
 from workbench.recorders.meta import dataset_fingerprint
 from workbench.tasks import PAPER_RADIUS_KEYS
 
@@ -37,11 +36,6 @@ EVAL = "eval_{}"                            # a model's folder of its results on
 TARGET_SHARE = 1 / 3                        # the randomised model's drop at most this share of the plain one's
 CLEAN_WITHIN = 0.02                         # and on clean within this of it
 EVERY = tuple((f, 1.0) for f in FACTORS)    # the default randomisation: every factor at its full range
-
-
-def named(factors: tuple[tuple[str, float], ...]) -> str:
-    """light, table=0.5: the factors a collection draws, as --randomise takes them."""
-    return ", ".join(n if lv == 1 else f"{n}={lv:g}" for n, lv in factors)
 
 
 def planned(factors: tuple[tuple[str, float], ...]) -> list:
@@ -63,16 +57,12 @@ def collect_twins(runs: Path, dataset: Path, test_dataset: Path, workers: int, p
     """The randomised training twin (its `randomise` factors drawn per demo) and the perturbed held-out twins, each
     from its clean file's own job (so the twins of a given collection are its twins); a collection already made is
     not made again."""
-    from workbench.collect import CollectConfig, collect, config_from_header
+    from workbench.collect import collect
 
-    def job(path: Path) -> CollectConfig:
-        with h5py.File(path, "r") as f:
-            cfg = config_from_header(dict(f["data"].attrs))
+    train, test = _job(dataset), _job(test_dataset)
+    for path, cfg in ((dataset, train), (test_dataset, test)):
         if cfg.perturb or cfg.randomise:
             raise WorkbenchError(f"{path}: already perturbed or randomised; the study wants a clean collection")
-        return cfg
-
-    train, test = job(dataset), job(test_dataset)
     out = {"randomised": (replace(train, randomise=tuple(randomise)), twin_path(runs, "randomised"))}
     for key in (*FACTORS, ALL):
         factors = FACTORS if key == ALL else (key,)
@@ -80,20 +70,27 @@ def collect_twins(runs: Path, dataset: Path, test_dataset: Path, workers: int, p
     for key, (cfg, path) in out.items():
         if not path.exists():
             log(f"[robustness] collecting {path.name} "
-                f"({'randomised: ' + named(randomise) if key == 'randomised' else key})")
+                f"({'randomised: ' + describe(randomise) if key == 'randomised' else key})")
             collect(cfg, path, workers, progress=progress)
     return {key: path for key, (_, path) in out.items()}
+
+
+def _job(path: Path):
+    """The collection config a file was made with, read from its header (a damaged one is named in one line)."""
+    from workbench.collect import config_from_header
+    from workbench.recorders.meta import DatasetMeta
+
+    return config_from_header(DatasetMeta.read(path).head)
 
 
 def check_twins(clean: Path, other: Path) -> None:
     """Refuse, in one line, a file that is not its clean one's twin: the same job (tasks, counts, seed, recording)
     and the same demos with the same seeds and tasks; only the drawn factors may differ."""
-    from workbench.collect import config_from_header
+    from workbench.recorders.reading import open_dataset
 
-    with h5py.File(clean, "r") as a, h5py.File(other, "r") as b:
-        ca, cb = config_from_header(dict(a["data"].attrs)), config_from_header(dict(b["data"].attrs))
-        if replace(cb, perturb=(), randomise=()) != ca:
-            raise WorkbenchError(f"{other} is not a twin of {clean}: collected by another job")
+    if replace(_job(other), perturb=(), randomise=()) != _job(clean):
+        raise WorkbenchError(f"{other} is not a twin of {clean}: collected by another job")
+    with open_dataset(clean) as a, open_dataset(other) as b:
         for name in a["data"]:
             if name not in b["data"]:
                 raise WorkbenchError(f"{other} is not a twin of {clean}: it lacks {name}")
@@ -132,7 +129,7 @@ class RobustnessStudy:
         ctx = self.ctx
         return [Job(m, TrainConfig(dataset=str(self.train_set(m)), out=str(ctx.runs / m), scenes="simple",
                                    profile=ctx.profile, seed=ctx.seed, epochs=ctx.epochs),
-                    what=f"{m} (MSRnet, simple scenes" + (f", randomised: {named(self.randomise or EVERY)})"
+                    what=f"{m} (MSRnet, simple scenes" + (f", randomised: {describe(self.randomise or EVERY)})"
                                                           if m == "randomised" else ")"))
                 for m in MODELS]
 
@@ -234,7 +231,7 @@ def format_robustness(index: dict) -> str:
     lines = [f"### Robustness: MSRnet ({index['profile']} profile), simple scenes, the held-out set clean and under "
              f"each factor (n = {n} a set, the same scenes in every set)", "",
              f"plain: trained on the clean collection; randomised: on its twin with "
-             f"{'every factor' if drawn == EVERY else named(drawn)} drawn per demo.", "",
+             f"{'every factor' if drawn == EVERY else describe(drawn)} drawn per demo.", "",
              "Drop from clean: the model's rate on the clean set minus its rate on the perturbed twin, paired demo for "
              "demo (positive: a loss).", "", md_table(head, body, "llrrrr" + ("r" if done else "")), "",
              f"The target: the randomised model's drop at Pre-rate({loose}) at most a third of the plain model's, on "
@@ -293,7 +290,9 @@ def contact_sheet(tests: dict[str, Path], out: Path, per_task: int = 1) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    with h5py.File(tests[CLEAN], "r") as f:
+    from workbench.recorders.reading import open_dataset
+
+    with open_dataset(tests[CLEAN]) as f:
         picks: list[str] = []
         seen: dict[str, int] = {}
         for name in sorted(f["data"], key=lambda s: int(s.split("_")[1])):
@@ -303,7 +302,7 @@ def contact_sheet(tests: dict[str, Path], out: Path, per_task: int = 1) -> Path:
                 picks.append(name)
     fig, axes = plt.subplots(len(picks), len(tests), figsize=(1.6 * len(tests), 1.3 * len(picks)), squeeze=False)
     for j, (key, path) in enumerate(tests.items()):
-        with h5py.File(path, "r") as f:
+        with open_dataset(path) as f:
             for i, name in enumerate(picks):
                 ax = axes[i][j]
                 ax.imshow(f["data"][name]["obs/agentview_image"][0])

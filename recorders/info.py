@@ -76,7 +76,9 @@ def format_outcomes(outcomes: dict[str, dict]) -> str:
 
 def format_looks(job: dict) -> str:
     """What the collection draws per demo (collect --perturb / --randomise), or that it is clean."""
-    said = [f"{what} " + ", ".join(f"{n}" + (f"={lv:g}" if lv != 1 else "") for n, lv in job[key])
+    from workbench.perturb import describe
+
+    said = [f"{what} {describe(job[key])}"
             for key, what in (("perturb", "perturbed (held-out ranges):"), ("randomise", "randomised (training ranges):"))
             if job.get(key)]
     return "  looks: " + ("; ".join(said) + " (each demo's draw in its ep_meta['perturb'])" if said

@@ -51,6 +51,11 @@ def parse_factors(items: Iterable[str], what: str = "--perturb") -> tuple[tuple[
     return tuple((n, out[n]) for n in FACTORS if n in out)
 
 
+def describe(factors: Iterable[tuple[str, float]]) -> str:
+    """(('light', 1.0), ('table', 0.5)) -> 'light, table=0.5': factors as --perturb and --randomise take them."""
+    return ", ".join(n if lv == 1 else f"{n}={lv:g}" for n, lv in factors)
+
+
 def looks(perturb: tuple[tuple[str, float], ...], randomise: tuple[tuple[str, float], ...]) -> dict[str, tuple[str, float]]:
     """factor -> (mode, level) of a collection; a factor both perturbed and randomised is refused."""
     both = sorted({n for n, _ in perturb} & {n for n, _ in randomise})
@@ -90,8 +95,9 @@ def _light(rng, r: dict, cat: Catalogue, mode: str, level: float) -> dict:
 
 def _table(rng, r: dict, cat: Catalogue, mode: str, level: float) -> dict:
     rgb = _towards(cat.table.rgba[:3], rng.uniform(*r["rgb"], size=3), level)
-    textured, second, period = rng.random() < r["texture_share"], rng.uniform(*r["rgb"], size=3), \
-        int(rng.integers(r["texture_period"][0], r["texture_period"][1] + 1))
+    textured = rng.random() < r["texture_share"]            # drawn whatever the level, so the stream stays put
+    second = rng.uniform(*r["rgb"], size=3)
+    period = int(rng.integers(r["texture_period"][0], r["texture_period"][1] + 1))
     out: dict[str, Any] = {"rgba": rgb + [1.0], "texture": None}
     if textured and level > 0:
         out["texture"] = {"second": _towards(rgb, second, level), "period": period}

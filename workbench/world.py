@@ -38,6 +38,7 @@ class World:
         self.nominal = {c: pybullet_matrices(cat.cameras[c], self.width, self.height) for c in self.cameras}
         self.matrices = dict(self.nominal)
         self.light = cat.light.render_args()
+        self.views = cat.cameras                # every camera as this build renders it (perturb's camera moves them)
         self.perturbation: perturb.Perturbation | None = None
         self.frame = 0                        # frames rendered since the build (a sensor's noise is drawn per frame)
         self._textures: dict[tuple, str] = {}  # a generated table pattern's file, by what it shows
@@ -83,15 +84,15 @@ class World:
         """Apply a demo's perturbation to what the cameras see (the light, colours, visual-only objects, the
         cameras, the sensor); physics is left as it was. Every build starts from the catalogue's look."""
         self.perturbation, self.frame = pert, 0
-        self.light, self.matrices = self.cat.light.render_args(), dict(self.nominal)
+        self.light, self.matrices, self.views = self.cat.light.render_args(), dict(self.nominal), self.cat.cameras
         if pert is None:
             return
         bc = self.bc
         if (light := pert.get("light")) is not None:
             self.light = Light(**{k: light[k] for k in Light.__dataclass_fields__}).render_args()
         if pert.get("camera") is not None:
-            cams = pert.cameras(self.cat)
-            self.matrices = {c: pybullet_matrices(cams[c], self.width, self.height) for c in self.cameras}
+            self.views = pert.cameras(self.cat)
+            self.matrices = {c: pybullet_matrices(self.views[c], self.width, self.height) for c in self.cameras}
         if (table := pert.get("table")) is not None:
             texture = table["texture"]
             args = {"rgbaColor": table["rgba"]} if texture is None else {
@@ -235,7 +236,7 @@ class World:
 
     def camera(self, name: str):
         """A camera as this demo renders it (moved, where the camera factor is on)."""
-        return self.perturbation.cameras(self.cat)[name] if self.perturbation else self.cat.cameras[name]
+        return self.views[name]
 
     def close(self) -> None:
         if self._texture_dir:

@@ -27,6 +27,7 @@ from workbench.device import fast_layout, pick_device
 from workbench.errors import WorkbenchError, first_line
 from workbench.jsonio import write_json
 from workbench.metrics import pre_hits, rea_hits, score_joints, score_tcp
+from workbench.models.bc import is_bc_config
 from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.paths import require_writable
 from workbench.recorders.meta import DatasetMeta, collection_seed, data_resolution, dataset_fingerprint
@@ -47,6 +48,9 @@ INPUT_SIDE = (16, 4096)              # pixels, as `collect --resolution` bounds 
 def model_from_checkpoint(ck: dict, path: Path) -> MSRnet:
     """Rebuild the model, refusing a checkpoint made for another arm or another task set, one whose weights are
     not finite, or one whose config was edited so that the model cannot take (or was not trained at) its input."""
+    if is_bc_config(ck["config"].get("model", {})):
+        raise WorkbenchError(f"{path}: a behaviour-cloning policy ({ck['config']['model'].get('variant')}) predicts no "
+                             f"goal to score; roll it out: workbench rollout --policy bc --checkpoint {path}")
     check_input_size(ck, path)
     mcfg = ModelConfig.from_dict(ck["config"]["model"])
     arm = load_arm()

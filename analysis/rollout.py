@@ -29,9 +29,9 @@ def add_rollout_args(r: argparse.ArgumentParser) -> None:
 
     r.add_argument("--env", default="workbench/CoffeeMaker-v0", choices=list(ENV_IDS))
     r.add_argument("--policy", default="expert",
-                   help="expert | replay | msrnet | module:factory (a factory returning an object with reset() and "
+                   help="expert | replay | msrnet | bc | module:factory (a factory returning an object with reset() and "
                         "act(obs) -> action; called with the environment if it takes an argument)")
-    r.add_argument("--checkpoint", type=Path, help="msrnet: the workbench checkpoint (best.pt)")
+    r.add_argument("--checkpoint", type=Path, help="msrnet, bc: the workbench checkpoint (best.pt)")
     r.add_argument("--dataset", type=Path, help="replay: the collection whose demos are replayed")
     r.add_argument("--episodes", type=positive(int), default=10)
     r.add_argument("--seed", type=int, default=0)
@@ -102,9 +102,9 @@ def rollout(args) -> dict[str, Any]:
         raise WorkbenchError("--policy replay needs --dataset")
     cameras: tuple[str, ...] = ("agentview",)
     depth, res = args.depth, (160, 120)
-    if args.policy == "msrnet":
+    if args.policy in ("msrnet", "bc"):
         if args.checkpoint is None:
-            raise WorkbenchError("--policy msrnet needs --checkpoint")
+            raise WorkbenchError(f"--policy {args.policy} needs --checkpoint")
         cameras, ck_depth, ck_res = _checkpoint_views(args.checkpoint)
         depth, res = depth or ck_depth, ck_res or res
     demos = (_replay_demos(args.dataset, args.episodes, ENV_IDS[args.env], args.scene) if args.policy == "replay"

@@ -42,12 +42,16 @@ def test_the_aliases_of_the_loss_weights_still_parse():
 
 def test_the_cli_choices_are_the_registries_and_an_unknown_name_is_the_registrys_line():
     from workbench.models.backbones import BACKBONES
+    from workbench.models.bc import BC_VARIANTS
+    from workbench.models.encoders import ENCODERS
     from workbench.models.fusion import FUSIONS
     from workbench.models.msrnet import VARIANTS
 
     flags = {a.dest: a for a in _train_parser()._actions}
     assert list(flags["backbone"].choices) == list(BACKBONES) == ["inception_v3", "vgg16", "vgg16_bn", "darknet53"]
-    assert list(flags["variant"].choices) == list(VARIANTS) == ["msrnet", "msrnet-nossp", "task-specific"]
+    assert list(flags["variant"].choices) == list(VARIANTS) + list(BC_VARIANTS) == [
+        "msrnet", "msrnet-nossp", "task-specific", "bc", "bc-told"]
+    assert list(flags["encoder"].choices) == list(ENCODERS) == ["resnet18", "conv4"]
     assert list(flags["fusion"].choices) == list(FUSIONS) == ["concat", "attention"]
     with pytest.raises(WorkbenchError, match=r"unknown backbone 'alexnet' \(choose from inception_v3, vgg16"):
         BACKBONES.get("alexnet")

@@ -103,16 +103,23 @@ def add_collect_args(c: argparse.ArgumentParser) -> None:
 
 def add_train_args(t: argparse.ArgumentParser) -> None:
     from workbench.models.backbones import BACKBONES
+    from workbench.models.bc import BC_VARIANTS
+    from workbench.models.encoders import ENCODERS
     from workbench.models.fusion import FUSIONS
     from workbench.models.msrnet import VARIANTS
     from workbench.tasks import SCENE_CHOICES, TASK_NAMES
     from workbench.train.profiles import PROFILE_NAMES, Recipe
 
     t.add_argument("--dataset", type=Path, required=True)
-    t.add_argument("--variant", default="msrnet", type=one_of(VARIANTS), choices=VARIANTS.names(),
-                   help=listing(VARIANTS))
+    t.add_argument("--variant", default="msrnet", choices=VARIANTS.names() + BC_VARIANTS.names(),
+                   help=f"{listing(VARIANTS)}: MSRnet and the paper's baselines; {listing(BC_VARIANTS)}: closed-loop "
+                        "behaviour cloning, not told / told the task (docs/bc.md)")
     t.add_argument("--backbone", default="inception_v3", type=one_of(BACKBONES), choices=BACKBONES.names(),
                    help=listing(BACKBONES, {n: BACKBONES.get(n).about for n in BACKBONES}))
+    t.add_argument("--encoder", default="resnet18", type=one_of(ENCODERS), choices=ENCODERS.names(),
+                   help=f"a BC policy's image encoder: {listing(ENCODERS, {n: ENCODERS.get(n).about for n in ENCODERS})}")
+    t.add_argument("--chunk", type=bounded(int, 1, 100), default=10, metavar="K",
+                   help="a BC policy's action chunk: the next K actions predicted a step (ACT)")
     t.add_argument("--task", choices=TASK_NAMES, help="the task of a task-specific model")
     t.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
     t.add_argument("--profile", default="cpu", choices=PROFILE_NAMES,
@@ -226,6 +233,7 @@ def cmd_collect(args) -> int:
 
 def cmd_train(args) -> int:
     from workbench.cameras import parse_cameras
+    from workbench.models.bc import is_bc
     from workbench.scenes.catalogue import load_catalogue
     from workbench.train.loss import LossConfig
     from workbench.train.profiles import recipe_overrides
@@ -240,7 +248,8 @@ def cmd_train(args) -> int:
                       init_from=str(args.init_from) if args.init_from else None, resume=args.resume, overwrite=args.overwrite,
                       device=args.device, loader_workers=args.loader_workers, precision=args.precision,
                       compile=args.compile,
-                      stop_after=args.stop_after, demos_per_task=args.demos_per_task, loss=loss)
+                      stop_after=args.stop_after, demos_per_task=args.demos_per_task, loss=loss,
+                      encoder=args.encoder, chunk=args.chunk)
     if args.nproc > 1:
         from workbench.train.distributed import spawn
 
@@ -252,6 +261,11 @@ def cmd_train(args) -> int:
         result = train(cfg, progress=not args.quiet and main_rank)
         if not main_rank:                    # under torchrun: rank 0 speaks for the job
             return 0
+    if is_bc(cfg.variant):
+        from workbench.train.bc import describe
+
+        print(describe(result, cfg.variant, args.out))
+        return 0
     b = result["best"]
     rea = "n/a" if b["rea_rate"] is None else f"{b['rea_rate']:.3f}"
     print(f"trained {cfg.variant}/{cfg.backbone} at {result['precision']} in {result['wall_s']:.1f} s ({result['epochs']} epochs, "

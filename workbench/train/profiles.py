@@ -117,6 +117,7 @@ class Profile:
     table_backbones: dict[str, str] = field(default_factory=dict)   # the paper's backbone -> the one `reproduce` trains
     precision: str = "fp32"          # the arithmetic of training and evaluation (train/precision.py)
     compile: bool = False            # torch.compile the training step (docs/throughput.md: what it costs and gains)
+    bc_epochs: int = 40              # a behaviour-cloning run's (train/bc.py): an epoch there is every recorded frame
 
     def table_backbone(self, paper_backbone: str) -> str:
         """The backbone `reproduce` trains for a row of the paper's: the paper's own unless this profile
@@ -146,6 +147,10 @@ CPU_STUDY_EPOCHS = 60
 # and its accuracy against fp32 are in docs/throughput.md and docs/results.md; the paper profile keeps the paper's fp32
 CPU_PRECISION = "auto"
 
+# a BC epoch is every recorded frame (about 40 a demo): at the cpu profile this many fit one run at 300 demos a task
+# well inside an hour on 2 cores (docs/results.md, "Behaviour cloning")
+CPU_BC_EPOCHS = 12
+
 # A fine-tune (Table II's last row) at a twentieth of the profile's learning rate, from the first step: at the
 # one-cycle peak it wrecks the model it starts from; it keeps its last epoch, the complex validation split being too
 # small to rank epochs (docs/results.md, "Unseen distractors" and "Longer training")
@@ -165,10 +170,11 @@ PROFILES = {
     "paper": Profile("paper", (640, 480), 1.0, Recipe(), why="the paper's setting (a GPU)"),
     "cpu": Profile("cpu", (160, 120), 0.25, CPU_RECIPE, cache_images=True,
                    why="one model in under 30 minutes, the whole grid in about 90, on 2 cores",
-                   study_epochs=CPU_STUDY_EPOCHS, table_backbones=CPU_TABLE_BACKBONES, precision=CPU_PRECISION),
+                   study_epochs=CPU_STUDY_EPOCHS, table_backbones=CPU_TABLE_BACKBONES, precision=CPU_PRECISION,
+                   bc_epochs=CPU_BC_EPOCHS),
     "smoke": Profile("smoke", (96, 80), 0.125, replace(CPU_RECIPE, batch_size=16, epochs=2), cache_images=True,
                      why="seconds, for tests and the quickstart's grid",
-                     table_backbones=CPU_TABLE_BACKBONES, precision=CPU_PRECISION),
+                     table_backbones=CPU_TABLE_BACKBONES, precision=CPU_PRECISION, bc_epochs=1),
 }
 PROFILE_NAMES = tuple(PROFILES)
 

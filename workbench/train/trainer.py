@@ -12,6 +12,7 @@ import json
 import os
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -29,6 +30,7 @@ from workbench.jsonio import write_json
 from workbench.lock import hold_folder
 from workbench.metrics import pre_hits, rea_hits, score_joints, share
 from workbench.models.backbones import load_imagenet, transfer
+from workbench.models.bc import CHUNK, is_bc
 from workbench.models.msrnet import ModelConfig, MSRnet, one_task
 from workbench.recorders.meta import DatasetMeta, collection_seed, data_resolution, dataset_fingerprint
 from workbench.tasks import PAPER_RADII_CM, PAPER_RADIUS_KEYS, TASK_NAMES
@@ -85,6 +87,8 @@ class TrainConfig:
     stop_after: int | None = None     # end this run after N more epochs (time-sliced jobs; --resume goes on)
     demos_per_task: int | None = None  # train on the first N slots of each (task, scene) only (data scaling)
     loss: LossConfig = field(default_factory=LossConfig)
+    encoder: str = "resnet18"         # a BC policy's image encoder (models/encoders.py)
+    chunk: int = CHUNK                # the actions a BC policy predicts a step (models/bc.py)
 
     if TYPE_CHECKING:        # what the type checker cannot see: the recipe's fields, added by the decorator
         def __init__(self, dataset: str, out: str, **options: Any) -> None: ...
@@ -192,14 +196,25 @@ class NonFinite(Exception):
     """The loss or the weights stopped being finite numbers."""
 
 
+@dataclass(frozen=True)
+class Algorithm:
+    """What one kind of model does in the shared loop (robomimic's Algo, LeRobot's policy): an epoch of training
+    steps, the validation metrics, which of two validations is better, and the progress bar's figures. Building,
+    resuming, checkpoints, the log and the folder's lock are the loop's (`train`), the same for every kind."""
+    run_epoch: Callable[["Session", Any, int], dict[str, float]]
+    validate: Callable[["Session"], dict]
+    better: Callable[[dict, dict | None], bool]
+    postfix: Callable[[dict], dict[str, str]]
+
+
 @dataclass
 class Session:
     """Everything one training run holds between its steps (build, restore, epochs, save)."""
     cfg: TrainConfig
     recipe: Recipe
-    mcfg: ModelConfig
+    mcfg: Any                                        # ModelConfig (MSRnet) or BCConfig (models/bc.py)
     device: torch.device
-    model: MSRnet
+    model: nn.Module
     net: nn.Module                                   # what the batches go through: the model, or its DDP wrapper
     opt: torch.optim.Optimizer
     sched: torch.optim.lr_scheduler.LRScheduler
@@ -219,6 +234,7 @@ class Session:
     precision: str = "fp32"                          # resolved: fp32, bf16 or fp16 (train/precision.py)
     scaler: Any = None                               # fp16's gradient scaler, else None
     step_net: nn.Module | None = None                # what training batches go through: `net`, compiled or not
+    algo: Algorithm | None = None                    # None: MSRnet's (MSRNET)
 
 
 def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None,
@@ -493,7 +509,7 @@ def validate(s: Session) -> dict:
         batches = DataLoader(ds, batch_size=min(s.recipe.batch_size, len(ds)), shuffle=False,
                              drop_last=len(ds) > s.recipe.batch_size)   # equal batches: each counts the same
         recalibrate_batchnorm(s.model, batches, s.device, s.precision)
-    pred = distributed.gather_predictions(predict(s.model, s.valid_dl, s.device, s.precision), s.ranks)
+    pred = distributed.gather_predictions(predict(cast(MSRnet, s.model), s.valid_dl, s.device, s.precision), s.ranks)
     return validation_metrics(pred, s.valid_s, s.cfg.loss)
 
 
@@ -509,7 +525,7 @@ def save(s: Session, epoch: int, metrics: dict, record: dict) -> None:
     """`last.pt` every epoch, then `best.pt` at a new best validation (every epoch with select="last"); both
     atomically, by rank 0 alone (every rank keeps the same `best`, since all see the same gathered validation).
     last.pt first and its `improved` and `record` let a resume mend whatever a kill cut short (mend_after_kill)."""
-    improved = s.recipe.select == "last" or _better(metrics, s.best)
+    improved = s.recipe.select == "last" or algorithm(s).better(metrics, s.best)
     if improved:
         s.best = metrics
     if not s.ranks.main:
@@ -532,7 +548,11 @@ def write_config(s: Session) -> None:
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
     """Train one model (holding its --out against a second run); returns the best validation metrics and timings.
     Under torchrun (or `--nproc`) every rank calls this; rank 0 holds the folder and writes."""
-    s = build(cfg)
+    if is_bc(cfg.variant):
+        from workbench.train.bc import build_bc
+        s = build_bc(cfg)
+    else:
+        s = build(cfg)
     try:
         if not s.ranks.main:
             return _train_locked(s, cfg, False)
@@ -550,6 +570,7 @@ def _kept(s: Session, epoch: int) -> str:
 def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
     from tqdm import tqdm
 
+    algo = algorithm(s)
     restore(s)
     if s.ranks.main:
         write_config(s)
@@ -563,13 +584,13 @@ def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
         with (open(s.out / "metrics.jsonl", "a") if s.ranks.main else open(os.devnull, "w")) as log:
             for epoch in range(s.start_epoch, last):
                 try:
-                    train_terms = run_epoch(s, bar, epoch)
+                    train_terms = algo.run_epoch(s, bar, epoch)
                     if not weights_finite(s.model):
                         raise NonFinite("weights")
                 except NonFinite as exc:
                     raise WorkbenchError(f"training turned non-finite ({exc}) in epoch {epoch + 1}; stopped, "
                                          f"{_kept(s, epoch)} (the demos were checked: try a lower --lr)") from None
-                metrics = validate(s)
+                metrics = algo.validate(s)
                 record = {"epoch": epoch + 1, "lr": s.sched.get_last_lr()[0], "train": train_terms,
                           "valid": metrics, "elapsed_s": time.perf_counter() - t0}
                 history.append(record)
@@ -581,10 +602,20 @@ def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
                 save(s, epoch + 1, metrics, record)
                 log.write(line + "\n")
                 log.flush()
-                bar.set_postfix(loss=f"{train_terms['total']:.3f}", pre45=f"{metrics['pre_rate_4.5']:.2f}",
-                                rea="-" if metrics["rea_rate"] is None else f"{metrics['rea_rate']:.2f}")
+                bar.set_postfix(loss=f"{train_terms['total']:.3f}", **algo.postfix(metrics))
     finally:
         bar.close()
     return {"best": s.best, "epochs": epochs, "wall_s": time.perf_counter() - t0, "out": str(s.out),
             "train_demos": len(s.train_s), "valid_demos": len(s.valid_s), "history": history,
             "recipe": s.recipe.to_dict(), "precision": s.precision}
+
+
+def _postfix(m: dict) -> dict[str, str]:
+    return {"pre45": f"{m['pre_rate_4.5']:.2f}", "rea": "-" if m["rea_rate"] is None else f"{m['rea_rate']:.2f}"}
+
+
+MSRNET = Algorithm(run_epoch, validate, _better, _postfix)
+
+
+def algorithm(s: Session) -> Algorithm:
+    return s.algo or MSRNET

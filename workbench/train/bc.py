@@ -1,0 +1,179 @@
+"""`workbench train --variant bc | bc-told`: behaviour cloning on every recorded frame, in MSRnet's training loop.
+
+The same demos (mask/train, mask/valid; --scenes, --demos-per-task), the same recipe (the profile's, with its own
+epoch count `Profile.bc_epochs`: a BC epoch is every frame, some forty times an MSRnet epoch's images), the same
+precision options, checkpoint format, --resume and --out rules (trainer.py). The loss is ACT's: L1 between the
+predicted chunk of normalised joint targets and the recorded one. Validation is the chunk's L1 on mask/valid's
+frames (lower is better); how well the policy *does the task* is a closed-loop question, `workbench rollout
+--policy bc` (a rollout per epoch would cost more than the epoch).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, cast
+
+import torch
+from torch import nn
+
+from workbench.arm import load_arm
+from workbench.device import fast_layout, pick_device
+from workbench.errors import WorkbenchError
+from workbench.models.bc import BCConfig, BCNet
+from workbench.recorders.meta import collection_seed, data_resolution, dataset_fingerprint
+from workbench.tasks import TASK_NAMES
+from workbench.train import distributed
+from workbench.train.augment import epoch_generator, paste_clutter
+from workbench.train.bc_data import BCFrames
+from workbench.train.optim import make_optimizer, make_scheduler
+from workbench.train.precision import autocast, grad_scaler, resolve_precision
+from workbench.train.profiles import Recipe, get_profile, recipe_overrides
+from workbench.train.trainer import (
+    Algorithm,
+    NonFinite,
+    Session,
+    TrainConfig,
+    _loader,
+    choose_demos,
+    claim_out,
+    compile_model,
+    seen_demos,
+)
+
+VALID_BATCH = 64
+
+
+def bc_recipe(cfg: TrainConfig) -> Recipe:
+    """The profile's recipe with BC's epochs (unless --epochs) and the run's overrides, checked."""
+    prof = get_profile(cfg.profile)
+    given = recipe_overrides(cfg)
+    given["epochs"] = given["epochs"] or prof.bc_epochs
+    r = prof.recipe.override(**given)
+    r.validate()
+    return r
+
+
+def bc_config(cfg: TrainConfig) -> BCConfig:
+    prof = get_profile(cfg.profile)
+    arm = load_arm()
+    return BCConfig(variant=cfg.variant, encoder=cfg.encoder, width=prof.width, input_size=prof.input_size,
+                    tasks=TASK_NAMES, joints=arm.names, joint_low=tuple(arm.lower.tolist()),
+                    joint_high=tuple(arm.upper.tolist()), chunk=cfg.chunk, cameras=tuple(cfg.cameras))
+
+
+def refuse_options(cfg: TrainConfig) -> None:
+    """Options of MSRnet's training that a BC policy has no use for, refused in one line rather than ignored."""
+    given = [(cfg.task is not None, "--task (a BC policy learns every task)"),
+             (cfg.depth, "--depth"), (cfg.fusion != "concat", "--fusion"),
+             (cfg.pretrained is not None, "--pretrained"), (cfg.init_from is not None, "--init-from")]
+    for on, what in given:
+        if on:
+            raise WorkbenchError(f"{what} is not for --variant {cfg.variant}")
+
+
+def build_bc(cfg: TrainConfig) -> Session:
+    """A BC run's session: its demos checked, its frames' loaders, the policy, optimiser and schedule."""
+    claim_out(Path(cfg.out), cfg.resume, cfg.overwrite)
+    refuse_options(cfg)
+    recipe, mcfg = bc_recipe(cfg), bc_config(cfg)
+    mcfg.validate()
+    device = pick_device(cfg.device)
+    precision = resolve_precision(cfg.precision or get_profile(cfg.profile).precision, device)
+    if not 0 <= cfg.seed < 2**63:
+        raise WorkbenchError(f"--seed must be in [0, 2**63), got {cfg.seed}")
+    if distributed.from_environment().active:
+        raise WorkbenchError("--variant bc trains in one process (drop --nproc / torchrun)")
+    dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
+    train_s, valid_s = choose_demos(cfg, cast(Any, mcfg), dataset)
+    torch.manual_seed(cfg.seed)
+    model = cast(BCNet, fast_layout(BCNet(mcfg).to(device)))
+    gen = torch.Generator().manual_seed(cfg.seed)
+    cache = get_profile(cfg.profile).cache_images
+    train_ds = BCFrames(dataset, train_s, TASK_NAMES, mcfg.input_size, mcfg.chunk, cache)
+    valid_ds = BCFrames(dataset, valid_s, TASK_NAMES, mcfg.input_size, mcfg.chunk, cache)
+    train_dl = _loader(cast(Any, train_ds), recipe.batch_size, cfg.loader_workers, gen)
+    valid_dl = _loader(cast(Any, valid_ds), max(recipe.batch_size, VALID_BATCH), cfg.loader_workers)
+    opt = make_optimizer(model, recipe)
+    sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
+    compiled = get_profile(cfg.profile).compile if cfg.compile is None else cfg.compile
+    config = {"model": mcfg.to_dict(),
+              "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset),
+                                        "precision": precision, "compile": compiled},
+              "recipe": recipe.to_dict(), "profile": get_profile(cfg.profile).to_dict(), "processes": 1}
+    fingerprint = dataset_fingerprint(dataset)
+    seen = seen_demos(train_s + valid_s, fingerprint, collection_seed(dataset), None)
+    return Session(cfg, recipe, mcfg, device, model, model, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
+                   fingerprint, Path(cfg.out), config, seen, precision=precision,
+                   scaler=grad_scaler(precision, device), step_net=compile_model(model) if compiled else model,
+                   algo=BC)
+
+
+def chunk_l1(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """ACT's loss: the mean absolute error over the chunk's steps and joints (normalised units)."""
+    return (pred.float() - target).abs().mean()
+
+
+def _forward(s: Session, net: nn.Module, x, pos, task) -> torch.Tensor:
+    told = cast(BCConfig, s.mcfg).told
+    with autocast(s.precision, s.device):
+        return net(x.to(s.device), pos.to(s.device), task.to(s.device) if told else None)
+
+
+def run_epoch(s: Session, bar=None, epoch: int = 0) -> dict[str, float]:
+    """One pass over every training frame (with the recipe's clutter); the frame-weighted mean loss."""
+    s.net.train()
+    total, n = 0.0, 0
+    clutter = epoch_generator(s.cfg.seed, epoch) if s.recipe.clutter > 0 else None
+    for x, pos, task, target in s.train_dl:
+        if clutter is not None:
+            x = paste_clutter(x, s.recipe.clutter, clutter)
+        loss = chunk_l1(_forward(s, s.step_net or s.net, x, pos, task), target.to(s.device))
+        if not torch.isfinite(loss):
+            raise NonFinite(f"loss {float(loss.detach())}")
+        s.opt.zero_grad(set_to_none=True)
+        if s.scaler is None:
+            loss.backward()
+            s.opt.step()
+        else:
+            s.scaler.scale(loss).backward()
+            s.scaler.step(s.opt)
+            s.scaler.update()
+        s.sched.step()
+        total += float(loss.detach()) * len(x)
+        n += len(x)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{float(loss.detach()):.4f}")
+    return {"total": total / max(1, n), "chunk_l1": total / max(1, n)}
+
+
+@torch.no_grad()
+def validate(s: Session) -> dict:
+    """The chunk's L1 over mask/valid's frames, and the next action's alone (what the policy sends first)."""
+    s.model.eval()
+    chunk, first, n = 0.0, 0.0, 0
+    for x, pos, task, target in s.valid_dl:
+        err = (_forward(s, s.model, x, pos, task).float().cpu() - target).abs()
+        chunk += float(err.mean(dim=(1, 2)).sum())
+        first += float(err[:, 0].mean(dim=1).sum())
+        n += len(x)
+    return {"n": len(s.valid_s), "frames": n, "action_l1": chunk / max(1, n), "next_action_l1": first / max(1, n)}
+
+
+def better(m: dict, best: dict | None) -> bool:
+    return best is None or m["action_l1"] < best["action_l1"]
+
+
+def postfix(m: dict) -> dict[str, str]:
+    return {"valid_l1": f"{m['action_l1']:.4f}"}
+
+
+BC = Algorithm(run_epoch, validate, better, postfix)
+
+
+def describe(result: dict, variant: str, out: Path) -> str:
+    """`workbench train`'s closing line for a BC run."""
+    b = result["best"]
+    return (f"trained {variant}/{result['recipe'].get('optimizer')} at {result['precision']} in {result['wall_s']:.1f} s "
+            f"({result['epochs']} epochs, {result['train_demos']} train demos): kept epoch's valid action L1 "
+            f"{b['action_l1']:.4f} (next action {b['next_action_l1']:.4f}; n={b['n']} demos, {b['frames']} frames); "
+            f"wrote {out}/best.pt; score it with `workbench rollout --policy bc --checkpoint {out}/best.pt`")

@@ -13,7 +13,7 @@ from workbench.cli_args import add_precision_arg, bounded, image_path, listing, 
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError
 
-STUDIES = ("grid", "views", "robustness")
+STUDIES = ("grid", "views", "robustness", "bc")
 
 
 def register(sub) -> dict:
@@ -66,6 +66,7 @@ def add_evaluate_args(e: argparse.ArgumentParser) -> None:
 def add_reproduce_args(r: argparse.ArgumentParser) -> None:
     from workbench.models.backbones import BACKBONES
     from workbench.models.fusion import FUSIONS
+    from workbench.tasks import SCENE_TYPES
     from workbench.train.profiles import PROFILE_NAMES, get_profile
 
     files = " ".join(f"{n}={BACKBONES.get(n).imagenet_file}" for n in BACKBONES if BACKBONES.get(n).imagenet_file)
@@ -73,9 +74,11 @@ def add_reproduce_args(r: argparse.ArgumentParser) -> None:
     r.add_argument("--study", choices=STUDIES, default="grid",
                    help="grid: Tables I-III (and the data-scaling study); views: MSRnet by camera and depth "
                         "(README: views); robustness: MSRnet plain and domain-randomised under each perturbation "
-                        "factor, paired with the clean scenes (docs/robustness.md)")
+                        "factor, paired with the clean scenes (docs/robustness.md); bc: MSRnet against closed-loop "
+                        "behaviour cloning told and not told the task, rolled out on the same held-out scenes "
+                        "(docs/bc.md)")
     r.add_argument("--runs", type=Path, help="default: runs/reproduce-PROFILE (views: runs/views-PROFILE, robustness: "
-                                             "runs/robustness-PROFILE)")
+                                             "runs/robustness-PROFILE, bc: runs/bc-PROFILE)")
     r.add_argument("--dataset", type=Path, help="training collection (default: collect one into the runs folder)")
     r.add_argument("--test-dataset", type=Path,
                    help="held-out test set, used whole (default: collect one with seed + 1000 into the runs folder)")
@@ -96,6 +99,10 @@ def add_reproduce_args(r: argparse.ArgumentParser) -> None:
     r.add_argument("--randomise", nargs="+", metavar="FACTOR[=LEVEL]", default=None,
                    help="robustness: the factors the randomised model's training collection draws (default: all); "
                         "another set wants its own --runs")
+    r.add_argument("--counts", type=positive(int), nargs="+", metavar="N",
+                   help="bc: demos per task of each training (default: the profile's, cpu 100 300)")
+    r.add_argument("--scenes", nargs="+", choices=SCENE_TYPES, metavar="SCENES",
+                   help=f"bc: the scene types trained on and rolled out in ({' '.join(SCENE_TYPES)}; default: both)")
     r.add_argument("--force", action="store_true", help="retrain a runs folder made with other settings")
     r.add_argument("--pretrained", nargs="+", default=[], metavar="BACKBONE=PATH",
                    help=f"ImageNet files, e.g. {files}")
@@ -201,6 +208,10 @@ def cmd_reproduce(args) -> int:
     resources = Resources(args.backend, parallel, args.cpus_per_run, args.gpus_per_run, args.address)
     if args.randomise is not None and args.study != "robustness":
         raise WorkbenchError("--randomise belongs to --study robustness")
+    if (args.counts or args.scenes) and args.study != "bc":
+        raise WorkbenchError("--counts and --scenes belong to --study bc")
+    if args.study == "bc":
+        return _bc(args, resources)
     if args.study == "views":
         return _views(args, resources)
     if args.study == "robustness":
@@ -251,6 +262,24 @@ def _robustness(args, resources) -> int:
                            resources=resources, closed_loop=args.closed_loop, randomise=randomise)
     print(format_robustness(index), end="")
     print(f"wrote {runs / 'robustness.json'}, {runs / 'robustness.md'}, {', '.join(index['wrote'])} "
+          f"({index['wall_s_this_call']:.0f} s this call)")
+    return 0
+
+
+def _bc(args, resources) -> int:
+    from workbench.analysis.bc_study import format_bc, run_bc
+    from workbench.collect import default_workers
+    from workbench.tasks import SCENE_TYPES
+
+    if args.scaling or args.pretrained or args.train_seeds != 1 or args.fusion != "concat" or args.closed_loop:
+        raise WorkbenchError("--scaling, --pretrained, --train-seeds, --fusion and --closed-loop belong to other "
+                             "studies, not --study bc (its policies are all scored in closed loop)")
+    runs = args.runs or Path("runs") / f"bc-{args.profile}"
+    index = run_bc(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
+                   args.workers or default_workers(), progress=not args.quiet, force=args.force, resources=resources,
+                   scenes=tuple(args.scenes or SCENE_TYPES), counts=tuple(args.counts) if args.counts else None)
+    print(format_bc(index), end="")
+    print(f"wrote {runs / 'bc.json'}, {runs / 'bc.md'}, {', '.join(index['wrote'])} "
           f"({index['wall_s_this_call']:.0f} s this call)")
     return 0
 

@@ -72,7 +72,6 @@ def draw_panel(ax, samples: list[dict], radius: str, cells: int, cameras: list[d
     import matplotlib.pyplot as plt
 
     targets = np.array([s["target_xyz"] for s in samples]) if samples else np.zeros((0, 3))
-    preds = np.array([s["pred_tcp_xyz"] for s in samples]) if samples else np.zeros((0, 3))
     ok = np.array([s["success"][radius] for s in samples], dtype=float)
     xe, ye = cell_edges(cells)
     where = cell_of(targets, cells)
@@ -88,6 +87,7 @@ def draw_panel(ax, samples: list[dict], radius: str, cells: int, cameras: list[d
     # plan view: the arm faces +x, drawn upwards; +y to the left as seen from behind the arm
     im = ax.pcolormesh(ye, xe, grid, cmap="RdYlGn", vmin=0, vmax=1, shading="flat", alpha=0.8)
     if arrows:
+        preds = np.array([s["pred_tcp_xyz"] for s in samples]) if samples else np.zeros((0, 3))
         for s, t, p in zip(samples, targets, preds):
             ax.annotate("", xy=(p[1], p[0]), xytext=(t[1], t[0]),
                         arrowprops=dict(arrowstyle="->", color="#1f4e9c" if s["success"][radius] else "#b00020",

@@ -35,6 +35,9 @@ class Collections:
     views_test: Demos
     robustness: Demos              # the robustness study's training collection (clean, and its randomised twin)
     robustness_test: Demos         # its held-out set, collected clean and once under each factor
+    bc: Demos = Demos(0)           # the behaviour-cloning study's training collection (simple and complex)
+    bc_test: Demos = Demos(0)      # its held-out set: every policy rolled out on these scenes
+    bc_counts: tuple[int, ...] = ()  # demos per task of each of its trainings (the first slots of `bc`)
 
 
 @dataclass(frozen=True)
@@ -51,10 +54,12 @@ class StudyData:
 
 COLLECT = {
     "smoke": Collections((160, 120), grid=Demos(6, 3), grid_test=Demos(2, 2), grid_simple=None, scaling=(),
-                         views=Demos(6), views_test=Demos(2), robustness=Demos(6), robustness_test=Demos(2)),
+                         views=Demos(6), views_test=Demos(2), robustness=Demos(6), robustness_test=Demos(2),
+                         bc=Demos(4, 4), bc_test=Demos(1, 1), bc_counts=(2, 4)),
     "cpu": Collections((160, 120), grid=Demos(1000, 100), grid_test=Demos(100, 100), grid_simple=300,
                        scaling=(100, 300, 1000), views=Demos(300), views_test=Demos(100), robustness=Demos(300),
-                       robustness_test=Demos(100)),
+                       robustness_test=Demos(100), bc=Demos(300, 300), bc_test=Demos(100, 100), bc_counts=(100, 300)),
     "paper": Collections((640, 480), grid=Demos(100, 40), grid_test=Demos(100, 100), grid_simple=None, scaling=(),
-                         views=Demos(100), views_test=Demos(100), robustness=Demos(100), robustness_test=Demos(100)),
+                         views=Demos(100), views_test=Demos(100), robustness=Demos(100), robustness_test=Demos(100),
+                         bc=Demos(300, 300), bc_test=Demos(100, 100), bc_counts=(100, 300)),
 }

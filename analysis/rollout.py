@@ -1,8 +1,10 @@
 """`workbench rollout`: any policy scored in the Gymnasium environments by the tasks' physical outcomes.
 
 Writes `eval_info.json` in the shape LeRobot's evaluation writes (per episode; per task: successes, pc_success,
-n_episodes; overall, with eval_s and eval_ep_s), with Wilson 95% intervals added, and a GIF of the first episodes.
-Episode i is reset with seed SEED + i; a replay plays a dataset's demos instead, each reset with its own seed.
+n_episodes; overall, with eval_s and eval_ep_s), with Wilson 95% intervals added, the policy's own steps per second
+(the time inside `act`, apart from physics and rendering), and a GIF of the first episodes. Episode i is reset with
+seed SEED + i; with --dataset (a replay always) episode i is instead the dataset's i-th demo of --scene, reset with
+its seed, task and scene: a held-out set's scenes, the same for every policy, so two rollouts pair demo for demo.
 """
 from __future__ import annotations
 
@@ -32,7 +34,8 @@ def add_rollout_args(r: argparse.ArgumentParser) -> None:
                    help="expert | replay | msrnet | bc | module:factory (a factory returning an object with reset() and "
                         "act(obs) -> action; called with the environment if it takes an argument)")
     r.add_argument("--checkpoint", type=Path, help="msrnet, bc: the workbench checkpoint (best.pt)")
-    r.add_argument("--dataset", type=Path, help="replay: the collection whose demos are replayed")
+    r.add_argument("--dataset", type=Path, help="replay: the collection whose demos are replayed; any other policy: "
+                                                "play the scenes of its demos (a held-out set), not seeds SEED + i")
     r.add_argument("--episodes", type=positive(int), default=10)
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--scene", choices=SCENE_TYPES, default="simple", help="of every episode (a replay: of its demos)")
@@ -70,8 +73,9 @@ def _checkpoint_views(path: Path) -> tuple[tuple[str, ...], bool, tuple[int, int
     return tuple(model.get("cameras") or ("agentview",)), bool(model.get("depth")), tuple(res) if res else None
 
 
-def _replay_demos(path: Path, episodes: int, env_task: str | None, scene: str) -> list[dict]:
-    """The first `episodes` demos of `scene` (and of the env's task, if it has one): seed, task, scene, actions."""
+def dataset_demos(path: Path, episodes: int, env_task: str | None, scene: str) -> list[dict]:
+    """The first `episodes` demos of `scene` (and of the env's task, if it has one): seed, task, scene, target,
+    actions."""
     from workbench.recorders.meta import demo_order
     from workbench.recorders.reading import open_dataset
 
@@ -83,7 +87,8 @@ def _replay_demos(path: Path, episodes: int, env_task: str | None, scene: str) -
             if (env_task is not None and meta["task"] != env_task) or meta["scene"] != scene:
                 continue
             out.append({"demo": name, "seed": int(g.attrs["seed"]), "task": meta["task"], "scene": meta["scene"],
-                        "actions": g["actions"][()], "outcome": meta.get("outcome")})
+                        "target_xyz": [float(v) for v in meta["target_xyz"]], "actions": g["actions"][()],
+                        "outcome": meta.get("outcome")})
             if len(out) == episodes:
                 break
     if not out:
@@ -107,9 +112,8 @@ def rollout(args) -> dict[str, Any]:
             raise WorkbenchError(f"--policy {args.policy} needs --checkpoint")
         cameras, ck_depth, ck_res = _checkpoint_views(args.checkpoint)
         depth, res = depth or ck_depth, ck_res or res
-    demos = (_replay_demos(args.dataset, args.episodes, ENV_IDS[args.env], args.scene) if args.policy == "replay"
-             else None)
-    if demos is not None:
+    demos = dataset_demos(args.dataset, args.episodes, ENV_IDS[args.env], args.scene) if args.dataset else None
+    if args.policy == "replay":
         from workbench.recorders.meta import data_resolution
 
         res = tuple(data_resolution(args.dataset) or res)  # type: ignore[assignment]
@@ -130,14 +134,16 @@ def _run(env, args, demos: list[dict] | None, make_policy) -> dict[str, Any]:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     n = len(demos) if demos is not None else args.episodes
-    policy: Any = None if demos is not None else make_policy(args.policy, env, args.checkpoint, device=args.device)
+    replay = args.policy == "replay"
+    policy: Any = None if replay else make_policy(args.policy, env, args.checkpoint, device=args.device)
     episodes, videos = [], []
-    t0 = time.perf_counter()
+    t0, act_s = time.perf_counter(), 0.0
     bar = tqdm(range(n), desc=f"rollout {args.policy}", unit="ep", disable=args.quiet)
     for i in bar:
         if demos is not None:
             d = demos[i]
-            policy = make_policy("replay", env, actions=d["actions"])
+            if replay:
+                policy = make_policy("replay", env, actions=d["actions"])
             obs, info = env.reset(seed=d["seed"], options={"scene": d["scene"]} | (
                 {"task": d["task"]} if env.unwrapped.task is None else {}))
         else:
@@ -146,7 +152,10 @@ def _run(env, args, demos: list[dict] | None, make_policy) -> dict[str, Any]:
         frames = [env.render()] if i < args.videos else None
         rewards, steps = [], 0
         while True:
-            obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+            a0 = time.perf_counter()
+            action = policy.act(obs)
+            act_s += time.perf_counter() - a0
+            obs, reward, terminated, truncated, info = env.step(action)
             rewards.append(float(reward))
             steps += 1
             if frames is not None:
@@ -160,13 +169,16 @@ def _run(env, args, demos: list[dict] | None, make_policy) -> dict[str, Any]:
         if getattr(policy, "pred_task", None) is not None:
             ep["pred_task"] = policy.pred_task
         if demos is not None:
-            ep["demo"] = demos[i]["demo"]
+            ep["demo"], ep["target_xyz"] = demos[i]["demo"], demos[i]["target_xyz"]
         episodes.append(ep)
         if frames is not None:
             videos.append(_write_gif(out / "videos" / f"eval_episode_{i}.gif", frames, env.unwrapped.control_hz))
         bar.set_postfix(success=f"{100 * np.mean([e['success'] for e in episodes]):.0f}%")
     eval_s = time.perf_counter() - t0
-    info = summarise(episodes, eval_s) | {"env": args.env, "policy": args.policy,
+    info = summarise(episodes, eval_s)
+    steps_all = sum(e["steps"] for e in episodes)
+    info["overall"]["policy_steps_per_s"] = steps_all / act_s if act_s > 0 else None
+    info = info | {"env": args.env, "policy": args.policy,
                                           "checkpoint": str(args.checkpoint) if args.checkpoint else None,
                                           "dataset": str(args.dataset) if args.dataset else None,
                                           "scene": args.scene, "seed": args.seed,

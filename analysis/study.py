@@ -8,7 +8,7 @@ on where it stopped). A study says only what it collects, plans, trains, scores 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -144,6 +144,13 @@ def checkpoint_evaluation(run: Path, test_set: Path, split: str, scenes: str, fo
     return Evaluation(run / folder, make, announce, closed_loop)
 
 
+class Scoring(Protocol):
+    """What a study scores its models by: a file made once (an Evaluation's results.json, a rollout's
+    eval_info.json: analysis/bc_study.py)."""
+
+    def ensure(self, log) -> Path: ...
+
+
 class Study(Protocol):
     """A study: what it plans, trains, scores and reports; `run_study` takes these steps in order."""
     tag: str                       # how the scheduler's log lines name it: the command it runs under
@@ -155,7 +162,7 @@ class Study(Protocol):
 
     def jobs(self) -> list[Job]: ...
 
-    def evaluations(self) -> list[Evaluation]: ...
+    def evaluations(self) -> Sequence[Scoring]: ...
 
     def report(self, trained: dict[str, float]) -> dict:
         """Write the study's files from its evaluations; `trained`: job name -> training wall time (s)."""

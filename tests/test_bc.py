@@ -68,6 +68,17 @@ def test_the_policy_maps_a_frame_and_joints_to_a_chunk(encoder: str):
         told(x, pos)
 
 
+def test_a_narrow_resnet_never_runs_torchs_crashing_downsample():
+    """torch 2.13's CPU backward of a channels-last 1x1 stride-2 convolution with under 16 input channels and an odd
+    batch corrupts the heap (models/resnet.py); a narrow ResNet keeps 16, so an odd last batch trains."""
+    from workbench.device import fast_layout
+
+    net = fast_layout(BCNet(config("bc", "resnet18")))
+    convs = [m for m in net.modules() if isinstance(m, torch.nn.Conv2d) and m.kernel_size == (1, 1) and m.stride == (2, 2)]
+    assert convs and min(c.in_channels for c in convs) >= 16
+    net(torch.randn(3, 3, 80, 96), torch.zeros(3, 6)).abs().mean().backward()
+
+
 def test_resnet18_keeps_torchvisions_names():
     names = set(BCNet(config("bc", "resnet18")).encoder.state_dict())
     assert {"conv1.weight", "bn1.running_mean", "layer1.0.conv1.weight", "layer2.0.downsample.0.weight",
@@ -123,33 +134,35 @@ def test_train_bc_writes_a_workbench_checkpoint(trained: Path):
     assert len(ck["seen"]["digests"]) > 0                                  # evaluation can tell seen demos
 
 
-def test_the_same_seed_gives_the_same_policy_and_a_resume_continues_it(demos: Path, trained: Path, tmp_path: Path):
-    again, parts = tmp_path / "again", tmp_path / "parts"
-    run_cli("train", "--dataset", str(demos), "--variant", "bc", *SMOKE, "--epochs", "2", "--out", str(again), check=True)
+def test_a_run_cut_and_resumed_is_the_run_made_at_once(demos: Path, trained: Path, tmp_path: Path):
+    """The same seed, in two sittings (--stop-after, --resume), gives the same weights bit for bit: deterministic,
+    and the resume restores the optimiser, the schedule, the shuffle and the clutter."""
+    parts = tmp_path / "parts"
     run_cli("train", "--dataset", str(demos), "--variant", "bc", *SMOKE, "--epochs", "2", "--stop-after", "1",
             "--out", str(parts), check=True)
+    assert len((parts / "metrics.jsonl").read_text().splitlines()) == 1
     run_cli("train", "--dataset", str(demos), "--variant", "bc", *SMOKE, "--epochs", "2", "--resume",
             "--out", str(parts), check=True)
     ref = torch.load(trained / "last.pt", weights_only=True)["model"]
-    for other in (again, parts):
-        got = torch.load(other / "last.pt", weights_only=True)["model"]
-        assert all(torch.equal(ref[k], got[k]) for k in ref), other
+    got = torch.load(parts / "last.pt", weights_only=True)["model"]
+    assert all(torch.equal(ref[k], got[k]) for k in ref)
 
 
-@pytest.mark.parametrize("variant", ["bc", "bc-told"])
-def test_a_bc_policy_rolls_out_into_eval_info(demos: Path, trained: Path, tmp_path: Path, variant: str):
-    ck = trained / "best.pt"
-    if variant == "bc-told":
-        ck = tmp_path / "told" / "best.pt"
-        run_cli("train", "--dataset", str(demos), "--variant", "bc-told", *SMOKE, "--epochs", "1",
-                "--out", str(ck.parent), check=True)
+def test_a_told_bc_policy_rolls_out_on_a_held_out_sets_scenes_into_eval_info(demos: Path, tmp_path: Path):
+    ck = tmp_path / "told" / "best.pt"
+    run_cli("train", "--dataset", str(demos), "--variant", "bc-told", *SMOKE, "--epochs", "1",
+            "--out", str(ck.parent), check=True)
     out = tmp_path / "roll"
-    run_cli("rollout", "--policy", "bc", "--checkpoint", str(ck), "--env", "workbench/Stir-v0", "--episodes", "2",
+    run_cli("rollout", "--policy", "bc", "--checkpoint", str(ck), "--dataset", str(demos), "--episodes", "2",
             "--resolution", "64x48", "--max-episode-steps", "6", "--videos", "1", "--out", str(out), "--quiet",
             check=True)
     info = json.loads((out / "eval_info.json").read_text())
-    assert info["policy"] == "bc" and info["overall"]["n_episodes"] == 2
+    assert info["policy"] == "bc" and info["overall"]["n_episodes"] == 2 and info["overall"]["policy_steps_per_s"] > 0
     assert all(1 <= e["steps"] <= 6 for e in info["per_episode"]) and (out / "videos" / "eval_episode_0.gif").exists()
+    with h5py.File(demos) as f:                                      # the episodes are the file's first demos
+        first = sorted(f["data"], key=lambda n: int(n.split("_")[1]))[:2]
+        seeds = [int(f["data"][n].attrs["seed"]) for n in first]
+    assert [e["demo"] for e in info["per_episode"]] == first and [e["seed"] for e in info["per_episode"]] == seeds
 
 
 def test_temporal_ensembling_weights_the_oldest_chunk_most():

@@ -15,6 +15,11 @@ from workbench.models.encoders import Encoder, register_encoder
 from workbench.models.inception import scaled
 
 STAGES = (64, 128, 256, 512)
+# the fewest channels a stage is scaled down to: torch 2.13's CPU backward of a 1x1 stride-2 convolution (the
+# downsample) in channels-last memory crashes the process (segfault, heap corruption) when its input has fewer than 16
+# channels and the batch is odd (a last partial batch); measured on AVX-512 without BF16. The smoke profile's
+# width 0.125 would give layer1 8.
+MIN_CHANNELS = 16
 
 
 class BasicBlock(nn.Module):
@@ -38,7 +43,7 @@ class BasicBlock(nn.Module):
 class ResNet18Trunk(Encoder):
     def __init__(self, width: float = 1.0, in_channels: int = 3):
         super().__init__()
-        c = [scaled(s, width) for s in STAGES]
+        c = [max(MIN_CHANNELS, scaled(s, width)) for s in STAGES]
         self.conv1 = nn.Conv2d(in_channels, c[0], 7, 2, 3, bias=False)
         self.bn1 = nn.BatchNorm2d(c[0])
         self.relu = nn.ReLU(inplace=True)

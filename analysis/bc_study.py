@@ -31,6 +31,7 @@ LABELS = {"msrnet": "MSRnet (goal + scripted approach)", "bc": "BC, not told the
           CEILING: "expert (ceiling)"}
 ROLLOUT = "rollout_heldout"                 # a run's folder of its rollout on the held-out scenes
 EPISODE_STEPS = {"smoke": 12}               # the smoke profile's episodes are cut short: seconds, for tests
+BC_COST = 2.0                               # a BC training's time against MSRnet's at the cpu profile (docs/bc.md)
 
 
 def read_json(path: Path) -> dict:
@@ -102,7 +103,8 @@ class BCStudy:
             cfg = TrainConfig(dataset=str(ctx.dataset), out=str(ctx.runs / run_name(policy, scene, n)), variant=policy,
                               scenes=scene, profile=ctx.profile, seed=ctx.seed, demos_per_task=n,
                               epochs=ctx.epochs if msrnet else None)
-            jobs.append(Job(run_name(policy, scene, n), cfg, what=f"{LABELS[policy]}, {scene} scenes, {n} demos a task"))
+            jobs.append(Job(run_name(policy, scene, n), cfg, what=f"{LABELS[policy]}, {scene} scenes, {n} demos a task",
+                            cost=(1.0 if msrnet else BC_COST) * n))
         return jobs
 
     def evaluations(self) -> list[RolloutEvaluation]:

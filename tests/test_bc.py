@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 from conftest import run_cli
-from helpers import one_line_error
+from helpers import one_line_error, one_line_in_process
 
 from workbench.analysis.policies import temporal_ensemble
 from workbench.arm import load_arm
@@ -194,5 +194,5 @@ def test_bc_and_msrnet_checkpoints_are_not_taken_for_each_other(demos: Path, tra
     ["--variant", "bc-told", "--depth"],
     ["--variant", "bcx"],
 ])
-def test_bad_bc_options_are_one_line(demos: Path, tmp_path: Path, args):
-    one_line_error(run_cli("train", "--dataset", str(demos), *args, "--profile", "smoke", "--out", str(tmp_path / "o")))
+def test_bad_bc_options_are_one_line(demos: Path, tmp_path: Path, capsys, args):
+    one_line_in_process(capsys, "train", "--dataset", str(demos), *args, "--profile", "smoke", "--out", str(tmp_path / "o"))

@@ -5,8 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import run_cli
-from helpers import one_line_error
+from helpers import one_line_in_process
 
 from workbench.analysis.bc_study import (
     CEILING,
@@ -95,5 +94,6 @@ def test_the_study_trains_every_policy_on_the_same_slots_and_rolls_all_out_on_on
 
 @pytest.mark.parametrize("args", [["--study", "bc", "--scaling", "3"], ["--study", "grid", "--counts", "3"],
                                   ["--study", "bc", "--closed-loop"], ["--study", "bc", "--scenes", "outdoor"]])
-def test_bad_study_options_are_one_line(tmp_path: Path, args):
-    one_line_error(run_cli("reproduce", *args, "--profile", "smoke", "--runs", str(tmp_path / "r")))
+def test_bad_study_options_are_one_line(tmp_path: Path, capsys, args):
+    one_line_in_process(capsys, "reproduce", *args, "--profile", "smoke", "--runs", str(tmp_path / "r"))
+    assert not (tmp_path / "r").exists()                                    # refused before any work

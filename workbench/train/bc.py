@@ -19,7 +19,7 @@ from workbench.arm import load_arm
 from workbench.device import fast_layout, pick_device
 from workbench.errors import WorkbenchError
 from workbench.models.bc import BCConfig, BCNet
-from workbench.recorders.meta import collection_seed, data_resolution, dataset_fingerprint
+from workbench.recorders.meta import collection_seed, dataset_fingerprint
 from workbench.tasks import TASK_NAMES
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
@@ -36,6 +36,7 @@ from workbench.train.trainer import (
     choose_demos,
     claim_out,
     compile_model,
+    run_config,
     seen_demos,
 )
 
@@ -75,6 +76,8 @@ def build_bc(cfg: TrainConfig) -> Session:
     claim_out(Path(cfg.out), cfg.resume, cfg.overwrite)
     refuse_options(cfg)
     recipe, mcfg = bc_recipe(cfg), bc_config(cfg)
+    if recipe.bn_recalibrate:
+        raise WorkbenchError(f"--bn-recalibrate is not for --variant {cfg.variant} (its validation is the chunk's L1)")
     mcfg.validate()
     device = pick_device(cfg.device)
     precision = resolve_precision(cfg.precision or get_profile(cfg.profile).precision, device)
@@ -95,10 +98,7 @@ def build_bc(cfg: TrainConfig) -> Session:
     opt = make_optimizer(model, recipe)
     sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
     compiled = get_profile(cfg.profile).compile if cfg.compile is None else cfg.compile
-    config = {"model": mcfg.to_dict(),
-              "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset),
-                                        "precision": precision, "compile": compiled},
-              "recipe": recipe.to_dict(), "profile": get_profile(cfg.profile).to_dict(), "processes": 1}
+    config = run_config(cfg, mcfg, recipe, dataset, precision, compiled, 1)
     fingerprint = dataset_fingerprint(dataset)
     seen = seen_demos(train_s + valid_s, fingerprint, collection_seed(dataset), None)
     return Session(cfg, recipe, mcfg, device, model, model, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,

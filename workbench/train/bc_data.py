@@ -7,7 +7,6 @@ padded with its last action: the arm holds the pose the task ended in, as the sc
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import h5py
@@ -19,7 +18,7 @@ from workbench.arm import load_arm
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import IMAGE_KEY
 from workbench.recorders.reading import READ_ERRORS, open_dataset, unreadable
-from workbench.train.data import Sample, normalise_pixels, resize_frame
+from workbench.train.data import OneFilePerProcess, Sample, normalise_pixels, resize_frame
 
 JOINT_POS = "obs/joint_pos"
 
@@ -59,7 +58,7 @@ def _fault(g: h5py.Group) -> str | None:
     return None
 
 
-class BCFrames(Dataset):
+class BCFrames(OneFilePerProcess, Dataset):
     """(image, normalised joint angles, task index, (chunk, 6) normalised actions) per recorded frame. A demo is
     read whole on first use and, with `cache`, kept resized in memory (uint8): epochs after the first read no file."""
 
@@ -71,17 +70,9 @@ class BCFrames(Dataset):
         counts = frame_counts(self.path, samples)
         self.index = [(d, t) for d, n in enumerate(counts) for t in range(n)]
         self.cache: dict[int, tuple[torch.Tensor, np.ndarray, np.ndarray]] | None = {} if cache else None
-        self._file: h5py.File | None = None
-        self._pid: int | None = None
 
     def __len__(self) -> int:
         return len(self.index)
-
-    def _h5(self) -> h5py.File:
-        if self._file is None or self._pid != os.getpid():
-            self._file = h5py.File(self.path, "r")
-            self._pid = os.getpid()
-        return self._file
 
     def demo(self, d: int) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
         """(frames (T, 3, h, w) uint8, joint angles (T, 6) normalised, chunks (T, chunk, 6) normalised)."""
@@ -105,8 +96,3 @@ class BCFrames(Dataset):
         frames, pos, chunks = self.demo(d)
         return (normalise_pixels(frames[t]), torch.from_numpy(pos[t]), self.tasks.index(self.samples[d].task),
                 torch.from_numpy(chunks[t]))
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_file"], state["_pid"] = None, None
-        return state

@@ -290,7 +290,26 @@ def frames_input(rgb: list[np.ndarray], depth: list[np.ndarray] | None, size: tu
     return assemble_input((colour, d), len(rgb))
 
 
-class CMDataset(Dataset):
+class OneFilePerProcess:
+    """A dataset that reads one HDF5 file, opened once in each process that reads it (a loader worker opens its own:
+    an h5py handle does not cross a fork)."""
+    path: Path
+    _file: h5py.File | None = None
+    _pid: int | None = None
+
+    def _h5(self) -> h5py.File:
+        if self._file is None or self._pid != os.getpid():
+            self._file = h5py.File(self.path, "r")
+            self._pid = os.getpid()
+        return self._file
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_file"], state["_pid"] = None, None      # each worker opens its own
+        return state
+
+
+class CMDataset(OneFilePerProcess, Dataset):
     """(image, normalised goal joints, task index) per demo; the HDF5 file is opened once per process."""
 
     def __init__(self, path: Path, samples: list[Sample], tasks: tuple[str, ...], input_size: tuple[int, int],
@@ -304,17 +323,9 @@ class CMDataset(Dataset):
         self.paper_input = self.cameras == DEFAULT_CAMERAS and not depth     # (3, H, W), as the paper's
         self.arm = load_arm()
         self.cache: dict[int, torch.Tensor | tuple[torch.Tensor, torch.Tensor | None]] | None = {} if cache else None
-        self._file: h5py.File | None = None
-        self._pid: int | None = None
 
     def __len__(self) -> int:
         return len(self.samples)
-
-    def _h5(self) -> h5py.File:
-        if self._file is None or self._pid != os.getpid():
-            self._file = h5py.File(self.path, "r")
-            self._pid = os.getpid()
-        return self._file
 
     def _read(self, demo: str, key: str, index: int | tuple) -> np.ndarray:
         """One dataset's values; a damaged chunk (h5py OSError) is named, demo and all, in one line."""
@@ -350,8 +361,3 @@ class CMDataset(Dataset):
         q = self._read(s.demo, "goal_joints", ()).astype(np.float64)
         joints = self.arm.normalize(q).astype(np.float32)
         return self.inputs(i), torch.from_numpy(joints), self.tasks.index(s.task)
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_file"], state["_pid"] = None, None      # each worker opens its own
-        return state

@@ -266,15 +266,22 @@ def build(cfg: TrainConfig) -> Session:
     opt = make_optimizer(model, recipe)
     sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
     compiled = get_profile(cfg.profile).compile if cfg.compile is None else cfg.compile
-    config = {"model": mcfg.to_dict(),
-              "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset),
-                                        "precision": precision, "compile": compiled},
-              "recipe": recipe.to_dict(), "profile": get_profile(cfg.profile).to_dict(), "processes": ranks.world}
+    config = run_config(cfg, mcfg, recipe, dataset, precision, compiled, ranks.world)
     fingerprint = dataset_fingerprint(dataset)
     seen = seen_demos(train_s + valid_s, fingerprint, collection_seed(dataset), inherited)
     return Session(cfg, recipe, mcfg, device, model, net, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
                    fingerprint, Path(cfg.out), config, seen, ranks=ranks, sampler=sampler, precision=precision,
                    scaler=grad_scaler(precision, device), step_net=compile_model(net) if compiled else net)
+
+
+def run_config(cfg: TrainConfig, mcfg: Any, recipe: Recipe, dataset: Path, precision: str, compiled: bool,
+               processes: int) -> dict:
+    """What a run records of itself (config.json, every checkpoint's `config`): the model's config, the run's options
+    as resolved, the recipe and the profile; `restore` compares a resume against it."""
+    return {"model": mcfg.to_dict(),
+            "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset),
+                                      "precision": precision, "compile": compiled},
+            "recipe": recipe.to_dict(), "profile": get_profile(cfg.profile).to_dict(), "processes": processes}
 
 
 def compile_model(net: nn.Module) -> nn.Module:

@@ -107,11 +107,16 @@ def add_train_args(t: argparse.ArgumentParser) -> None:
     from workbench.models.encoders import ENCODERS
     from workbench.models.fusion import FUSIONS
     from workbench.models.msrnet import VARIANTS
+    from workbench.registry import Registry
     from workbench.tasks import SCENE_CHOICES, TASK_NAMES
     from workbench.train.profiles import PROFILE_NAMES, Recipe
 
     t.add_argument("--dataset", type=Path, required=True)
-    t.add_argument("--variant", default="msrnet", choices=VARIANTS.names() + BC_VARIANTS.names(),
+    variants: Registry[object] = Registry("variant")             # MSRnet's and BC's, one list for the flag
+    for reg in (VARIANTS, BC_VARIANTS):
+        for name in reg:
+            variants.add(name, reg.get(name))
+    t.add_argument("--variant", default="msrnet", type=one_of(variants), choices=variants.names(),
                    help=f"{listing(VARIANTS)}: MSRnet and the paper's baselines; {listing(BC_VARIANTS)}: closed-loop "
                         "behaviour cloning, not told / told the task (docs/bc.md)")
     t.add_argument("--backbone", default="inception_v3", type=one_of(BACKBONES), choices=BACKBONES.names(),

@@ -132,11 +132,12 @@ class BCStudy:
 
     def report(self, trained: dict[str, float]) -> dict:
         ctx = self.ctx
-        index = summarise(self.rollouts(), self.scenes, self.counts, trained, ctx.profile)
+        rollouts = self.rollouts()                       # every eval_info.json, read once for the table and the figure
+        index = summarise(rollouts, self.scenes, self.counts, trained, ctx.profile)
         index["wall_s_this_call"] = ctx.elapsed()
         write_json(ctx.runs / "bc.json", index)
         (ctx.runs / "bc.md").write_text(format_bc(index))
-        index["wrote"] = [str(plot_failures(self.rollouts(), self.scenes, max(self.counts), ctx.runs / "bc_heatmaps.png"))]
+        index["wrote"] = [str(plot_failures(rollouts, self.scenes, max(self.counts), ctx.runs / "bc_heatmaps.png"))]
         return index
 
 

@@ -53,12 +53,7 @@ def model_from_checkpoint(ck: dict, path: Path) -> MSRnet:
                              f"goal to score; roll it out: workbench rollout --policy bc --checkpoint {path}")
     check_input_size(ck, path)
     mcfg = ModelConfig.from_dict(ck["config"]["model"])
-    arm = load_arm()
-    if tuple(mcfg.joints) != arm.names or not np.allclose(mcfg.joint_low, arm.lower) \
-            or not np.allclose(mcfg.joint_high, arm.upper):
-        raise WorkbenchError(f"{path}: made for another arm (joints {list(mcfg.joints)})")
-    if tuple(mcfg.tasks) != TASKS:
-        raise WorkbenchError(f"{path}: made for another task set ({list(mcfg.tasks)})")
+    check_arm_and_tasks(mcfg, path)
     check_finite_weights(ck["model"], path)
     try:
         model = MSRnet(mcfg)
@@ -71,6 +66,16 @@ def model_from_checkpoint(ck: dict, path: Path) -> MSRnet:
     model = cast(MSRnet, fast_layout(model)).eval()
     dry_run(model, path)
     return model
+
+
+def check_arm_and_tasks(mcfg, path: Path) -> None:
+    """A model's config (MSRnet's or a BC policy's) made for this arm, limits and all, and this task set."""
+    arm = load_arm()
+    if tuple(mcfg.joints) != arm.names or not np.allclose(mcfg.joint_low, arm.lower) \
+            or not np.allclose(mcfg.joint_high, arm.upper):
+        raise WorkbenchError(f"{path}: made for another arm (joints {list(mcfg.joints)})")
+    if tuple(mcfg.tasks) != TASKS:
+        raise WorkbenchError(f"{path}: made for another task set ({list(mcfg.tasks)})")
 
 
 def check_input_size(ck: dict, path: Path) -> None:

@@ -16,7 +16,13 @@ from typing import Any, cast
 import numpy as np
 import torch
 
-from workbench.analysis.evaluate import check_finite_weights, check_input_size, model_from_checkpoint, trained_precision
+from workbench.analysis.evaluate import (
+    check_arm_and_tasks,
+    check_finite_weights,
+    check_input_size,
+    model_from_checkpoint,
+    trained_precision,
+)
 from workbench.arm import load_arm
 from workbench.device import fast_layout, pick_device
 from workbench.envs.policies import ExpertPolicy, ReplayPolicy, ScriptedPolicy
@@ -93,9 +99,7 @@ def bc_from_checkpoint(ck: dict, path: Path) -> BCNet:
                              "--policy msrnet")
     check_input_size(ck, path)
     cfg = BCConfig.from_dict(cfg_d)
-    arm = load_arm()
-    if tuple(cfg.joints) != arm.names or tuple(cfg.tasks) != tuple(MODEL_TASKS):
-        raise WorkbenchError(f"{path}: made for another arm or task set ({list(cfg.joints)}, {list(cfg.tasks)})")
+    check_arm_and_tasks(cfg, path)
     check_finite_weights(ck["model"], path)
     try:
         model = BCNet(cfg)

@@ -31,13 +31,12 @@ from workbench.models.bc import is_bc_config
 from workbench.models.msrnet import ModelConfig, MSRnet
 from workbench.paths import require_writable
 from workbench.recorders.meta import DatasetMeta, collection_seed, data_resolution, dataset_fingerprint
-from workbench.tasks import PAPER_RADII_CM, radius_key
+from workbench.tasks import PAPER_RADII_CM, TASKS, radius_key
 from workbench.train.checkpoint import SEEN, load_checkpoint
 from workbench.train.data import CMDataset, Sample, require_views, select_demos
 from workbench.train.loss import denormalise
 from workbench.train.precision import resolve_precision
 from workbench.train.predict import predict
-from workbench.train.trainer import TASKS
 
 RESULTS_FORMAT = "workbench-results"
 RESULTS_VERSION = 1
@@ -74,8 +73,10 @@ def check_arm_and_tasks(mcfg, path: Path) -> None:
     if tuple(mcfg.joints) != arm.names or not np.allclose(mcfg.joint_low, arm.lower) \
             or not np.allclose(mcfg.joint_high, arm.upper):
         raise WorkbenchError(f"{path}: made for another arm (joints {list(mcfg.joints)})")
-    if tuple(mcfg.tasks) != TASKS:
-        raise WorkbenchError(f"{path}: made for another task set ({list(mcfg.tasks)})")
+    unknown = [t for t in mcfg.tasks if t not in TASKS]
+    if not mcfg.tasks or unknown:
+        raise WorkbenchError(f"{path}: made for tasks {list(mcfg.tasks)}, of which {unknown[0] if unknown else '(none)'!r} is "
+                             f"no registered task (registered: {', '.join(TASKS)}; install the package that provides it)")
 
 
 def check_input_size(ck: dict, path: Path) -> None:
@@ -220,21 +221,22 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
         check_out(Path(out), provenance(checkpoint, dataset, split, scenes, radii), overwrite)
     own_task = model.cfg.own_task
     require_views(dataset, model.cfg.cameras, model.cfg.depth)
-    samples = select_demos(dataset, split, scenes, own_task)
+    samples = [s for s in select_demos(dataset, split, scenes, own_task) if s.task in model.cfg.tasks]
     if not samples:
-        raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes}" + (f" task={own_task}" if own_task else ""))
+        raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes} of the model's tasks "
+                             f"({', '.join([own_task] if own_task else model.cfg.tasks)})")
     seen = seen_flags(ck, samples)
     if not allow_seen and split not in SEEN_SPLITS:
         refuse_seen(seen, ck, checkpoint, dataset)
     model.to(dev)
     w, h = model.cfg.input_size
-    ds = CMDataset(dataset, samples, TASKS, (w, h), cameras=tuple(model.cfg.cameras),
+    ds = CMDataset(dataset, samples, model.cfg.tasks, (w, h), cameras=tuple(model.cfg.cameras),
                    depth=model.cfg.depth)
     torch.manual_seed(0)
     pred = predict(model, DataLoader(ds, batch_size=16, shuffle=False), dev, precision)
     q = denormalise(torch.from_numpy(pred["joints"]).double()).numpy()
     check_finite_predictions(q, samples, checkpoint)
-    pred_tasks: list[str | None] = ([TASKS[int(i)] for i in pred["logits"].argmax(axis=1)] if pred["logits"] is not None
+    pred_tasks: list[str | None] = ([model.cfg.tasks[int(i)] for i in pred["logits"].argmax(axis=1)] if pred["logits"] is not None
                                     else [None] * len(samples))
     reached = outcomes = None
     if closed_loop:

@@ -14,8 +14,8 @@ import numpy as np
 from workbench.analysis.evaluate import assemble, check_radii, scored_rows
 from workbench.errors import WorkbenchError
 from workbench.recorders.meta import dataset_fingerprint
+from workbench.tasks import TASKS
 from workbench.train.data import first_slots, select_demos
-from workbench.train.trainer import TASKS
 
 VARIANT = "per-task mean"
 
@@ -29,9 +29,6 @@ def task_means(dataset: Path, scenes: str, demos_per_task: int | None = None) ->
     with h5py.File(dataset, "r") as f:
         for s in samples:
             out.setdefault(s.task, []).append(np.asarray(f["data"][s.demo]["goal_joints"][()], dtype=np.float64))
-    missing = [t for t in TASKS if t not in out]
-    if missing:
-        raise WorkbenchError(f"{dataset}: no training demos of {', '.join(missing)} in scenes={scenes}")
     return {t: np.mean(v, axis=0) for t, v in out.items()}
 
 
@@ -45,6 +42,9 @@ def per_task_mean_results(train_dataset: Path, train_scenes: str, dataset: Path,
     samples = select_demos(Path(dataset), split, scenes, task)
     if not samples:
         raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes}")
+    missing = [t for t in TASKS.ordered({s.task for s in samples}) if t not in means]
+    if missing:
+        raise WorkbenchError(f"{train_dataset}: no training demos of {', '.join(missing)} in scenes={train_scenes}")
     q = np.stack([means[s.task] for s in samples])
     reached = outcomes = None
     if closed_loop:

@@ -34,7 +34,6 @@ from workbench.train.checkpoint import load_checkpoint
 from workbench.train.data import frames_input
 from workbench.train.loss import denormalise
 from workbench.train.precision import as_fp32, autocast, resolve_precision
-from workbench.train.trainer import TASKS as MODEL_TASKS
 
 BUILT_IN = ("expert", "replay", "msrnet", "bc")
 ENSEMBLE_M = 0.01          # ACT's temporal-ensembling rate: weights exp(-m i), the oldest prediction first
@@ -76,7 +75,7 @@ class MSRnetPolicy(ScriptedPolicy):
             out = as_fp32(self.model(x))
         q = denormalise(out["joints"].double().cpu()).numpy()[0]
         if out["task_logits"] is not None:
-            task = MODEL_TASKS[int(out["task_logits"].argmax(dim=1)[0])]
+            task = cfg.tasks[int(out["task_logits"].argmax(dim=1)[0])]
         else:
             task = cfg.own_task or self.env.task_name         # told the task, as the paper's other models are
         return task, q
@@ -141,7 +140,7 @@ class BCPolicy:
                                .astype(np.float32))[None].to(self.dev)
         task = None
         if cfg.told:
-            task = torch.tensor([MODEL_TASKS.index(self.env.task_name)], device=self.dev)
+            task = torch.tensor([list(cfg.tasks).index(self.env.task_name)], device=self.dev)
         with autocast(self.precision, self.dev):
             out = self.model(x, pos, task)
         return out.float().cpu().numpy()[0]

@@ -25,11 +25,11 @@ VIDEO_FPS_CAP = 20
 
 def add_rollout_args(r: argparse.ArgumentParser) -> None:
     from workbench.cli_args import positive
-    from workbench.envs.coffee import ENV_IDS, MAX_EPISODE_STEPS
+    from workbench.envs.coffee import MAX_EPISODE_STEPS, env_ids
     from workbench.scenes.catalogue import WATER_MODES
     from workbench.tasks import SCENE_TYPES
 
-    r.add_argument("--env", default="workbench/CoffeeMaker-v0", choices=list(ENV_IDS))
+    r.add_argument("--env", default="workbench/CoffeeMaker-v0", choices=list(env_ids()))
     r.add_argument("--policy", default="expert",
                    help="expert | replay | msrnet | bc | module:factory (a factory returning an object with reset() and "
                         "act(obs) -> action; called with the environment if it takes an argument)")
@@ -101,7 +101,7 @@ def rollout(args) -> dict[str, Any]:
 
     import workbench.envs  # noqa: F401  (registers the environments)
     from workbench.analysis.policies import make_policy
-    from workbench.envs.coffee import ENV_IDS
+    from workbench.envs.coffee import env_ids
 
     if args.policy == "replay" and args.dataset is None:
         raise WorkbenchError("--policy replay needs --dataset")
@@ -112,7 +112,7 @@ def rollout(args) -> dict[str, Any]:
             raise WorkbenchError(f"--policy {args.policy} needs --checkpoint")
         cameras, ck_depth, ck_res = _checkpoint_views(args.checkpoint)
         depth, res = depth or ck_depth, ck_res or res
-    demos = dataset_demos(args.dataset, args.episodes, ENV_IDS[args.env], args.scene) if args.dataset else None
+    demos = dataset_demos(args.dataset, args.episodes, env_ids()[args.env], args.scene) if args.dataset else None
     if args.policy == "replay":
         from workbench.recorders.meta import data_resolution
 

@@ -19,7 +19,7 @@ import torch
 from workbench.arm import load_arm
 from workbench.device import available_cores, fast_layout
 from workbench.models.msrnet import ModelConfig, MSRnet
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import PAPER_TASKS
 from workbench.train.loss import LossConfig, combined_loss
 from workbench.train.profiles import PROFILES
 
@@ -50,7 +50,7 @@ def main() -> None:
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
     prof, arm = PROFILES[a.profile], load_arm()
-    cfg = ModelConfig(width=prof.width, input_size=prof.input_size, tasks=TASK_NAMES, joints=arm.names,
+    cfg = ModelConfig(width=prof.width, input_size=prof.input_size, tasks=PAPER_TASKS, joints=arm.names,
                       joint_low=tuple(arm.lower.tolist()), joint_high=tuple(arm.upper.tolist()))
     batch = prof.recipe.batch_size
     rows = []

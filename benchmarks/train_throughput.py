@@ -19,12 +19,12 @@ from workbench.arm import load_arm
 from workbench.device import fast_layout
 from workbench.models.backbones import make_backbone
 from workbench.models.msrnet import ModelConfig, MSRnet
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import PAPER_TASKS
 from workbench.train.data import CMDataset, select_demos
 from workbench.train.loss import LossConfig, combined_loss
 from workbench.train.profiles import PROFILES
 
-TASKS = TASK_NAMES
+TASKS = PAPER_TASKS
 
 
 def step_rate(model: torch.nn.Module, size: tuple[int, int], batch: int, steps: int, msrnet: bool,

@@ -62,6 +62,8 @@ class Outcomes:
     rim_margin: float
     max_tilt_deg: float
     max_shift: float
+    rest_speed: float
+    place_margin: float
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,23 @@ class SpoonGeometry:
     bowl_thickness: float
     bowl_offset: float
     mass: float
+
+
+@dataclass(frozen=True)
+class Sugar:
+    """add_sugar's cube, held from the first frame."""
+    size: float
+    rgba: tuple[float, ...]
+    mass: float
+
+
+@dataclass(frozen=True)
+class SaucerSpec:
+    """A flat disc a cup is set down on (place_cup), origin at its bottom centre."""
+    name: str
+    rgba: tuple[float, ...]
+    diameter: float
+    thickness: float
 
 
 @dataclass(frozen=True)
@@ -147,6 +166,8 @@ class Catalogue:
     outcomes: Outcomes
     spoons: tuple[SpoonSpec, ...]
     spoon_geometry: SpoonGeometry
+    sugar: Sugar
+    saucers: tuple[SaucerSpec, ...]
     distractors: dict[str, Distractor]
     regions: dict[str, Region]
     placement: Placement
@@ -165,6 +186,9 @@ class Catalogue:
 
     def spoon(self, name: str) -> SpoonSpec:
         return next(s for s in self.spoons if s.name == name)
+
+    def saucer(self, name: str) -> SaucerSpec:
+        return next(s for s in self.saucers if s.name == name)
 
 
 def _tuple(d: dict) -> dict:
@@ -189,6 +213,8 @@ def load_catalogue(path: Path | None = None) -> Catalogue:
         outcomes=Outcomes(**d["outcomes"]),
         spoons=tuple(SpoonSpec(**_tuple(s)) for s in d["spoons"]),
         spoon_geometry=SpoonGeometry(**_tuple(d["spoon_geometry"])),
+        sugar=Sugar(**_tuple(d["sugar"])),
+        saucers=tuple(SaucerSpec(**_tuple(s)) for s in d["saucers"]),
         distractors={k: Distractor(**_tuple(v)) for k, v in d["distractors"].items()},
         regions={k: Region(**_tuple(v)) for k, v in d["regions"].items()},
         placement=Placement(**_tuple(d["placement"])),

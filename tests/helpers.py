@@ -15,10 +15,11 @@ REFERENCE = ROOT / "tests" / "reference"          # torchvision names and refere
 SMALL = ["--resolution", "96x72", "--quiet"]
 
 
-def run_cli(*args: str, check: bool = False, timeout: float = 600) -> subprocess.CompletedProcess:
-    """Run the `workbench` CLI in a subprocess, as a user would."""
+def run_cli(*args: str, check: bool = False, timeout: float = 600,
+            env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """Run the `workbench` CLI in a subprocess, as a user would (`env`: its environment, default this one's)."""
     proc = subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=ROOT)
+                          timeout=timeout, cwd=ROOT, env=env)
     if check and proc.returncode != 0:
         raise AssertionError(f"workbench {' '.join(args)} failed ({proc.returncode}):\n{proc.stderr}")
     return proc

@@ -17,7 +17,7 @@ from workbench.analysis.policies import temporal_ensemble
 from workbench.arm import load_arm
 from workbench.errors import WorkbenchError
 from workbench.models.bc import BCConfig, BCNet
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import PAPER_TASKS
 from workbench.train.bc import chunk_l1
 from workbench.train.bc_data import BCFrames, chunk_targets
 from workbench.train.data import select_demos
@@ -88,7 +88,7 @@ def test_resnet18_keeps_torchvisions_names():
 
 def test_a_frame_pairs_with_the_next_action_and_its_own_joint_angles(demos: Path):
     samples = select_demos(demos, "all", "simple")
-    ds = BCFrames(demos, samples, TASK_NAMES, (64, 48), chunk=4)
+    ds = BCFrames(demos, samples, PAPER_TASKS, (64, 48), chunk=4)
     arm = load_arm()
     with h5py.File(demos) as f:
         g = f["data"][samples[0].demo]
@@ -97,7 +97,7 @@ def test_a_frame_pairs_with_the_next_action_and_its_own_joint_angles(demos: Path
     _, pos, task, chunk = ds[1]
     assert np.allclose(chunk.numpy()[0], actions[2]) and np.allclose(chunk.numpy()[3], actions[5])
     assert np.allclose(pos.numpy(), arm.normalize(q[1].astype(np.float64)), atol=1e-6)
-    assert TASK_NAMES[task] == samples[0].task
+    assert PAPER_TASKS[task] == samples[0].task
 
 
 @pytest.mark.parametrize("precision", ["fp32", "bf16"])
@@ -105,7 +105,7 @@ def test_a_training_step_lowers_the_loss(demos: Path, precision: str):
     if precision == "bf16" and not native_bf16(torch.device("cpu")):
         pytest.skip("this CPU has no AVX-512-BF16 or AMX: bf16 would be emulated (it runs where they exist)")
     samples = select_demos(demos, "all", "simple")
-    ds = BCFrames(demos, samples, TASK_NAMES, (96, 80), chunk=5)
+    ds = BCFrames(demos, samples, PAPER_TASKS, (96, 80), chunk=5)
     batch = [ds[i] for i in range(0, len(ds), max(1, len(ds) // 16))][:16]
     x, pos, task, target = (torch.stack([torch.as_tensor(b[k]) for b in batch]) for k in range(4))
     torch.manual_seed(0)

@@ -15,7 +15,7 @@ from workbench.analysis.criteria import score
 from workbench.analysis.evaluate import load_results, summary_table, write_results
 from workbench.arm import PlanarIK, load_arm
 from workbench.scenes.catalogue import load_catalogue
-from workbench.tasks import TASK_NAMES, TASKS
+from workbench.tasks import PAPER_TASKS, TASKS
 from workbench.tasks.base import SceneSpec, tool_pitch
 
 RADII = [4.5, 2.25]
@@ -59,7 +59,7 @@ def ceilings(cl_dataset) -> dict[str, dict]:
 
 def test_labels_in_closed_loop_meet_every_criterion(ceilings):
     rows = [r for res in ceilings.values() for r in res["samples"]]
-    assert {(r["task"], r["scene"]) for r in rows} == {(t, s) for t in TASK_NAMES for s in ("simple", "complex")}
+    assert {(r["task"], r["scene"]) for r in rows} == {(t, s) for t in PAPER_TASKS for s in ("simple", "complex")}
     assert len(rows) == 21
     for res in ceilings.values():
         for agg in [res["overall"], *res["per_task"].values()]:
@@ -111,7 +111,7 @@ def test_a_wild_prediction_does_not_raise(cl_dataset):
     assert len(outcomes) == len(names) and all(isinstance(o["success"], bool) for o in outcomes)
 
 
-@pytest.mark.parametrize("task", TASK_NAMES)
+@pytest.mark.parametrize("task", PAPER_TASKS)
 def test_an_approach_ends_exactly_at_the_goal_joints(task, cl_dataset):
     arm = load_arm()
     ik = PlanarIK(arm)

@@ -15,11 +15,11 @@ import pytest
 
 from tests.helpers import ROOT, SMALL, assert_same_contents, one_line_error, run_cli
 from workbench.recorders.hdf5 import IMAGE_KEY, mask_names
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import PAPER_TASKS
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 
-TASKS = TASK_NAMES
+TASKS = PAPER_TASKS
 
 
 def test_schema(small_dataset):

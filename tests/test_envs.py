@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env
 from helpers import one_line_error
 
 import workbench.envs  # noqa: F401
-from workbench.envs.coffee import ENV_IDS
+from workbench.envs.coffee import env_ids
 from workbench.envs.policies import ExpertPolicy, ReplayPolicy
 
 REFERENCE = Path(__file__).parent / "reference"
@@ -42,7 +42,7 @@ def episode(env, policy, seed: int | None = None, options: dict | None = None) -
             return info, steps, terminated
 
 
-@pytest.mark.parametrize("env_id", list(ENV_IDS))
+@pytest.mark.parametrize("env_id", list(env_ids()))
 def test_every_environment_passes_gymnasiums_checker(env_id):
     env = gym.make(env_id, resolution=RES, render_mode="rgb_array")
     with warnings.catch_warnings():
@@ -50,7 +50,7 @@ def test_every_environment_passes_gymnasiums_checker(env_id):
         check_env(env.unwrapped)
     obs, info = env.reset(seed=3)
     assert set(obs) == {"pixels", "agent_pos"} and obs["pixels"]["agentview"].shape == (48, 64, 3)
-    assert obs["agent_pos"].dtype == np.float32 and info["task"] == (ENV_IDS[env_id] or info["task"])
+    assert obs["agent_pos"].dtype == np.float32 and info["task"] == (env_ids()[env_id] or info["task"])
     assert env.render().shape == (48, 64, 3) and env.metadata["render_fps"] == 10.0
     env.close()
 

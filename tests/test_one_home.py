@@ -73,7 +73,7 @@ def test_validation_and_evaluation_score_the_same_predictions_alike():
 
     from workbench.analysis.evaluate import aggregate, scored_rows
     from workbench.arm import load_arm, tcp_positions
-    from workbench.tasks import PAPER_RADII_CM, TASK_NAMES, TASKS
+    from workbench.tasks import PAPER_RADII_CM, PAPER_TASKS, TASKS
     from workbench.train.data import Sample
     from workbench.train.loss import LossConfig, denormalise
     from workbench.train.trainer import validation_metrics
@@ -83,16 +83,16 @@ def test_validation_and_evaluation_score_the_same_predictions_alike():
     joints = arm.normalize(torch.as_tensor(rng.uniform(arm.lower, arm.upper, size=(12, 6)))).numpy()
     q = denormalise(torch.from_numpy(joints).double()).numpy()          # what both read from a prediction
     tcp = tcp_positions(torch.as_tensor(q)).numpy()
-    tasks = [TASK_NAMES[i % 3] for i in range(12)]
+    tasks = [PAPER_TASKS[i % 3] for i in range(12)]
     # targets near the predicted TCP for half the samples, so that both outcomes occur
     samples = [Sample(f"demo_{i}", t, "simple", tuple(tcp[i] + (rng.normal(0, 0.01, 3) if i % 2 else 1.0)),
                       float(tcp[i][2] - 0.05 if TASKS[t].tcp_above else tcp[i][2] + 0.05))
                for i, t in enumerate(tasks)]
     logits = rng.normal(size=(12, 3))
-    true_task = np.array([TASK_NAMES.index(t) for t in tasks])
+    true_task = np.array([PAPER_TASKS.index(t) for t in tasks])
     pred = {"joints": joints, "true_joints": joints, "logits": logits, "true_task": true_task}
     valid = validation_metrics(pred, samples, LossConfig())
-    rows = scored_rows(samples, q, [TASK_NAMES[i] for i in logits.argmax(axis=1)], list(PAPER_RADII_CM))
+    rows = scored_rows(samples, q, [PAPER_TASKS[i] for i in logits.argmax(axis=1)], list(PAPER_RADII_CM))
     agg = aggregate(rows, list(PAPER_RADII_CM))
     assert 0 < valid["pre_rate_4.5"] < 1
     assert valid["pre_rate_4.5"] == pytest.approx(agg["pre_rate"]["4.5"]["rate"], abs=1e-12)

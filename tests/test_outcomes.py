@@ -58,8 +58,14 @@ def test_the_expert_does_its_task(world, task):
             assert abs(f["poured"] + f["spilt"] + f["held"] - 1) < 1e-6
         elif task == "take_spoon":
             assert f["lift"] >= CAT.outcomes.lift and f["held_s"] >= CAT.outcomes.hold_s
-        else:
+        elif task == "stir":
             assert f["inside"] >= CAT.outcomes.stir_share and f["cup_shift"] < CAT.outcomes.max_shift
+        elif task == "add_sugar":
+            assert f["released"] == 1.0 and 0 < f["height_in_cup"] < 0.03      # down at the cup's bottom
+        elif task == "stow_spoon":
+            assert f["released"] == 1.0 and 0 < f["tip_height_in_cup"] < 0.03
+        elif task == "place_cup":
+            assert f["off_centre"] < 0.01 and f["cup_tilt_deg"] < 2 and abs(f["above_saucer"]) < 0.003
 
 
 def test_the_labels_done_in_closed_loop_succeed(world):
@@ -91,6 +97,26 @@ def test_a_stir_beside_the_cup_is_not_success(world):
     goal[0] += 0.5                                  # the spoon goes down beside the cup
     out = whole(world, spec, goal)
     assert out.success is False and out.figures["inside"] < 0.5
+
+
+@pytest.mark.parametrize("task,joint,by", [("add_sugar", 0, 0.45), ("stow_spoon", 0, 0.45), ("place_cup", 0, 0.35)])
+def test_a_thing_set_down_in_the_wrong_place_is_not_success(world, task, joint, by):
+    """The cube dropped beside the cup, the spoon let go of beside it, the cup set down off the saucer."""
+    spec, plan = scene(task, 0)
+    goal = plan.goal_joints.copy()
+    goal[joint] += by
+    out = whole(world, spec, goal)
+    assert out.success is False and out.figures["released"] == 1.0, out
+
+
+@pytest.mark.parametrize("task", ["add_sugar", "stow_spoon", "place_cup"])
+def test_a_gripper_that_never_opens_keeps_what_it_holds(world, task):
+    """The release rule holds for a predicted goal as in the environment: no opening, no release, no success."""
+    spec, plan = scene(task, 1)
+    goal = plan.goal_joints.copy()
+    goal[5] = 0.0                                   # the label's gripper is open; this one stays shut
+    out = whole(world, spec, goal)
+    assert out.success is False and out.figures["released"] == 0.0 and world.held_body is not None
 
 
 def test_a_pour_without_water_is_not_judged():

@@ -12,8 +12,10 @@ from workbench.tasks import TASKS
 
 CAT = load_catalogue()
 IK = PlanarIK(load_arm())
-ROLES = {"pour": ["target_cup"], "take_spoon": ["spoon", "interference_cup"], "stir": ["stir_cup"]}
-HELD = {"pour": ("cup", "water"), "take_spoon": None, "stir": ("spoon", None)}
+ROLES = {"pour": ["target_cup"], "take_spoon": ["spoon", "interference_cup"], "stir": ["stir_cup"],
+         "add_sugar": ["sugar_cup"], "stow_spoon": ["stow_cup"], "place_cup": ["saucer"]}
+HELD = {"pour": ("cup", "water"), "take_spoon": None, "stir": ("spoon", None), "add_sugar": ("sugar", None),
+        "stow_spoon": ("spoon", None), "place_cup": ("cup", "water")}
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -40,7 +42,8 @@ def test_scenes_do_not_overlap_and_follow_fig2(task, scene):
         assert len(kinds) == len(set(kinds))
         for o in spec.objects:
             region = CAT.regions[{"target_cup": "pour_target", "spoon": "spoon", "interference_cup": "interference_cup",
-                                  "stir_cup": "stir_cup", "distractor": "distractor"}[o.role]]
+                                  "stir_cup": "stir_cup", "distractor": "distractor", "sugar_cup": "sugar_cup",
+                                  "stow_cup": "stow_cup", "saucer": "saucer"}[o.role]]
             r = math.hypot(o.xyz[0], o.xyz[1])
             bearing = math.degrees(math.atan2(o.xyz[1], o.xyz[0]))
             assert region.radius[0] - 1e-9 <= r <= region.radius[1] + 1e-9
@@ -51,7 +54,8 @@ def test_scenes_do_not_overlap_and_follow_fig2(task, scene):
         else:
             assert (spec.held.kind, spec.held.content) == held
         seen_variants.add(spec.objects[0].variant)
-    assert len(seen_variants) == (len(CAT.spoons) if task == "take_spoon" else len(CAT.cups))
+    kinds = {"take_spoon": CAT.spoons, "place_cup": CAT.saucers}
+    assert len(seen_variants) == len(kinds.get(task, CAT.cups))
 
 
 def test_catalogue_as_paper():

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from tests.helpers import one_line_error, run_cli
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import PAPER_TASKS
 from workbench.train.data import first_slots, select_demos
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
@@ -20,7 +20,7 @@ def test_scaling_smoke_study_and_its_refusals(small_dataset, tmp_path):
     train = select_demos(data, "train", "simple")
     small, big = first_slots(train, 4), first_slots(train, 8)
     assert set(s.demo for s in small) < set(s.demo for s in big)
-    assert max(sum(s.task == t for s in small) for t in TASK_NAMES) <= 4
+    assert max(sum(s.task == t for s in small) for t in PAPER_TASKS) <= 4
 
     runs = tmp_path / "runs"
     proc = run_cli("scaling", "--dataset", str(data), "--test-dataset", str(small_dataset), "--counts", "4", "8",

@@ -16,8 +16,8 @@ def urdf_dir() -> Path:
 
 
 def urdf_path(name: str) -> Path:
-    """Path of one URDF by file name; a clear error when it is not shipped."""
-    path = urdf_dir() / name
+    """Path of one URDF by file name (a task plugin's own: an absolute path); a clear error when it is not there."""
+    path = Path(name) if Path(name).is_absolute() else urdf_dir() / name
     if not path.is_file():
         raise FileNotFoundError(f"no URDF named {name!r} in {urdf_dir()}")
     return path
@@ -30,6 +30,13 @@ def cup_urdf(cup: str, content: str | None = None) -> str:
 
 def spoon_urdf(spoon: str) -> str:
     return f"spoon_{spoon}.urdf"
+
+
+SUGAR = "sugar.urdf"
+
+
+def saucer_urdf(saucer: str) -> str:
+    return f"saucer_{saucer}.urdf"
 
 
 def distractor_urdf(kind: str) -> str:

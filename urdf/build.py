@@ -9,7 +9,7 @@ import math
 from pathlib import Path
 
 from workbench.scenes.catalogue import Catalogue, load_catalogue
-from workbench.urdf import ARM, cup_urdf, distractor_urdf, spoon_urdf, urdf_dir
+from workbench.urdf import ARM, SUGAR, cup_urdf, distractor_urdf, saucer_urdf, spoon_urdf, urdf_dir
 
 
 def _f(v: float) -> str:
@@ -143,6 +143,23 @@ def spoon_urdf_text(cat: Catalogue, spoon: str) -> str:
     return _robot(f"spoon_{spoon}", _material("spoon", spec.rgba) + _link("spoon", inertial + shapes))
 
 
+def sugar_urdf_text(cat: Catalogue) -> str:
+    """add_sugar's cube, origin at its centre."""
+    g = cat.sugar
+    shapes = _shape("cube", _box((g.size, g.size, g.size)), (0, 0, 0), (0, 0, 0), "sugar")
+    inertial = _inertial(g.mass, _box_inertia(g.mass, g.size, g.size, g.size))
+    return _robot("sugar", _material("sugar", g.rgba) + _link("sugar", inertial + shapes))
+
+
+def saucer_urdf_text(cat: Catalogue, saucer: str) -> str:
+    """A flat disc, origin at its bottom centre."""
+    spec = cat.saucer(saucer)
+    r, t, m = spec.diameter / 2, spec.thickness, 0.15
+    shapes = _shape("disc", _cyl(r, t), (0, 0, t / 2), (0, 0, 0), "saucer")
+    inertial = _inertial(m, _cyl_inertia(m, r, t), (0, 0, t / 2))
+    return _robot(f"saucer_{saucer}", _material("saucer", spec.rgba) + _link("saucer", inertial + shapes))
+
+
 def distractor_urdf_text(cat: Catalogue, kind: str) -> str:
     """Phone, key or pen: a box (the pen a lying cylinder), origin at the centre of its footprint."""
     spec = cat.distractors[kind]
@@ -178,6 +195,9 @@ def all_urdfs(cat: Catalogue) -> dict[str, str]:
         files[spoon_urdf(spoon.name)] = spoon_urdf_text(cat, spoon.name)
     for kind in cat.distractors:
         files[distractor_urdf(kind)] = distractor_urdf_text(cat, kind)
+    files[SUGAR] = sugar_urdf_text(cat)
+    for saucer in cat.saucers:
+        files[saucer_urdf(saucer.name)] = saucer_urdf_text(cat, saucer.name)
     return files
 
 

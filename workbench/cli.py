@@ -65,10 +65,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def add_collect_args(c: argparse.ArgumentParser) -> None:
-    from workbench.tasks import SCENE_CHOICES, TASK_NAMES
+    from workbench.tasks import PAPER_TASKS, SCENE_CHOICES, TASKS
 
     c.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
-    c.add_argument("--tasks", nargs="+", choices=TASK_NAMES, default=list(TASK_NAMES))
+    c.add_argument("--tasks", nargs="+", choices=[*TASKS, "all"], default=list(PAPER_TASKS), metavar="TASK",
+                   help=f"tasks to collect (default: the paper's three; all: every registered task): {', '.join(TASKS)}")
     c.add_argument("--demos-per-task", type=bounded(int, 0, MAX_DEMOS), help="demos per task in each chosen scene type")
     c.add_argument("--simple", type=bounded(int, 0, MAX_DEMOS), help="simple-scene demos per task (default 100)")
     c.add_argument("--complex", type=bounded(int, 0, MAX_DEMOS), help="complex-scene demos per task (default 40)")
@@ -108,7 +109,7 @@ def add_train_args(t: argparse.ArgumentParser) -> None:
     from workbench.models.fusion import FUSIONS
     from workbench.models.msrnet import VARIANTS
     from workbench.registry import Registry
-    from workbench.tasks import SCENE_CHOICES, TASK_NAMES
+    from workbench.tasks import SCENE_CHOICES, TASKS
     from workbench.train.profiles import PROFILE_NAMES, Recipe
 
     t.add_argument("--dataset", type=Path, required=True)
@@ -125,7 +126,9 @@ def add_train_args(t: argparse.ArgumentParser) -> None:
                    help=f"a BC policy's image encoder: {listing(ENCODERS, {n: ENCODERS.get(n).about for n in ENCODERS})}")
     t.add_argument("--chunk", type=bounded(int, 1, 100), default=10, metavar="K",
                    help="a BC policy's action chunk: the next K actions predicted a step (ACT)")
-    t.add_argument("--task", choices=TASK_NAMES, help="the task of a task-specific model")
+    t.add_argument("--task", choices=list(TASKS), help="the task of a task-specific model")
+    t.add_argument("--tasks", nargs="+", choices=list(TASKS), metavar="TASK",
+                   help="the tasks a multi-task model learns (default: every task of the training demos)")
     t.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
     t.add_argument("--profile", default="cpu", choices=PROFILE_NAMES,
                    help="input size, width and training recipe (README: profiles)")
@@ -213,9 +216,9 @@ def cmd_collect(args) -> int:
     from workbench.collect import CollectConfig, collect, default_workers
     from workbench.perturb import parse_factors
     from workbench.scenes.catalogue import load_catalogue
-    from workbench.tasks import TASK_NAMES
+    from workbench.tasks import TASKS
 
-    cfg = CollectConfig(tasks=tuple(t for t in TASK_NAMES if t in args.tasks), counts=_counts(args),
+    cfg = CollectConfig(tasks=tuple(t for t in TASKS if t in args.tasks or "all" in args.tasks), counts=_counts(args),
                         seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth,
                         water=args.water, cameras=parse_cameras(args.cameras, load_catalogue()),
                         perturb=parse_factors(args.perturb, "--perturb"),
@@ -248,7 +251,8 @@ def cmd_train(args) -> int:
                       **({"mu": tuple(args.mu)} if args.mu else {}))
     cfg = TrainConfig(dataset=str(args.dataset), out=str(args.out), variant=args.variant, backbone=args.backbone,
                       cameras=parse_cameras(args.cameras, load_catalogue()), depth=args.depth, fusion=args.fusion,
-                      task=args.task, scenes=args.scenes, profile=args.profile, **recipe_overrides(args), seed=args.seed,
+                      task=args.task, tasks=tuple(args.tasks) if args.tasks else None, scenes=args.scenes,
+                      profile=args.profile, **recipe_overrides(args), seed=args.seed,
                       pretrained=str(args.pretrained) if args.pretrained else None,
                       init_from=str(args.init_from) if args.init_from else None, resume=args.resume, overwrite=args.overwrite,
                       device=args.device, loader_workers=args.loader_workers, precision=args.precision,
@@ -335,7 +339,11 @@ def interrupted_hint(args, argv: list[str], started: float) -> str:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     started = time.time()
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except WorkbenchError as exc:            # a task plugin that does not load, named in one line
+        print(f"workbench: error: {one_line(exc)}", file=sys.stderr)
+        return 2
     try:
         return COMMANDS[args.command](args)
     except BrokenPipeError:                  # `workbench info FILE | head`: the reader left; say nothing more

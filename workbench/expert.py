@@ -92,6 +92,13 @@ def plan_actions(start: np.ndarray, plan: Plan, hz: float, arm) -> np.ndarray:
     return np.array([arm.normalize(c) for c in picked], dtype=np.float32)
 
 
+def releases(spec: SceneSpec, cmd: np.ndarray) -> bool:
+    """The environment's release rule, for plans too: a held object is let go once the gripper command has opened
+    past the task's `release_above` (a predicted goal whose gripper stays shut keeps holding)."""
+    above = get_task(spec.task).release_above
+    return above is not None and float(cmd[5]) > above
+
+
 def settle(world: World, judge: Judge) -> Outcome:
     """After the last motion physics runs on, unrendered, until the judge has decided (at most its `wait_s`)."""
     for i in range(round(judge.wait_s * PHYSICS_HZ)):
@@ -113,9 +120,11 @@ def perform(world: World, spec: SceneSpec, start: np.ndarray, plan: Plan) -> tup
     judge = get_task(spec.task).judge(world, spec)
     roles = [o.role for o in spec.objects]
     tcp = None
-    for seg, _ in execute(world, np.asarray(spec.home, dtype=float), plan, judge=judge):
+    for seg, cmd in execute(world, np.asarray(spec.home, dtype=float), plan, judge=judge):
         if seg.grasp is not None and seg.grasp in roles:        # a task predicted wrongly may grasp at nothing
             world.try_grasp(world.bodies[roles.index(seg.grasp)])
+        if seg.release and releases(spec, cmd):
+            world.release()
         if seg.goal:
             tcp = np.array(world.tcp_pose()[0])
     tcp = np.array(world.tcp_pose()[0]) if tcp is None else tcp
@@ -153,6 +162,8 @@ def run_expert(world: World, spec: SceneSpec, plan: Plan, record_hz: float, rend
             if not world.try_grasp(world.bodies[[o.role for o in spec.objects].index(seg.grasp)]):
                 ep.failure = f"jaws missed the {seg.grasp}"
                 return ep
+        if seg.release and releases(spec, cmd):
+            world.release()
         if seg.goal:
             ep.goal_joints = seg.keyframes[-1].astype(np.float32)
             ep.goal_tcp = np.array(world.tcp_pose()[0])

@@ -12,12 +12,12 @@ from workbench.arm import JOINT_NAMES, TCP_LINK, load_arm
 from workbench.bullet import connect, p
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key, linear_depth, pybullet_matrices
 from workbench.scenes.catalogue import Catalogue, CupSpec, Light
+from workbench.tasks import get_task
 from workbench.tasks.base import SceneSpec
 from workbench.urdf import ARM, urdf_path
 
 PHYSICS_HZ = 240
 GRIPPER_LINKS = ("gripper", "jaw", TCP_LINK)
-FREE_ROLES = ("spoon", "target_cup", "stir_cup")   # what physics may move: the grasped spoon, the cups a task acts on
 # The backdrop the background factor colours (visual only), where the renderer's white shows round the table:
 # (centre xyz, size xyz) of a floor below the table and of four walls around it, metres.
 FLOOR = ((0.0, 0.0, -0.76), (8.0, 8.0, 0.02))
@@ -62,9 +62,10 @@ class World:
         self._index_links()
         self.bodies = []
         self.particles = []
+        free = get_task(spec.task).free_roles
         for obj in spec.objects:
             quat = bc.getQuaternionFromEuler((0, 0, obj.yaw))
-            fixed = obj.role not in FREE_ROLES   # the other cup and the distractors stand still
+            fixed = obj.role not in free         # the task's say: the other cup and the distractors stand still
             body = bc.loadURDF(str(urdf_path(obj.urdf)), obj.xyz, quat, useFixedBase=fixed)
             bc.changeDynamics(body, -1, lateralFriction=1.0)
             self.bodies.append(body)
@@ -179,6 +180,13 @@ class World:
                                                         rel_pos, (0, 0, 0), rel_orn)
         self.bc.changeConstraint(self.held_constraint, maxForce=50)
         self.held_body = body
+
+    def release(self) -> None:
+        """Let go of what the gripper holds (an opened gripper): physics has it from here. Its collisions with the
+        gripper stay off, so jaws that open round it do not knock it."""
+        if self.held_constraint is not None:
+            self.bc.removeConstraint(self.held_constraint)
+        self.held_constraint = self.held_body = None
 
     def try_grasp(self, body: int) -> bool:
         """The expert's grasp rule: `body` is attached when both jaws touch it. Whether the gripper holds it now."""

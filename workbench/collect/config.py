@@ -12,7 +12,7 @@ from workbench.cameras import DEFAULT_CAMERAS, camera_record
 from workbench.recorders.hdf5 import SCHEMA_VERSION
 from workbench.recorders.meta import DatasetMeta
 from workbench.scenes.catalogue import PAPER_CAMERA, Catalogue
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import PAPER_TASKS
 from workbench.urdf import urdf_dir
 
 PAPER_COUNTS = {"simple": 100, "complex": 40}   # per task: the CM dataset, 420 demos
@@ -21,7 +21,7 @@ PAPER_COUNTS = {"simple": 100, "complex": 40}   # per task: the CM dataset, 420 
 @dataclass(frozen=True)
 class CollectConfig:
     """Everything that decides a dataset's content; two runs with equal configs write equal data."""
-    tasks: tuple[str, ...] = TASK_NAMES
+    tasks: tuple[str, ...] = PAPER_TASKS
     counts: tuple[tuple[str, int], ...] = tuple(PAPER_COUNTS.items())   # scene -> demos per task
     seed: int = 0
     resolution: tuple[int, int] = (640, 480)

@@ -25,20 +25,27 @@ from workbench.cameras import depth_key, image_key
 from workbench.errors import WorkbenchError
 from workbench.perturb import draw, looks, parse_factors
 from workbench.scenes.catalogue import PAPER_CAMERA, WATER_MODES, load_catalogue
-from workbench.tasks import SCENE_TYPES, TASK_NAMES, TASKS
+from workbench.tasks import PAPER_TASKS, SCENE_TYPES, TASKS, env_name
 from workbench.tasks.base import SceneSpec
 from workbench.tasks.outcome import Judge, Outcome
 from workbench.world import PHYSICS_HZ, World
 
-ENV_IDS: dict[str, str | None] = {"workbench/Pour-v0": "pour", "workbench/TakeSpoon-v0": "take_spoon",
-                                  "workbench/Stir-v0": "stir", "workbench/CoffeeMaker-v0": None}
+COFFEE_MAKER = "workbench/CoffeeMaker-v0"
+
+
+def env_ids() -> dict[str, str | None]:
+    """Gymnasium id -> task: one environment a registered task (workbench/TakeSpoon-v0), and CoffeeMaker-v0, whose
+    task is drawn at reset (None)."""
+    return {**{f"workbench/{env_name(t)}-v0": t for t in TASKS}, COFFEE_MAKER: None}
+
 MAX_EPISODE_STEPS = 100          # 10 s at 10 Hz: the longest expert (a pour, settled) needs under half
 RECORD_HZ = 10.0                 # collection's default record rate: the default control rate
 
 
-def draw_task(seed: int) -> str:
-    """CoffeeMaker-v0's task for a seed: drawn apart from the scene's own draws, and not told to the policy."""
-    return TASK_NAMES[int(np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(7,))).integers(len(TASK_NAMES)))]
+def draw_task(seed: int, tasks: tuple[str, ...] = PAPER_TASKS) -> str:
+    """CoffeeMaker-v0's task for a seed, one of `tasks` (the paper's three unless it is given others): drawn apart
+    from the scene's own draws, and not told to the policy."""
+    return tasks[int(np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(7,))).integers(len(tasks)))]
 
 
 class CoffeeMakerEnv(gym.Env):
@@ -49,11 +56,15 @@ class CoffeeMakerEnv(gym.Env):
     def __init__(self, task: str | None = None, scene: str = "simple", cameras: tuple[str, ...] | list[str] = (PAPER_CAMERA,),
                  resolution: tuple[int, int] | list[int] = (640, 480), depth: bool = False, control_hz: float = RECORD_HZ,
                  render_mode: str | None = None, water: str = "particles", perturb: tuple[str, ...] | list[str] = (),
-                 randomise: tuple[str, ...] | list[str] = ()):
+                 randomise: tuple[str, ...] | list[str] = (), tasks: tuple[str, ...] | list[str] = PAPER_TASKS):
         cat = load_catalogue()
         self.looks = looks(parse_factors(perturb, "perturb"), parse_factors(randomise, "randomise"))
-        if task is not None and task not in TASKS:
-            raise WorkbenchError(f"unknown task {task!r}: one of {', '.join(TASK_NAMES)}")
+        for t in ([task] if task is not None else []) + list(tasks):
+            if t not in TASKS:
+                raise WorkbenchError(f"unknown task {t!r}: one of {', '.join(TASKS)}")
+        if not tasks:
+            raise WorkbenchError("tasks: give at least one task to draw from")
+        self.tasks = TASKS.ordered(tasks)
         if scene not in SCENE_TYPES:
             raise WorkbenchError(f"unknown scene {scene!r}: one of {', '.join(SCENE_TYPES)}")
         unknown = [c for c in cameras if c not in cat.cameras]
@@ -96,7 +107,7 @@ class CoffeeMakerEnv(gym.Env):
         super().reset(seed=seed)
         options = dict(options or {})
         s = int(seed) if seed is not None else int(self.np_random.integers(2**31))
-        task = options.pop("task", None) or self.task or draw_task(s)
+        task = options.pop("task", None) or self.task or draw_task(s, self.tasks)
         scene = options.pop("scene", None) or self.scene
         if options:
             raise WorkbenchError(f"unknown reset option(s): {', '.join(sorted(options))} (scene, task)")
@@ -137,8 +148,12 @@ class CoffeeMakerEnv(gym.Env):
 
     # --- what an episode sees and is told ------------------------------------------------------------
     def _grasp(self, target: np.ndarray) -> None:
-        """The expert's grasp rule for any policy: a closing gripper takes the object both jaws touch."""
+        """The expert's grasp rule for any policy: a closing gripper takes the object both jaws touch; and its
+        release rule: an opening gripper lets go of what it holds (a task that sets a thing down)."""
         task = TASKS[self.task_name or ""]
+        if task.release_above is not None and self.world.held_body is not None and target[5] > task.release_above:
+            self.world.release()
+            return
         role = task.grasp_role
         if role is None or self.world.held_body is not None or target[5] >= task.grasp_below:
             return

@@ -28,7 +28,7 @@ from workbench.errors import WorkbenchError
 from workbench.models import resnet  # noqa: F401  (registers the encoders)
 from workbench.models.encoders import ENCODERS, make_encoder
 from workbench.registry import Registry
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import PAPER_TASKS
 
 CHUNK = 10                    # actions a step predicts: 1 s at the 10 Hz the demos are recorded at
 KEYPOINTS = 32                # the spatial softmax's (robomimic's default)
@@ -57,7 +57,7 @@ class BCConfig:
     encoder: str = "resnet18"
     width: float = 1.0
     input_size: tuple[int, int] = (160, 120)     # W, H
-    tasks: tuple[str, ...] = TASK_NAMES
+    tasks: tuple[str, ...] = PAPER_TASKS
     joints: tuple[str, ...] = ()
     joint_low: tuple[float, ...] = ()
     joint_high: tuple[float, ...] = ()

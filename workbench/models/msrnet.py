@@ -26,7 +26,7 @@ from workbench.errors import WorkbenchError
 from workbench.models.backbones import get_backbone
 from workbench.models.fusion import FUSIONS, check_fusion
 from workbench.registry import Registry
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import PAPER_TASKS
 
 CONTROL_HIDDEN = (1024, 512, 256, 128)          # five fully connected layers with the output
 
@@ -62,7 +62,7 @@ class ModelConfig:
     backbone: str = "inception_v3"
     width: float = 1.0
     input_size: tuple[int, int] = (640, 480)     # W, H
-    tasks: tuple[str, ...] = TASK_NAMES
+    tasks: tuple[str, ...] = PAPER_TASKS
     joints: tuple[str, ...] = ()
     joint_low: tuple[float, ...] = ()
     joint_high: tuple[float, ...] = ()

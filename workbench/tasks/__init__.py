@@ -1,4 +1,5 @@
-"""The three coffee tasks of the paper, one a file; `TASKS` in the paper's order (task 1..3)."""
+"""The coffee tasks, one a file, in a registry (registry.py): the paper's three (tasks 1..3, `PAPER_TASKS`), the
+workbench's own, and any an installed package declares (entry points `workbench.tasks`). `TASKS` reads them all."""
 from __future__ import annotations
 
 from workbench.tasks.base import (
@@ -11,18 +12,10 @@ from workbench.tasks.base import (
     distance_xy,
     radius_key,
 )
-from workbench.tasks.pour import Pour
-from workbench.tasks.stir import Stir
-from workbench.tasks.take_spoon import TakeSpoon
+from workbench.tasks.registry import PAPER_TASKS, TASKS, env_name, get_task, register_task
 
-TASKS: dict[str, Task] = {t.name: t for t in (Pour(), TakeSpoon(), Stir())}
-TASK_NAMES: tuple[str, ...] = tuple(TASKS)
-
-
-def get_task(name: str) -> Task:
-    if name not in TASKS:
-        raise ValueError(f"unknown task {name!r}")
-    return TASKS[name]
+# the built-in tasks register themselves on import, as a user's do
+from workbench.tasks import add_sugar, place_cup, pour, stir, stow_spoon, take_spoon  # noqa: E402,F401  isort: skip
 
 
 def success(task: str, tcp, target, height_ref, radius: float):
@@ -34,5 +27,5 @@ def score(task: str, tcp, target, height_ref: float, radii_cm=PAPER_RADII_CM) ->
     return get_task(task).score(tcp, target, height_ref, radii_cm)
 
 
-__all__ = ["TASKS", "TASK_NAMES", "SCENE_CHOICES", "SCENE_TYPES", "PAPER_RADII_CM", "PAPER_RADIUS_KEYS", "SceneSpec", "Task",
-           "distance_xy", "get_task", "radius_key", "score", "success"]
+__all__ = ["TASKS", "PAPER_TASKS", "SCENE_CHOICES", "SCENE_TYPES", "PAPER_RADII_CM", "PAPER_RADIUS_KEYS", "SceneSpec", "Task",
+           "distance_xy", "env_name", "get_task", "radius_key", "register_task", "score", "success"]

@@ -72,6 +72,7 @@ class Segment:
     duration: float
     goal: bool = False          # the goal pose is reached at the end of this segment: it is the label
     grasp: str | None = None    # at the end: attach this role's object when both jaws touch it
+    release: bool = False       # at the end: let go of what the gripper holds (it has opened)
 
 
 @dataclass
@@ -156,6 +157,8 @@ class Task(ABC):
     descent: Descent
     grasp_role: str | None = None      # what a closing gripper takes (both jaws touching), for any policy
     grasp_below: float = 0.0           # ... once the gripper command is under this (its jaws are closing)
+    release_above: float | None = None  # a held object is let go once the gripper command is over this (None: never)
+    free_roles: tuple[str, ...] = ()   # the table objects physics may move (the rest stand still); a held one always
 
     def height_ok(self, tcp_z, height_ref) -> np.ndarray:
         return np.asarray(tcp_z) > height_ref if self.tcp_above else np.asarray(tcp_z) <= height_ref
@@ -254,8 +257,8 @@ class Task(ABC):
         """What the gripper holds in the first frame."""
 
     @abstractmethod
-    def target(self, cat: Catalogue, target: Placed) -> tuple[tuple[float, float, float], float]:
-        """The goal point and the height reference of the success criterion."""
+    def target(self, cat: Catalogue, target: Placed, held: Held | None = None) -> tuple[tuple[float, float, float], float]:
+        """The goal point and the height reference of the success criterion (`held`: what the gripper holds)."""
 
     @abstractmethod
     def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
@@ -275,7 +278,7 @@ class Task(ABC):
                 wants.append(Want("distractor", "distractor", str(kind), distractor_urdf(str(kind)),
                                   "distractor", d.footprint))
         objects = place(rng, cat, wants)
-        target_xyz, height_ref = self.target(cat, objects[0])
+        target_xyz, height_ref = self.target(cat, objects[0], held)
         return SceneSpec(self.name, scene, seed, tuple(objects), held, tuple(self.home(ik)), target_xyz, height_ref)
 
 

@@ -14,6 +14,7 @@ from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
 from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line
 from workbench.tasks.outcome import Judge, Outcome, tilt_deg
+from workbench.tasks.registry import register_task
 from workbench.urdf import cup_urdf
 from workbench.water import inside, positions, speeds
 
@@ -31,6 +32,7 @@ SPAWN_TILT_DEG = 10.0    # the water is poured into the held cup (spawned settle
 REST = 0.05              # m/s: particles slower than this are at rest
 
 
+@register_task
 class Pour(Task):
     name = "pour"
     index = 1
@@ -39,6 +41,7 @@ class Pour(Task):
     home_pitch = 0.0
     home_gripper = 0.0
     descent = Descent(APPROACH, PITCHES, reach_s=1.0, descend_s=0.4, steps=4)
+    free_roles = ("target_cup",)
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
         variant = choose(rng, [c.name for c in cat.cups])
@@ -53,7 +56,7 @@ class Pour(Task):
         return [Want("target_cup", "cup", variant, cup_urdf(variant, "powder"), "pour_target", r,
                      content="powder", accept=lambda x, y, yaw: self._goal_q(ik, (x, y, h), lift) is not None)]
 
-    def target(self, cat: Catalogue, target: Placed):
+    def target(self, cat: Catalogue, target: Placed, held: Held | None = None):
         r, h = cup_dims(cat, target.variant)
         return (target.xyz[0], target.xyz[1], h), h
 

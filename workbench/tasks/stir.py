@@ -11,6 +11,7 @@ from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
 from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
 from workbench.tasks.outcome import Judge, Outcome, in_cup_frame, local_point, seconds, tilt_deg
+from workbench.tasks.registry import register_task
 from workbench.urdf import cup_urdf, spoon_urdf
 
 GOAL_PITCHES = pitch_range(math.pi / 2, math.radians(65))   # steep enough for the spoon to sit in the cup
@@ -21,6 +22,7 @@ CIRCLE = 0.008           # stirring radius
 TURNS = 2
 
 
+@register_task
 class Stir(Task):
     name = "stir"
     index = 3
@@ -29,6 +31,7 @@ class Stir(Task):
     home_pitch = math.pi / 2
     home_gripper = 0.0
     descent = Descent(APPROACH, PATH_PITCHES, reach_s=0.9, descend_s=0.4, steps=4)
+    free_roles = ("stir_cup",)
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
         variant = choose(rng, [s.name for s in cat.spoons])
@@ -40,7 +43,7 @@ class Stir(Task):
         return [Want("stir_cup", "cup", variant, cup_urdf(variant, "coffee"), "stir_cup", r, content="coffee",
                      accept=lambda x, y, yaw: self._reach(ik, np.array([x, y, h + ABOVE_RIM])))]
 
-    def target(self, cat: Catalogue, target: Placed):
+    def target(self, cat: Catalogue, target: Placed, held: Held | None = None):
         r, h = cup_dims(cat, target.variant)
         return (target.xyz[0], target.xyz[1], h), h
 

@@ -10,6 +10,7 @@ from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
 from workbench.tasks.base import (
     Descent,
+    Held,
     Plan,
     SceneSpec,
     Segment,
@@ -21,6 +22,7 @@ from workbench.tasks.base import (
     tool_pitch,
 )
 from workbench.tasks.outcome import Judge, Outcome, seconds
+from workbench.tasks.registry import register_task
 from workbench.urdf import cup_urdf, spoon_urdf
 
 PITCHES = pitch_range(math.pi / 2, math.pi / 2 - 0.45)   # from the vertical, tilting back
@@ -41,6 +43,7 @@ def roll_across(ik: PlanarIK, q: np.ndarray, yaw: float) -> float:
     return roll
 
 
+@register_task
 class TakeSpoon(Task):
     name = "take_spoon"
     index = 2
@@ -49,6 +52,7 @@ class TakeSpoon(Task):
     home_pitch = math.pi / 2
     home_gripper = OPEN
     descent = Descent(APPROACH, PITCHES, reach_s=0.9, descend_s=0.5, steps=6)
+    free_roles = ("spoon",)
     grasp_role = "spoon"
     grasp_below = (OPEN + CLOSED) / 2
 
@@ -64,7 +68,7 @@ class TakeSpoon(Task):
                      accept=accept),
                 Want("interference_cup", "cup", cup, cup_urdf(cup), "interference_cup", cup_dims(cat, cup)[0])]
 
-    def target(self, cat: Catalogue, target: Placed):
+    def target(self, cat: Catalogue, target: Placed, held: Held | None = None):
         top = cat.spoon_geometry.handle[2]
         return tuple(target.xyz), top
 

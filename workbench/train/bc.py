@@ -9,6 +9,7 @@ frames (lower is better); how well the policy *does the task* is a closed-loop q
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, cast
 
@@ -20,7 +21,7 @@ from workbench.device import fast_layout, pick_device
 from workbench.errors import WorkbenchError
 from workbench.models.bc import BCConfig, BCNet
 from workbench.recorders.meta import collection_seed, dataset_fingerprint
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import TASKS
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
 from workbench.train.bc_data import BCFrames
@@ -37,6 +38,7 @@ from workbench.train.trainer import (
     claim_out,
     compile_model,
     run_config,
+    run_tasks,
     seen_demos,
 )
 
@@ -57,7 +59,7 @@ def bc_config(cfg: TrainConfig) -> BCConfig:
     prof = get_profile(cfg.profile)
     arm = load_arm()
     return BCConfig(variant=cfg.variant, encoder=cfg.encoder, width=prof.width, input_size=prof.input_size,
-                    tasks=TASK_NAMES, joints=arm.names, joint_low=tuple(arm.lower.tolist()),
+                    tasks=TASKS.ordered(cfg.tasks or TASKS), joints=arm.names, joint_low=tuple(arm.lower.tolist()),
                     joint_high=tuple(arm.upper.tolist()), chunk=cfg.chunk, cameras=tuple(cfg.cameras))
 
 
@@ -86,13 +88,15 @@ def build_bc(cfg: TrainConfig) -> Session:
     if distributed.from_environment().active:
         raise WorkbenchError("--variant bc trains in one process (drop --nproc / torchrun)")
     dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
+    mcfg = replace(mcfg, tasks=run_tasks(cfg, dataset))
+    mcfg.validate()
     train_s, valid_s = choose_demos(cfg, cast(Any, mcfg), dataset)
     torch.manual_seed(cfg.seed)
     model = cast(BCNet, fast_layout(BCNet(mcfg).to(device)))
     gen = torch.Generator().manual_seed(cfg.seed)
     cache = get_profile(cfg.profile).cache_images
-    train_ds = BCFrames(dataset, train_s, TASK_NAMES, mcfg.input_size, mcfg.chunk, cache)
-    valid_ds = BCFrames(dataset, valid_s, TASK_NAMES, mcfg.input_size, mcfg.chunk, cache)
+    train_ds = BCFrames(dataset, train_s, mcfg.tasks, mcfg.input_size, mcfg.chunk, cache)
+    valid_ds = BCFrames(dataset, valid_s, mcfg.tasks, mcfg.input_size, mcfg.chunk, cache)
     train_dl = _loader(cast(Any, train_ds), recipe.batch_size, cfg.loader_workers, gen)
     valid_dl = _loader(cast(Any, valid_ds), max(recipe.batch_size, VALID_BATCH), cfg.loader_workers)
     opt = make_optimizer(model, recipe)

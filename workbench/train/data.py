@@ -24,7 +24,7 @@ from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import IMAGE_KEY, split_leaks
 from workbench.recorders.meta import CHECKSUM_ATTR, DatasetMeta, demo_order
 from workbench.recorders.reading import READ_ERRORS, mask_names, open_dataset, unreadable
-from workbench.tasks import TASK_NAMES
+from workbench.tasks import TASKS
 
 IMAGENET_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
 IMAGENET_STD = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
@@ -170,7 +170,8 @@ def check_demos(path: Path, samples: list[Sample], cameras: tuple[str, ...] = DE
 
 def _task_fault(g: h5py.Group) -> str | None:
     task = _text(g.attrs["task_name"])
-    return None if task in TASK_NAMES else f"has task_name {task!r}, not one of {', '.join(TASK_NAMES)}"
+    return None if task in TASKS else (f"has task_name {task!r}, which no installed task is (registered: {', '.join(TASKS)}; "
+                                       "install the package that provides it)")
 
 
 def _label_fault(g: h5py.Group, arm) -> str | None:

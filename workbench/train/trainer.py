@@ -13,7 +13,7 @@ import os
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
@@ -33,7 +33,7 @@ from workbench.models.backbones import load_imagenet, transfer
 from workbench.models.bc import CHUNK, is_bc
 from workbench.models.msrnet import ModelConfig, MSRnet, one_task
 from workbench.recorders.meta import DatasetMeta, collection_seed, data_resolution, dataset_fingerprint
-from workbench.tasks import PAPER_RADII_CM, PAPER_RADIUS_KEYS, TASK_NAMES
+from workbench.tasks import PAPER_RADII_CM, PAPER_RADIUS_KEYS, TASKS
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
 from workbench.train.checkpoint import SEEN, load_checkpoint, save_checkpoint, seen_record
@@ -53,7 +53,6 @@ from workbench.train.precision import as_fp32, autocast, grad_scaler, resolve_pr
 from workbench.train.predict import predict
 from workbench.train.profiles import Recipe, get_profile, recipe_overrides, with_recipe_overrides
 
-TASKS = TASK_NAMES
 # what a run leaves in its --out that a new run would lose (metrics.jsonl once it holds a line; done.json is
 # reproduce's record of a finished run); config.json and an empty log alone are a run killed in its first epoch
 RESULTS = ("last.pt", "best.pt", "metrics.jsonl", "done.json")
@@ -73,6 +72,7 @@ class TrainConfig:
     depth: bool = False                              # RGB-D views
     fusion: str = "concat"                           # how several views are joined (models/fusion.py)
     task: str | None = None
+    tasks: tuple[str, ...] | None = None     # the model's tasks (None: every task the training demos hold)
     scenes: str = "all"
     profile: str = "cpu"
     seed: int = 0
@@ -151,12 +151,13 @@ def seen_demos(samples: list[Sample], fingerprint: str, seed: int | None, inheri
     return seen_record(fingerprint, seed, list(dict.fromkeys(pairs)))
 
 
-def model_config(cfg: TrainConfig, recipe: Recipe | None = None) -> ModelConfig:
+def model_config(cfg: TrainConfig, recipe: Recipe | None = None, tasks: tuple[str, ...] | None = None) -> ModelConfig:
+    """The model of a run; `tasks` its classes (run_tasks: the dataset's), every registered task until they are read."""
     prof = get_profile(cfg.profile)
     recipe = recipe or cfg.recipe()
     arm = load_arm()
     return ModelConfig(variant=cfg.variant, backbone=cfg.backbone, width=prof.width, input_size=prof.input_size,
-                       tasks=TASKS, joints=arm.names, joint_low=tuple(arm.lower.tolist()),
+                       tasks=tasks or TASKS.ordered(cfg.tasks or TASKS), joints=arm.names, joint_low=tuple(arm.lower.tolist()),
                        joint_high=tuple(arm.upper.tolist()), task=cfg.task if one_task(cfg.variant) else None,
                        init_std=recipe.init_std, cameras=tuple(cfg.cameras), depth=bool(cfg.depth),
                        fusion=cfg.fusion)
@@ -253,6 +254,8 @@ def build(cfg: TrainConfig) -> Session:
     claim_out(Path(cfg.out), cfg.resume, cfg.overwrite)
     recipe, mcfg, precision = resolve(cfg)
     dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
+    mcfg = replace(mcfg, tasks=run_tasks(cfg, dataset))
+    mcfg.validate()
     train_s, valid_s = choose_demos(cfg, mcfg, dataset)
     ranks = distributed.from_environment()
     if recipe.batch_size % ranks.world or recipe.batch_size // ranks.world < 2:
@@ -304,16 +307,28 @@ def resolve(cfg: TrainConfig) -> tuple[Recipe, ModelConfig, str]:
     return recipe, mcfg, precision
 
 
+def run_tasks(cfg: TrainConfig, dataset: Path) -> tuple[str, ...]:
+    """A model's tasks (its reasoning branch's classes, in the registry's order): every task of the dataset's training
+    demos of the run's scenes, or those of --tasks. The paper's file gives the paper's three, a six-task file six."""
+    present = {s.task for s in select_demos(dataset, "train", cfg.scenes)}
+    if cfg.tasks:
+        missing = [t for t in cfg.tasks if t not in present]
+        if missing:
+            raise WorkbenchError(f"{dataset}: has no {cfg.scenes} training demos of {missing[0]} (--tasks)")
+        present = set(cfg.tasks)
+    return TASKS.ordered(present)
+
+
 def choose_demos(cfg: TrainConfig, mcfg: ModelConfig, dataset: Path) -> tuple[list[Sample], list[Sample]]:
-    """The training and validation demos of the run's scenes (and a task-specific model's task), every one checked
-    before the work: a file that cannot train is one line now, not an error in an epoch."""
+    """The training and validation demos of the run's scenes and the model's tasks (a task-specific model's one),
+    every one checked before the work: a file that cannot train is one line now, not an error in an epoch."""
     task_filter = mcfg.own_task
     require_views(dataset, mcfg.cameras, mcfg.depth)
-    train_s = select_demos(dataset, "train", cfg.scenes, task_filter)
-    valid_s = select_demos(dataset, "valid", cfg.scenes, task_filter)
+    train_s = [s for s in select_demos(dataset, "train", cfg.scenes, task_filter) if s.task in mcfg.tasks]
+    valid_s = [s for s in select_demos(dataset, "valid", cfg.scenes, task_filter) if s.task in mcfg.tasks]
     refuse_leaks(dataset)                              # after the demos' structure: a file that is none is said so
     if cfg.demos_per_task is not None:
-        train_s = first_demos(dataset, train_s, cfg.scenes, cfg.demos_per_task, task_filter)
+        train_s = first_demos(dataset, train_s, cfg.scenes, cfg.demos_per_task, task_filter, mcfg.tasks)
     if len(train_s) < 2:
         raise WorkbenchError(f"{dataset}: {len(train_s)} training demos for scenes={cfg.scenes} task={task_filter};"
                              " at least 2 are needed")
@@ -323,11 +338,12 @@ def choose_demos(cfg: TrainConfig, mcfg: ModelConfig, dataset: Path) -> tuple[li
     return train_s, valid_s
 
 
-def first_demos(dataset: Path, train_s: list[Sample], scenes: str, n: int, task_filter: str | None) -> list[Sample]:
+def first_demos(dataset: Path, train_s: list[Sample], scenes: str, n: int, task_filter: str | None,
+                tasks: tuple[str, ...] = ()) -> list[Sample]:
     """The first `n` training slots of each (task, scene) (data scaling), refusing a file that holds fewer;
     validation stays whole: one yardstick for every size."""
     held = slots_per_stratum(dataset, scenes)
-    short = {k: v for k, v in held.items() if v < n and (task_filter in (None, k[0]))}
+    short = {k: v for k, v in held.items() if v < n and (task_filter in (None, k[0])) and (not tasks or k[0] in tasks)}
     if short:
         (task, scene), have = next(iter(short.items()))
         raise WorkbenchError(f"{dataset}: holds {have} {scene} demos of {task}, fewer than --demos-per-task {n}")
@@ -360,7 +376,7 @@ def make_loaders(cfg: TrainConfig, mcfg: ModelConfig, recipe: Recipe, dataset: P
     cache = get_profile(cfg.profile).cache_images
 
     def frames(samples: list[Sample]) -> CMDataset:
-        return CMDataset(dataset, samples, TASKS, mcfg.input_size, cache=cache, cameras=mcfg.cameras, depth=mcfg.depth)
+        return CMDataset(dataset, samples, mcfg.tasks, mcfg.input_size, cache=cache, cameras=mcfg.cameras, depth=mcfg.depth)
 
     train_ds = frames(train_s)
     valid_ds = frames(valid_s[ranks.rank::ranks.world] if ranks.active else valid_s)

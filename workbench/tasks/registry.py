@@ -1,0 +1,125 @@
+"""Every task the workbench knows, by name: the paper's three, the workbench's own, and any installed package's.
+
+ManiSkill's `@register_env`, Ravens' one task a file: a task is a `Task` subclass, registered by `register_task`.
+The built-in tasks register the way a user's does, and are declared the way a user's is: as entry points of the
+group `workbench.tasks` (pyproject.toml), which the registry loads the first time it is read. A package of one's
+own declares
+
+    [project.entry-points."workbench.tasks"]
+    wipe_table = "my_tasks.wipe:WipeTable"
+
+and, once installed, its task is collected, trained on, evaluated, rolled out (`workbench/WipeTable-v0`) and tabled
+with no change to the workbench. A task's `index` (the HDF5 `task` attribute, the collection's seed stream) is its
+own: the built-in tasks number 1..6; one that declares none gets a stable one from its name.
+"""
+from __future__ import annotations
+
+import re
+import zlib
+from collections.abc import Iterator, Mapping
+from importlib import metadata
+
+from workbench.errors import WorkbenchError
+from workbench.tasks.base import Task
+
+ENTRY_POINTS = "workbench.tasks"
+PAPER_TASKS = ("pour", "take_spoon", "stir")     # the paper's three, tasks 1..3: every command's default task set
+NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
+PLUGIN_INDEX_BASE = 1000                         # a task without an index of its own gets one above every built-in
+
+
+def env_name(task: str) -> str:
+    """A task's Gymnasium name: take_spoon -> TakeSpoon (workbench/TakeSpoon-v0)."""
+    return "".join(part.capitalize() for part in task.split("_"))
+
+
+class TaskRegistry(Mapping[str, Task]):
+    """name -> Task, in index order; entry points are read on first use (so importing the workbench stays cheap)."""
+
+    def __init__(self) -> None:
+        self._tasks: dict[str, Task] = {}
+        self._loaded = False
+
+    def register(self, cls: type[Task]) -> type[Task]:
+        """Register a Task subclass (a class decorator). A name or index already taken by another task is an error."""
+        if not (isinstance(cls, type) and issubclass(cls, Task)):
+            raise WorkbenchError(f"register_task takes a Task subclass, got {cls!r}")
+        name = getattr(cls, "name", None)
+        if not isinstance(name, str) or not NAME.match(name):
+            raise WorkbenchError(f"{cls.__qualname__}: a task's name must be lower_case_with_underscores, got {name!r}")
+        if name in self._tasks:
+            if type(self._tasks[name]) is cls or _same_class(type(self._tasks[name]), cls):
+                return cls
+            raise WorkbenchError(f"task {name!r} is registered twice: {_where(type(self._tasks[name]))} and {_where(cls)}")
+        if "index" not in vars(cls):          # its own, not a parent task's
+            cls.index = PLUGIN_INDEX_BASE + zlib.crc32(name.encode()) % 1_000_000
+        taken = {t.index: n for n, t in self._tasks.items()}
+        if cls.index in taken:
+            raise WorkbenchError(f"task {name!r} has index {cls.index}, which task {taken[cls.index]!r} has already")
+        try:
+            task = cls()
+        except TypeError as e:                  # an abstract method left out
+            raise WorkbenchError(f"task {name!r} ({_where(cls)}) cannot be made: {e}") from None
+        self._tasks[name] = task
+        return cls
+
+    def load(self) -> None:
+        """Read the installed packages' `workbench.tasks` entry points (once)."""
+        if self._loaded:
+            return
+        self._loaded = True
+        for ep in sorted(metadata.entry_points(group=ENTRY_POINTS), key=lambda e: e.name):
+            try:
+                obj = ep.load()
+            except Exception as e:       # a broken plugin is named, in one line
+                raise WorkbenchError(f"task plugin {ep.name!r} ({ep.value}) failed to load: {type(e).__name__}: {e}") from None
+            if isinstance(obj, type) and issubclass(obj, Task):
+                self.register(obj)
+            if ep.name not in self._tasks:
+                raise WorkbenchError(f"task plugin {ep.name!r} ({ep.value}) registered no task of that name")
+
+    def __getitem__(self, name: str) -> Task:
+        self.load()
+        if name not in self._tasks:
+            raise KeyError(name)
+        return self._tasks[name]
+
+    def __iter__(self) -> Iterator[str]:
+        self.load()
+        return iter(sorted(self._tasks, key=lambda n: self._tasks[n].index))
+
+    def __len__(self) -> int:
+        self.load()
+        return len(self._tasks)
+
+    def __contains__(self, name: object) -> bool:
+        self.load()
+        return name in self._tasks
+
+    def ordered(self, names) -> tuple[str, ...]:
+        """`names` (registered tasks) in the registry's order: the order of a model's classes."""
+        names = set(names)
+        unknown = sorted(n for n in names if n not in self)
+        if unknown:
+            raise WorkbenchError(f"unknown task {unknown[0]!r}: registered are {', '.join(self)}")
+        return tuple(n for n in self if n in names)
+
+
+def _where(cls: type) -> str:
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def _same_class(a: type, b: type) -> bool:
+    """The same class imported twice (a module run as a script, then imported): not a conflict."""
+    return _where(a) == _where(b)
+
+
+TASKS = TaskRegistry()
+register_task = TASKS.register
+
+
+def get_task(name: str) -> Task:
+    """The registered task `name`; an unknown one is a one-line error naming those there are."""
+    if name not in TASKS:
+        raise WorkbenchError(f"unknown task {name!r}: registered are {', '.join(TASKS)}")
+    return TASKS[name]

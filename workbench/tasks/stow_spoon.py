@@ -1,0 +1,108 @@
+"""Task 5, stow_spoon: the gripper holds a spoon; lower it into the empty cup and let go, to put it away.
+
+Seen from the camera it is stir's scene but for what the cup holds: an empty cup, not a cup of coffee. The arm's
+way is stir's (the spoon lowered into the cup, bowl first); the label is the pose it is let go in, the gripper
+open; the physical outcome is the spoon at rest with its bowl inside the cup.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from workbench.arm import PlanarIK
+from workbench.scenes.catalogue import Catalogue
+from workbench.scenes.sampler import Placed, Want
+from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
+from workbench.tasks.outcome import in_cup_frame, local_point
+from workbench.tasks.registry import register_task
+from workbench.tasks.release import HOLD, OPEN, RELEASE_ABOVE, RestJudge
+from workbench.urdf import cup_urdf, spoon_urdf
+
+GOAL_PITCHES = pitch_range(math.pi / 2, math.radians(65))   # steep: the spoon goes in bowl first
+PATH_PITCHES = pitch_range(math.pi / 2, math.radians(25))
+ABOVE_RIM = 0.025        # the TCP this far above the rim when the spoon is let go: its bowl is deep in the cup
+APPROACH = 0.08
+OPEN_S, LIFT_S = 0.3, 0.5
+
+
+@register_task
+class StowSpoon(Task):
+    name = "stow_spoon"
+    index = 5
+    tcp_above = True                # over the rim
+    home_tcp = (0.12, 0.0, 0.20)
+    home_pitch = math.pi / 2
+    home_gripper = HOLD
+    descent = Descent(APPROACH, PATH_PITCHES, reach_s=0.9, descend_s=0.4, steps=4)
+    release_above = RELEASE_ABOVE
+
+    def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
+        variant = choose(rng, [s.name for s in cat.spoons])
+        return Held("spoon", variant, spoon_urdf(variant), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+    def wants(self, rng, cat: Catalogue, ik: PlanarIK, held):
+        variant = choose(rng, [c.name for c in cat.cups])
+        r, h = cup_dims(cat, variant)
+        return [Want("stow_cup", "cup", variant, cup_urdf(variant), "stow_cup", r,
+                     accept=lambda x, y, yaw: self._reach(ik, np.array([x, y, h + ABOVE_RIM])))]
+
+    def target(self, cat: Catalogue, target: Placed, held: Held | None = None):
+        r, h = cup_dims(cat, target.variant)
+        return (target.xyz[0], target.xyz[1], h), h
+
+    @staticmethod
+    def _reach(ik: PlanarIK, goal: np.ndarray) -> bool:
+        return (ik.solve_near(goal, GOAL_PITCHES, 0.0, OPEN) is not None
+                and ik.solve_near(goal + [0, 0, APPROACH], PATH_PITCHES, 0.0, HOLD) is not None)
+
+    def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
+        d = self.descent
+        goal = np.array(spec.target_xyz) + [0, 0, ABOVE_RIM]
+        pre = ik.solve_near(goal + [0, 0, d.offset], PATH_PITCHES, 0.0, HOLD)
+        down = line(ik, goal + [0, 0, d.offset], goal, PATH_PITCHES, 0.0, HOLD, n=d.steps)
+        if pre is None or down is None or ik.solve_near(goal, GOAL_PITCHES) is None:
+            return None
+        opened = down[-1].copy()
+        opened[5] = OPEN
+        lift = self.complete(opened, spec, cat, ik)
+        if not lift:
+            return None
+        return Plan([Segment("approach", [pre], d.reach_s), Segment("lower", down, d.descend_s),
+                     *self.finish(opened, down[-1], spec, cat, ik), *lift])
+
+    def carried(self, goal: np.ndarray) -> tuple[float, float]:
+        """Down with the spoon held: the goal's gripper is the open one."""
+        return float(goal[4]), HOLD
+
+    def finish(self, goal: np.ndarray, last: np.ndarray, spec: SceneSpec, cat: Catalogue,
+               ik: PlanarIK) -> list[Segment]:
+        return [Segment("open", [goal], OPEN_S, goal=True, release=True)]
+
+    def complete(self, goal: np.ndarray, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> list[Segment]:
+        """Straight up, the gripper open, leaving the spoon in the cup."""
+        at = ik.arm.fk(goal)[:3, 3]
+        up = line(ik, at, at + [0, 0, APPROACH], PATH_PITCHES, float(goal[4]), float(goal[5]), n=3)
+        return [Segment("lift", up, LIFT_S)] if up is not None else []
+
+    def judge(self, world, spec: SceneSpec) -> "StowSpoonJudge":
+        return StowSpoonJudge(world, spec, world.cat)
+
+
+class StowSpoonJudge(RestJudge):
+    """Success: the spoon let go of and at rest with the tip of its bowl inside the cup (within the inner rim radius
+    less the margin, below the rim). Figures: the tip's distance from the cup's axis and its height in the cup."""
+
+    def __init__(self, world, spec: SceneSpec, cat: Catalogue):
+        super().__init__(world, spec, cat)
+        g, sg = cat.cup_geometry, cat.spoon_geometry
+        self.cup = world.bodies[0]
+        self.cup_spec = cat.cup(spec.objects[0].variant)
+        self.tip = (sg.bowl_offset + sg.bowl_radius, 0.0, -sg.handle[2] / 2 + sg.bowl_thickness / 2)
+        self.radius = self.cup_spec.rim_diameter / 2 - g.wall - self.o.rim_margin
+
+    def placed(self) -> tuple[bool, dict[str, float]]:
+        tip = in_cup_frame(self.world, self.cup, local_point(self.world, self.body, self.tip))
+        off = math.hypot(tip[0], tip[1])
+        ok = off < self.radius and 0.0 < tip[2] < self.cup_spec.height
+        return ok, {"tip_off_axis": off, "tip_height_in_cup": float(tip[2])}

@@ -13,7 +13,7 @@ from workbench.cli_args import add_precision_arg, bounded, image_path, listing, 
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError
 
-STUDIES = ("grid", "views", "robustness", "bc")
+STUDIES = ("grid", "views", "robustness", "bc", "tasks")
 
 
 def register(sub) -> dict:
@@ -76,9 +76,9 @@ def add_reproduce_args(r: argparse.ArgumentParser) -> None:
                         "(README: views); robustness: MSRnet plain and domain-randomised under each perturbation "
                         "factor, paired with the clean scenes (docs/robustness.md); bc: MSRnet against closed-loop "
                         "behaviour cloning told and not told the task, rolled out on the same held-out scenes "
-                        "(docs/bc.md)")
+                        "(docs/bc.md); tasks: MSRnet on the paper's 3 tasks and on 6, SSP or not (docs/tasks.md)")
     r.add_argument("--runs", type=Path, help="default: runs/reproduce-PROFILE (views: runs/views-PROFILE, robustness: "
-                                             "runs/robustness-PROFILE, bc: runs/bc-PROFILE)")
+                                             "runs/robustness-PROFILE, bc: runs/bc-PROFILE, tasks: runs/tasks-PROFILE)")
     r.add_argument("--dataset", type=Path, help="training collection (default: collect one into the runs folder)")
     r.add_argument("--test-dataset", type=Path,
                    help="held-out test set, used whole (default: collect one with seed + 1000 into the runs folder)")
@@ -212,6 +212,8 @@ def cmd_reproduce(args) -> int:
         raise WorkbenchError("--counts and --scenes belong to --study bc")
     if args.study == "bc":
         return _bc(args, resources)
+    if args.study == "tasks":
+        return _tasks(args, resources)
     if args.study == "views":
         return _views(args, resources)
     if args.study == "robustness":
@@ -280,6 +282,22 @@ def _bc(args, resources) -> int:
                    scenes=tuple(args.scenes or SCENE_TYPES), counts=tuple(args.counts) if args.counts else None)
     print(format_bc(index), end="")
     print(f"wrote {runs / 'bc.json'}, {runs / 'bc.md'}, {', '.join(index['wrote'])} "
+          f"({index['wall_s_this_call']:.0f} s this call)")
+    return 0
+
+
+def _tasks(args, resources) -> int:
+    from workbench.analysis.tasks_study import format_tasks, run_tasks
+    from workbench.collect import default_workers
+
+    if args.scaling or args.pretrained or args.train_seeds != 1 or args.fusion != "concat" or args.closed_loop:
+        raise WorkbenchError("--scaling, --pretrained, --train-seeds, --fusion and --closed-loop belong to other "
+                             "studies, not --study tasks (its models are all scored in closed loop)")
+    runs = args.runs or Path("runs") / f"tasks-{args.profile}"
+    index = run_tasks(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
+                      args.workers or default_workers(), progress=not args.quiet, force=args.force, resources=resources)
+    print(format_tasks(index), end="")
+    print(f"wrote {runs / 'tasks.json'}, {runs / 'tasks.md'}, {', '.join(index['wrote'])} "
           f"({index['wall_s_this_call']:.0f} s this call)")
     return 0
 

@@ -38,6 +38,8 @@ class Collections:
     bc: Demos = Demos(0)           # the behaviour-cloning study's training collection (simple and complex)
     bc_test: Demos = Demos(0)      # its held-out set: every policy rolled out on these scenes
     bc_counts: tuple[int, ...] = ()  # demos per task of each of its trainings (the first slots of `bc`)
+    tasks: Demos = Demos(0)        # the task-count study's collection of all six tasks (simple scenes)
+    tasks_test: Demos = Demos(0)   # and its held-out set
 
 
 @dataclass(frozen=True)
@@ -50,16 +52,19 @@ class StudyData:
     files: tuple[str, str] = ("cm.hdf5", "test.hdf5")     # the training collection's name in runs/, the held-out set's
     cameras: tuple[str, ...] | None = None                 # None: collect's own (the paper's camera)
     depth: bool = False
+    tasks: tuple[str, ...] | None = None                   # None: collect's own (the paper's three)
 
 
 COLLECT = {
     "smoke": Collections((160, 120), grid=Demos(6, 3), grid_test=Demos(2, 2), grid_simple=None, scaling=(),
                          views=Demos(6), views_test=Demos(2), robustness=Demos(6), robustness_test=Demos(2),
-                         bc=Demos(4, 4), bc_test=Demos(1, 1), bc_counts=(2, 4)),
+                         bc=Demos(4, 4), bc_test=Demos(1, 1), bc_counts=(2, 4), tasks=Demos(4), tasks_test=Demos(2)),
     "cpu": Collections((160, 120), grid=Demos(1000, 100), grid_test=Demos(100, 100), grid_simple=300,
                        scaling=(100, 300, 1000), views=Demos(300), views_test=Demos(100), robustness=Demos(300),
-                       robustness_test=Demos(100), bc=Demos(300, 300), bc_test=Demos(100, 100), bc_counts=(100, 300)),
+                       robustness_test=Demos(100), bc=Demos(300, 300), bc_test=Demos(100, 100), bc_counts=(100, 300),
+                       tasks=Demos(150), tasks_test=Demos(50)),
     "paper": Collections((640, 480), grid=Demos(100, 40), grid_test=Demos(100, 100), grid_simple=None, scaling=(),
                          views=Demos(100), views_test=Demos(100), robustness=Demos(100), robustness_test=Demos(100),
-                         bc=Demos(300, 300), bc_test=Demos(100, 100), bc_counts=(100, 300)),
+                         bc=Demos(300, 300), bc_test=Demos(100, 100), bc_counts=(100, 300),
+                         tasks=Demos(100), tasks_test=Demos(100)),
 }

@@ -41,6 +41,8 @@ def ensure_datasets(runs: Path, data: StudyData | None, dataset: Path | None, te
         recording: dict[str, Any] = {"resolution": data.resolution, "depth": data.depth}
         if data.cameras is not None:
             recording["cameras"] = data.cameras
+        if data.tasks is not None:
+            recording["tasks"] = data.tasks
         if dataset is None:
             dataset = runs / data.files[0]
             collect(CollectConfig(counts=data.train.counts, seed=seed, **recording), dataset, workers, progress=progress)

@@ -90,6 +90,14 @@ def test_a_task_from_outside_runs_end_to_end(tmp_path):
     ck = torch.load(run / "best.pt", map_location="cpu", weights_only=False)
     assert ck["config"]["model"]["tasks"] == ["add_sugar", "tap_cup"]        # the file's tasks, in index order
 
+    run_cli("train", "--dataset", str(data), "--profile", "smoke", "--tasks", "add_sugar", "--epochs", "1",
+            "--out", str(tmp_path / "one"), "--quiet", check=True, env=env)
+    one = torch.load(tmp_path / "one" / "best.pt", map_location="cpu", weights_only=False)
+    assert one["config"]["model"]["tasks"] == ["add_sugar"]                   # --tasks: a subset of the file's
+    line = one_line_error(run_cli("train", "--dataset", str(data), "--profile", "smoke", "--tasks", "stir",
+                                  "--out", str(tmp_path / "none"), env=env))
+    assert "no training demos of stir" in line
+
     run_cli("evaluate", "--checkpoint", str(run / "best.pt"), "--out", str(tmp_path / "ev"), check=True, env=env)
     res = json.loads((tmp_path / "ev" / "results.json").read_text())
     assert set(res["per_task"]) == {"add_sugar", "tap_cup"}

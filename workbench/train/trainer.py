@@ -314,7 +314,7 @@ def run_tasks(cfg: TrainConfig, dataset: Path) -> tuple[str, ...]:
     if cfg.tasks:
         missing = [t for t in cfg.tasks if t not in present]
         if missing:
-            raise WorkbenchError(f"{dataset}: has no {cfg.scenes} training demos of {missing[0]} (--tasks)")
+            raise WorkbenchError(f"{dataset}: has no training demos of {missing[0]} in scenes={cfg.scenes} (--tasks)")
         present = set(cfg.tasks)
     return TASKS.ordered(present)
 

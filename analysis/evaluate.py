@@ -75,8 +75,8 @@ def check_arm_and_tasks(mcfg, path: Path) -> None:
         raise WorkbenchError(f"{path}: made for another arm (joints {list(mcfg.joints)})")
     unknown = [t for t in mcfg.tasks if t not in TASKS]
     if not mcfg.tasks or unknown:
-        raise WorkbenchError(f"{path}: made for tasks {list(mcfg.tasks)}, of which {unknown[0] if unknown else '(none)'!r} is "
-                             f"no registered task (registered: {', '.join(TASKS)}; install the package that provides it)")
+        raise WorkbenchError(f"{path}: made for another task set ({list(mcfg.tasks)}): {unknown[0] if unknown else '(none)'!r} "
+                             f"is no registered task (registered: {', '.join(TASKS)}; install the package that provides it)")
 
 
 def check_input_size(ck: dict, path: Path) -> None:

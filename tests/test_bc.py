@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 from conftest import run_cli
-from helpers import one_line_error, one_line_in_process
+from helpers import one_line_in_process
 
 from workbench.analysis.policies import temporal_ensemble
 from workbench.arm import load_arm
@@ -174,16 +174,16 @@ def test_temporal_ensembling_weights_the_oldest_chunk_most():
     assert temporal_ensemble([(0, np.full((2, 6), 5.0))], 0).max() == 1.0       # clipped to the action space
 
 
-def test_bc_and_msrnet_checkpoints_are_not_taken_for_each_other(demos: Path, trained: Path, tmp_path: Path):
-    line = one_line_error(run_cli("evaluate", "--checkpoint", str(trained / "best.pt"), "--dataset", str(demos),
-                                  "--split", "all", "--out", str(tmp_path / "e")))
+def test_bc_and_msrnet_checkpoints_are_not_taken_for_each_other(demos: Path, trained: Path, tmp_path: Path, capsys):
+    line = one_line_in_process(capsys, "evaluate", "--checkpoint", str(trained / "best.pt"), "--dataset", str(demos),
+                                  "--split", "all", "--out", str(tmp_path / "e"))
     assert "rollout --policy bc" in line
-    line = one_line_error(run_cli("rollout", "--policy", "msrnet", "--checkpoint", str(trained / "best.pt"),
-                                  "--episodes", "1", "--out", str(tmp_path / "r")))
+    line = one_line_in_process(capsys, "rollout", "--policy", "msrnet", "--checkpoint", str(trained / "best.pt"),
+                                  "--episodes", "1", "--out", str(tmp_path / "r"))
     assert "behaviour-cloning" in line
-    line = one_line_error(run_cli("rollout", "--policy", "bc", "--checkpoint",
+    line = one_line_in_process(capsys, "rollout", "--policy", "bc", "--checkpoint",
                                   str(REFERENCE / "checkpoint_before_views.pt"), "--episodes", "1",
-                                  "--out", str(tmp_path / "r2")))
+                                  "--out", str(tmp_path / "r2"))
     assert "--policy msrnet" in line
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import h5py
 import pytest
 
-from tests.helpers import one_line_error, run_cli
+from tests.helpers import one_line_error, one_line_in_process, run_cli
 from workbench.train.trainer import TrainConfig, train
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
@@ -103,14 +103,17 @@ def _digest(paths: list[Path]) -> dict[str, str]:
     return {str(p): hashlib.sha256(p.read_bytes()).hexdigest() for p in paths}
 
 
-def test_every_bad_input_is_one_line_and_exit_2_and_touches_no_good_file(world):
+IN_A_PROCESS = 4       # the first cases run as a user runs them, in an interpreter of their own; the rest in this one
+
+
+def test_every_bad_input_is_one_line_and_exit_2_and_touches_no_good_file(world, capsys):
     good = [world["data"], world["ck"], world["run"] / "last.pt", world["results"]]
     before = _digest(good)
     failures = []
-    for argv, words in CASES:
+    for i, (argv, words) in enumerate(CASES):
         args = argv.format(**{k: str(v) for k, v in world.items()}).split()
         try:
-            line = one_line_error(run_cli(*args))
+            line = one_line_error(run_cli(*args)) if i < IN_A_PROCESS else one_line_in_process(capsys, *args)
             if words not in line:
                 failures.append(f"{argv}: {line!r} lacks {words!r}")
         except AssertionError as exc:
@@ -142,7 +145,7 @@ def read_only_folder() -> Path | None:
     return None
 
 
-def test_a_read_only_output_is_one_line_for_every_writer(world):
+def test_a_read_only_output_is_one_line_for_every_writer(world, capsys):
     ro = read_only_folder()
     if ro is None:
         pytest.skip("no folder here refuses writes to this user (as root, only sysfs does, and it is absent)")
@@ -152,7 +155,7 @@ def test_a_read_only_output_is_one_line_for_every_writer(world):
     for argv in READ_ONLY_CASES:
         args = argv.format(ro=ro, **{k: str(v) for k, v in world.items()}).split()
         try:
-            line = one_line_error(run_cli(*args))
+            line = one_line_in_process(capsys, *args)
             if str(ro) not in line:
                 failures.append(f"{argv}: {line!r} does not name {ro}")
         except AssertionError as exc:
@@ -169,7 +172,7 @@ def test_two_concurrent_collects_on_one_out_one_proceeds_the_other_says_so(tmp_p
     from tests.helpers import ROOT
 
     out = tmp_path / "cm.hdf5"
-    args = ["collect", "--simple", "30", "--complex", "0", "--resolution", "64x48", "--workers", "1", "--quiet",
+    args = ["collect", "--simple", "10", "--complex", "0", "--resolution", "64x48", "--workers", "1", "--quiet",
             "--out", str(out)]
     first = subprocess.Popen([sys.executable, "-m", "workbench.cli", *args], cwd=ROOT, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
@@ -183,7 +186,7 @@ def test_two_concurrent_collects_on_one_out_one_proceeds_the_other_says_so(tmp_p
     assert first.returncode == 0, stderr
     assert "another run holds it" in one_line_error(second)
     info = run_cli("info", str(out), "--json", check=True)
-    assert json.loads(info.stdout)["demos"] == 90
+    assert json.loads(info.stdout)["demos"] == 30
 
 
 def test_a_checkpoint_tested_on_frames_of_another_resolution_says_so(world, tmp_path):

@@ -255,10 +255,10 @@ def test_format_comparisons_markdown():
                      f"+16.7 [{100 * lo:+.1f}, {100 * hi:+.1f}]", "2/1", "1.00"]
 
 
-def test_compare_cli_pairs_and_refuses_other_test_sets_in_one_line(tmp_path):
+def test_compare_cli_pairs_and_refuses_other_test_sets_in_one_line(tmp_path, capsys):
     import json
 
-    from tests.helpers import one_line_error, run_cli
+    from tests.helpers import one_line_in_process, run_cli
 
     def full(r: dict) -> dict:          # what a results file on disk holds beyond the fields compare() reads
         for smp in r["samples"]:
@@ -275,8 +275,8 @@ def test_compare_cli_pairs_and_refuses_other_test_sets_in_one_line(tmp_path):
     out = run_cli("compare", str(tmp_path / "a.json"), str(tmp_path / "b.json"), "--labels", "MT", "TS",
                   check=True).stdout
     assert "MT vs TS (r = 4.5 cm)" in out and "+16.7" in out
-    assert "split" in one_line_error(run_cli("compare", str(tmp_path / "a.json"), str(tmp_path / "v.json")))
-    assert "samples[2].success" in one_line_error(run_cli("compare", str(tmp_path / "a.json"), str(tmp_path / "gone.json")))
+    assert "split" in one_line_in_process(capsys, "compare", str(tmp_path / "a.json"), str(tmp_path / "v.json"))
+    assert "samples[2].success" in one_line_in_process(capsys, "compare", str(tmp_path / "a.json"), str(tmp_path / "gone.json"))
     # other training seeds of each: the means over seeds and each seed's difference; another test set refused
     a2 = dict(A, demo_3=(True, True))                      # A's second seed gets demo_3 right at both radii
     (tmp_path / "a2.json").write_text(json.dumps(full(results(a2))))
@@ -286,5 +286,5 @@ def test_compare_cli_pairs_and_refuses_other_test_sets_in_one_line(tmp_path):
     assert (over["seeds_a"], over["seeds_b"], over["radius"]) == (2, 2, "4.5")
     assert over["rate_a"] == pytest.approx((5 / 6 + 1) / 2) and over["diff"] == pytest.approx((5 / 6 + 1) / 2 - 4 / 6)
     assert over["per_seed_diff"] == pytest.approx([1 / 6, 2 / 6])
-    assert "split" in one_line_error(run_cli("compare", str(tmp_path / "a.json"), str(tmp_path / "b.json"),
-                                             "--b-seeds", str(tmp_path / "v.json")))
+    assert "split" in one_line_in_process(capsys, "compare", str(tmp_path / "a.json"), str(tmp_path / "b.json"),
+                                             "--b-seeds", str(tmp_path / "v.json"))

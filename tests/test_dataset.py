@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 import pytest
 
-from tests.helpers import ROOT, SMALL, assert_same_contents, one_line_error, run_cli
+from tests.helpers import ROOT, SMALL, assert_same_contents, one_line_error, one_line_in_process, run_cli
 from workbench.recorders.hdf5 import IMAGE_KEY, mask_names
 from workbench.tasks import PAPER_TASKS
 
@@ -197,11 +197,11 @@ def test_kill_9_of_a_two_worker_collect_leaves_no_worker_and_no_noise(small_data
     ["collect", "--demos-per-task", "0"],
     ["info", "/nonexistent/file.hdf5"],
 ])
-def test_bad_arguments(args):
-    one_line_error(run_cli(*args))
+def test_bad_arguments(args, capsys):
+    one_line_in_process(capsys, *args)
 
 
-def test_unwritable_path(tmp_path):
+def test_unwritable_path(tmp_path, capsys):
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o500)
@@ -210,7 +210,7 @@ def test_unwritable_path(tmp_path):
             target = Path("/proc/workbench/cm.hdf5")     # root ignores modes; /proc refuses everyone
         else:
             target = locked / "cm.hdf5"
-        one_line_error(run_cli("collect", "--demos-per-task", "1", "--out", str(target), *SMALL))
+        one_line_in_process(capsys, "collect", "--demos-per-task", "1", "--out", str(target), *SMALL)
     finally:
         locked.chmod(0o700)
 

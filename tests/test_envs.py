@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from conftest import run_cli
 from gymnasium.utils.env_checker import check_env
-from helpers import one_line_error
+from helpers import one_line_in_process
 
 import workbench.envs  # noqa: F401
 from workbench.envs.coffee import env_ids
@@ -136,11 +136,11 @@ def test_the_readmes_policy_and_msrnet_roll_out(tmp_path: Path, monkeypatch):
     ["--resolution", "64by48"],
     ["--env", "workbench/Nope-v0"],
 ])
-def test_bad_rollout_input_is_one_line(tmp_path: Path, args):
-    one_line_error(run_cli("rollout", *args, "--episodes", "1", "--out", str(tmp_path / "o")))
+def test_bad_rollout_input_is_one_line(tmp_path: Path, args, capsys):
+    one_line_in_process(capsys, "rollout", *args, "--episodes", "1", "--out", str(tmp_path / "o"))
 
 
-def test_a_checkpoint_of_the_wrong_kind_is_one_line(tmp_path: Path):
+def test_a_checkpoint_of_the_wrong_kind_is_one_line(tmp_path: Path, capsys):
     bad = tmp_path / "bad.pt"
     bad.write_text("not a checkpoint")
-    one_line_error(run_cli("rollout", "--policy", "msrnet", "--checkpoint", str(bad), "--out", str(tmp_path / "o")))
+    one_line_in_process(capsys, "rollout", "--policy", "msrnet", "--checkpoint", str(bad), "--out", str(tmp_path / "o"))

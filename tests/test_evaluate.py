@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.helpers import one_line_error, pybullet_tcp, run_cli
+from tests.helpers import one_line_error, one_line_in_process, pybullet_tcp, run_cli
 from workbench.analysis.closed_loop import drive_to
 from workbench.analysis.evaluate import evaluate
 from workbench.recorders.hdf5 import mask_names
@@ -112,42 +112,33 @@ def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dat
     # the same folder with other settings is refused, never mixed
     other = [a if a != "--epochs" else "--seed" for a in base]
     assert "--force" in one_line_error(run_cli(*other))
-    # the grid's trainings as Ray tasks, two at a time, one thread each: the same tables
-    pytest.importorskip("ray", reason="Ray is the optional extra `.[ray]` (make test installs it)")
-    on_ray = tmp_path / "ray"
-    proc = run_cli(*[a if a != str(runs) else str(on_ray) for a in base], "--backend", "ray", "--parallel", "2",
-                   check=True)
-    # the scaling study's training is one of the pool's tasks, beside the grid's eight
-    assert proc.stdout.count("as a Ray task") == 9 and (on_ray / "msrnet_finetune_complex" / "done.json").exists()
-    assert (on_ray / "scaling" / "msrnet_2" / "train.log").exists()
-    assert _without_wall_times(on_ray / "tables.md") == _without_wall_times(runs / "tables.md")
+    # the grid's trainings on Ray (dependencies, one thread each) are test_scheduler's [ray] case: not repeated here
 
-
-def test_bad_inputs(checkpoint, train_dataset, tmp_path):
+def test_bad_inputs(checkpoint, train_dataset, tmp_path, capsys):
     ck = torch.load(checkpoint, weights_only=True)
     other_arm = dict(ck, config=dict(ck["config"], model=dict(ck["config"]["model"], joints=["j1"] * 6)))
     torch.save(other_arm, tmp_path / "arm.pt")
-    assert "another arm" in one_line_error(run_cli("evaluate", "--checkpoint", str(tmp_path / "arm.pt")))
+    assert "another arm" in one_line_in_process(capsys, "evaluate", "--checkpoint", str(tmp_path / "arm.pt"))
     other_tasks = dict(ck, config=dict(ck["config"], model=dict(ck["config"]["model"], tasks=["a", "b", "c"])))
     torch.save(other_tasks, tmp_path / "tasks.pt")
-    assert "task set" in one_line_error(run_cli("evaluate", "--checkpoint", str(tmp_path / "tasks.pt")))
+    assert "task set" in one_line_in_process(capsys, "evaluate", "--checkpoint", str(tmp_path / "tasks.pt"))
 
     import h5py
     notest = tmp_path / "notest.hdf5"
     notest.write_bytes(train_dataset.read_bytes())
     with h5py.File(notest, "a") as f:
         del f["mask/test"]
-    assert "mask/test" in one_line_error(run_cli("evaluate", "--checkpoint", str(checkpoint), "--dataset", str(notest)))
+    assert "mask/test" in one_line_in_process(capsys, "evaluate", "--checkpoint", str(checkpoint), "--dataset", str(notest))
 
     other = tmp_path / "other.json"
     other.write_text(json.dumps({"format": "lerobot-eval", "version": 1}))
-    assert "not workbench results" in one_line_error(run_cli("heatmap", "--results", str(other)))
+    assert "not workbench results" in one_line_in_process(capsys, "heatmap", "--results", str(other))
     (tmp_path / "broken.json").write_text("{not json")
-    assert "not JSON" in one_line_error(run_cli("heatmap", "--results", str(tmp_path / "broken.json")))
-    assert "reproduce.json" in one_line_error(run_cli("tables", "--runs", str(tmp_path)))
-    assert "radii" in one_line_error(run_cli("evaluate", "--checkpoint", str(checkpoint), "--radii", "-1"))
-    assert "BACKBONE=PATH" in one_line_error(run_cli("reproduce", "--runs", str(tmp_path / "r"), "--pretrained",
-                                                     "resnet50=weights.pth"))
+    assert "not JSON" in one_line_in_process(capsys, "heatmap", "--results", str(tmp_path / "broken.json"))
+    assert "reproduce.json" in one_line_in_process(capsys, "tables", "--runs", str(tmp_path))
+    assert "radii" in one_line_in_process(capsys, "evaluate", "--checkpoint", str(checkpoint), "--radii", "-1")
+    assert "BACKBONE=PATH" in one_line_in_process(capsys, "reproduce", "--runs", str(tmp_path / "r"), "--pretrained",
+                                                     "resnet50=weights.pth")
 
 
 def test_evaluate_never_overwrites_results_of_another_test_set_unasked(checkpoint, tmp_path):
@@ -172,11 +163,3 @@ def test_a_closed_pipe_is_not_a_traceback(train_dataset):
               f"sys.exit(c.main(['info', {str(train_dataset)!r}]))\n")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 141 and proc.stderr == "", proc.stderr
-
-
-def _without_wall_times(tables: Path) -> str:
-    """The tables less the scaling table's last column, its trainings' wall time (a busy machine moves it)."""
-    rows = tables.read_text().splitlines()
-    start = next(i for i, line in enumerate(rows) if "| training (s) |" in line)
-    return "\n".join(row.rsplit("|", 2)[0] if i >= start and row.startswith("|") else row
-                     for i, row in enumerate(rows))

@@ -12,7 +12,7 @@ import h5py
 import pytest
 
 from tests.helpers import INTEGRITY_JOB as JOB
-from tests.helpers import ROOT, assert_same_contents, one_line_error, run_cli, zero, zero_images
+from tests.helpers import ROOT, assert_same_contents, one_line_error, one_line_in_process, run_cli, zero, zero_images
 from tests.helpers import collect_job as collect
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import CHECKSUM_ATTR, PLANNED_ATTR, mask_names, merge
@@ -72,7 +72,7 @@ def test_deleted_demo_is_named_and_the_same_command_remakes_it(original, copy, t
     assert_same_contents(original, copy)
 
 
-def test_repair_keeps_the_good_demos_and_remakes_only_the_damaged_one(original, copy, tmp_path):
+def test_repair_keeps_the_good_demos_and_remakes_only_the_damaged_one(original, copy, tmp_path, capsys):
     """Every image chunk of one demo zeroed: --repair copies the 8 good demos out, keeps the damaged file as
     cm.hdf5.damaged byte for byte, makes the one demo again and gives the original file back."""
     demo = first_train_demo(copy)
@@ -88,7 +88,7 @@ def test_repair_keeps_the_good_demos_and_remakes_only_the_damaged_one(original, 
     assert "nothing to do" in again.stdout
     with h5py.File(copy, "a") as f:
         del f[f"data/{demo}"]
-    assert ".damaged: exists" in one_line_error(run_cli("collect", *JOB, "--out", str(copy), "--repair"))
+    assert ".damaged: exists" in one_line_in_process(capsys, "collect", *JOB, "--out", str(copy), "--repair")
 
 
 def test_zeroed_middle_is_refused(copy, tmp_path):
@@ -97,7 +97,7 @@ def test_zeroed_middle_is_refused(copy, tmp_path):
     refused_everywhere(copy, tmp_path, ("damaged",), (), lenient=("info", "show", "train"))
 
 
-def test_zeroed_image_data_names_the_demo(copy, tmp_path):
+def test_zeroed_image_data_names_the_demo(copy, tmp_path, capsys):
     """Every image chunk of one training demo zeroed: gzip will not inflate them; `train` reads frame 0 of it."""
     demo = first_train_demo(copy)
     zero_images(copy, demo)
@@ -105,8 +105,8 @@ def test_zeroed_image_data_names_the_demo(copy, tmp_path):
     assert all("1 of 9 demos" in line for line in lines)
     run_cli("info", str(copy), check=True)        # metadata only: the structure is whole, info still reads
     # read in a loader worker process, the error comes back through torch: still one line, no worker traceback
-    line = one_line_error(run_cli("train", "--dataset", str(copy), "--profile", "smoke", "--epochs", "1",
-                                  "--loader-workers", "1", "--out", str(tmp_path / "workers"), "--quiet"))
+    line = one_line_in_process(capsys, "train", "--dataset", str(copy), "--profile", "smoke", "--epochs", "1",
+                                  "--loader-workers", "1", "--out", str(tmp_path / "workers"), "--quiet")
     assert demo in line and "unreadable" in line and "Caught" not in line, line
 
 
@@ -127,7 +127,7 @@ def test_truncated_file_is_refused(copy, tmp_path):
     refused_everywhere(copy, tmp_path, ("truncated", str(copy)), ("info", "show", "train"))
 
 
-def test_file_from_before_checksums_is_checked_for_structure(copy, tmp_path):
+def test_file_from_before_checksums_is_checked_for_structure(copy, tmp_path, capsys):
     with h5py.File(copy, "a") as f:
         del f["data"].attrs[PLANNED_ATTR]
         for d in f["data"]:
@@ -137,7 +137,7 @@ def test_file_from_before_checksums_is_checked_for_structure(copy, tmp_path):
     assert "nothing to do" in collect(copy, check=True).stdout
     with h5py.File(copy, "a") as f:
         del f["data/demo_8"]
-    assert "demo_8 missing" in one_line_error(run_cli("verify", str(copy)))
+    assert "demo_8 missing" in one_line_in_process(capsys, "verify", str(copy))
 
 
 KILL_BEFORE_MERGE = """
@@ -186,8 +186,8 @@ def test_planned_demos_follow_collects_plan():
     assert planned_demos({"env_args": "{}"}) is None
 
 
-def test_verify_names_what_is_not_a_dataset(tmp_path):
-    assert "no such file" in one_line_error(run_cli("verify", str(tmp_path / "none.hdf5")))
+def test_verify_names_what_is_not_a_dataset(tmp_path, capsys):
+    assert "no such file" in one_line_in_process(capsys, "verify", str(tmp_path / "none.hdf5"))
     junk = tmp_path / "junk.hdf5"
     junk.write_bytes(os.urandom(4096))
-    assert "corrupt" in one_line_error(run_cli("verify", str(junk)))
+    assert "corrupt" in one_line_in_process(capsys, "verify", str(junk))

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from tests.helpers import INTEGRITY_JOB as JOB
-from tests.helpers import assert_same_contents, one_line_error, run_cli, zero, zero_images
+from tests.helpers import assert_same_contents, one_line_error, one_line_in_process, run_cli, zero, zero_images
 from tests.helpers import collect_job as collect
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import (
@@ -67,13 +67,13 @@ def set_mask(path: Path, key: str, names: list[str]) -> None:
 
 
 # --- 3: one deleted attribute turns no checksum off ---------------------------------------------------
-def test_a_deleted_num_demos_leaves_every_checksum_on(original, copy):
+def test_a_deleted_num_demos_leaves_every_checksum_on(original, copy, capsys):
     """num_demos deleted and a demo's images zeroed: verify and collect name the demo, --repair mends it."""
     demo = first_of(copy, "train")
     drop_attrs(copy)
     zero_images(copy, demo)
     damaged = copy.read_bytes()
-    line = one_line_error(run_cli("verify", str(copy)))
+    line = one_line_in_process(capsys, "verify", str(copy))
     assert f"{demo} unreadable" in line and "1 of 9 demos" in line, line
     line = one_line_error(collect(copy))
     assert demo in line and "--repair" in line and "complete already" not in line, line
@@ -108,13 +108,13 @@ def test_one_digest_left_keeps_the_file_checked(copy):
     assert rep.bad == {kept: "fails its checksum"} | {d: "has no checksum" for d in dropped}
 
 
-def test_num_demos_kept_and_every_digest_deleted_is_not_taken_for_old(copy):
+def test_num_demos_kept_and_every_digest_deleted_is_not_taken_for_old(copy, capsys):
     with h5py.File(copy, "r") as f:
         names = tuple(f["data"])
     drop_attrs(copy, planned=False, digests=names)
     rep = verify_dataset(copy)
     assert not rep.legacy and set(rep.bad.values()) == {"has no checksum"} and len(rep.bad) == 9
-    assert "has no checksum" in one_line_error(run_cli("verify", str(copy)))
+    assert "has no checksum" in one_line_in_process(capsys, "verify", str(copy))
 
 
 def test_with_no_digest_and_no_num_demos_the_file_is_old_and_structure_checked(copy):
@@ -134,7 +134,7 @@ def test_merge_of_whole_shards_gives_the_collection(original, shards, tmp_path):
 
 
 @pytest.mark.parametrize("damage, why", [(zero_states, "fails its checksum"), (zero_images, "unreadable")])
-def test_merge_names_the_damaged_demo_and_its_shard_and_writes_nothing(shards, tmp_path, damage, why):
+def test_merge_names_the_damaged_demo_and_its_shard_and_writes_nothing(shards, tmp_path, damage, why, capsys):
     bad = tmp_path / "s1.hdf5"
     bad.write_bytes(shards[1].read_bytes())
     with h5py.File(bad, "r") as f:
@@ -142,19 +142,19 @@ def test_merge_names_the_damaged_demo_and_its_shard_and_writes_nothing(shards, t
     damage(bad, demo)
     before = bad.read_bytes()
     out = tmp_path / "merged.hdf5"
-    line = one_line_error(run_cli("merge", str(shards[0]), str(bad), "--out", str(out)))
+    line = one_line_in_process(capsys, "merge", str(shards[0]), str(bad), "--out", str(out))
     assert f"{bad}: damaged" in line and f"{demo} {why}" in line and "nothing was merged" in line, line
     assert "--shard 1/2" in line, line                            # how to make that shard again
     assert not out.exists() and not out.with_name(out.name + ".tmp").exists()
     assert bad.read_bytes() == before
 
 
-def test_merge_refuses_a_file_of_no_job_and_a_missing_folder_before_any_work(shards, tmp_path):
+def test_merge_refuses_a_file_of_no_job_and_a_missing_folder_before_any_work(shards, tmp_path, capsys):
     nojob = tmp_path / "nojob.hdf5"
     with h5py.File(nojob, "w") as f:
         f.create_group("data").attrs["env_args"] = "{}"
-    assert "names no job" in one_line_error(run_cli("merge", str(nojob), "--out", str(tmp_path / "m.hdf5")))
-    line = one_line_error(run_cli("merge", *map(str, shards), "--out", str(tmp_path / "none" / "m.hdf5")))
+    assert "names no job" in one_line_in_process(capsys, "merge", str(nojob), "--out", str(tmp_path / "m.hdf5"))
+    line = one_line_in_process(capsys, "merge", *map(str, shards), "--out", str(tmp_path / "none" / "m.hdf5"))
     assert "does not exist" in line and not (tmp_path / "none").exists()
 
 
@@ -243,7 +243,7 @@ def test_collect_through_a_symlink_writes_the_target_and_keeps_the_link(original
     assert_same_contents(original, disk / "cm.hdf5")
 
 
-def test_a_dangling_link_or_a_loop_is_refused_and_left_alone(tmp_path):
+def test_a_dangling_link_or_a_loop_is_refused_and_left_alone(tmp_path, capsys):
     dangling = tmp_path / "dangling.hdf5"
     dangling.symlink_to(tmp_path / "unmounted" / "cm.hdf5")
     loop_a, loop_b = tmp_path / "a.hdf5", tmp_path / "b.hdf5"
@@ -251,14 +251,14 @@ def test_a_dangling_link_or_a_loop_is_refused_and_left_alone(tmp_path):
     loop_b.symlink_to(loop_a)
     for link, words in ((dangling, "dangling symlink"), (loop_a, "symlink loop")):
         for argv in (["collect", *JOB, "--out", str(link)], ["merge", str(tmp_path / "x.hdf5"), "--out", str(link)]):
-            line = one_line_error(run_cli(*argv))
+            line = one_line_in_process(capsys, *argv)
             assert words in line and str(link) in line, line
     assert not (tmp_path / "unmounted").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.hdf5", "b.hdf5", "dangling.hdf5"]
     assert all(p.is_symlink() for p in tmp_path.iterdir())
 
 
-def test_merge_through_a_symlink_writes_the_target_and_refuses_an_existing_one(original, shards, tmp_path):
+def test_merge_through_a_symlink_writes_the_target_and_refuses_an_existing_one(original, shards, tmp_path, capsys):
     disk = tmp_path / "disk"
     disk.mkdir()
     link = tmp_path / "merged.hdf5"
@@ -267,7 +267,7 @@ def test_merge_through_a_symlink_writes_the_target_and_refuses_an_existing_one(o
     assert link.is_symlink() and os.readlink(link) == str(disk / "merged.hdf5")
     assert_same_contents(original, disk / "merged.hdf5")
     before = (disk / "merged.hdf5").read_bytes()
-    assert "exists" in one_line_error(run_cli("merge", *map(str, shards), "--out", str(link)))
+    assert "exists" in one_line_in_process(capsys, "merge", *map(str, shards), "--out", str(link))
     assert link.is_symlink() and (disk / "merged.hdf5").read_bytes() == before
 
 
@@ -278,18 +278,18 @@ def test_disjoint_splits_have_no_leak(original):
 
 
 @pytest.mark.parametrize("a, b", [("train", "test"), ("valid", "test"), ("train", "valid")])
-def test_a_demo_in_two_splits_is_named_by_verify(copy, a, b):
+def test_a_demo_in_two_splits_is_named_by_verify(copy, a, b, capsys):
     demo = first_of(copy, a)
     with h5py.File(copy, "r") as f:
         names = mask_names(f, b)
     set_mask(copy, b, names + [demo])
     with h5py.File(copy, "r") as f:
         assert split_leaks(f) == [f"split leak: mask/{a} and mask/{b} share {demo}"]
-    line = one_line_error(run_cli("verify", str(copy)))
+    line = one_line_in_process(capsys, "verify", str(copy))
     assert f"split leak: mask/{a} and mask/{b} share {demo}" in line, line
 
 
-def test_a_leak_of_many_demos_is_one_short_line(copy):
+def test_a_leak_of_many_demos_is_one_short_line(copy, capsys):
     """Every demo in every split: one line per pair of splits, each naming three demos and a count."""
     with h5py.File(copy, "r") as f:
         names = sorted(f["data"], key=lambda n: int(n[5:]))
@@ -300,7 +300,7 @@ def test_a_leak_of_many_demos_is_one_short_line(copy):
     share = "share 9 demos (demo_0, demo_1, demo_2 and 6 more)"
     assert leaks == [f"split leak: mask/{a} and mask/{b} {share}" for a, b in (("train", "valid"), ("train", "test"),
                                                                                 ("valid", "test"))]
-    line = one_line_error(run_cli("verify", str(copy)))
+    line = one_line_in_process(capsys, "verify", str(copy))
     assert all(leak in line for leak in leaks), line
 
 
@@ -311,10 +311,10 @@ def test_collect_repair_mends_a_leaky_file(original, copy):
     assert_same_contents(original, copy)
 
 
-def test_a_mask_that_is_not_a_list_of_names_is_one_line(copy):
+def test_a_mask_that_is_not_a_list_of_names_is_one_line(copy, capsys):
     with h5py.File(copy, "a") as f:
         del f["mask/test"]
         f.create_dataset("mask/test", data=np.arange(3))
         assert split_leaks(f) == ["masks unreadable (not a list of demo names)"]
-    line = one_line_error(run_cli("verify", str(copy)))
+    line = one_line_in_process(capsys, "verify", str(copy))
     assert line.count("masks unreadable (not a list of demo names)") == 1, line

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from tests.helpers import h5_contents, one_line_error, run_cli
+from tests.helpers import h5_contents, one_line_in_process, run_cli
 from workbench.errors import WorkbenchError
 from workbench.perturb import FACTORS, Perturbation, draw, looks, parse_factors, sensor
 
@@ -161,9 +161,9 @@ def test_factors_parse_and_bad_ones_are_refused():
 
 @pytest.mark.parametrize("extra", [["--perturb", "bogus"], ["--perturb", "light=1.5"],
                                    ["--perturb", "light", "--randomise", "all"]])
-def test_bad_factors_are_one_line_on_the_command_line(tmp_path, extra):
-    line = one_line_error(run_cli("collect", "--simple", "1", "--complex", "0", "--out", str(tmp_path / "x.hdf5"),
-                                  *extra))
+def test_bad_factors_are_one_line_on_the_command_line(tmp_path, extra, capsys):
+    line = one_line_in_process(capsys, "collect", "--simple", "1", "--complex", "0", "--out", str(tmp_path / "x.hdf5"),
+                                  *extra)
     assert "factor" in line or "level" in line
     assert not (tmp_path / "x.hdf5").exists()
 
@@ -245,6 +245,6 @@ def test_the_robustness_study_runs_and_resumes(tmp_path):
 
 @pytest.mark.parametrize("args", [["--randomise", "light"], ["--study", "robustness", "--randomise", "fog"],
                                   ["--study", "robustness", "--train-seeds", "2"]])
-def test_bad_robustness_options_are_one_line(tmp_path, args):
-    one_line_error(run_cli("reproduce", "--runs", str(tmp_path / "r"), *args))
+def test_bad_robustness_options_are_one_line(tmp_path, args, capsys):
+    one_line_in_process(capsys, "reproduce", "--runs", str(tmp_path / "r"), *args)
     assert not (tmp_path / "r").exists()

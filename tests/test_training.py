@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.helpers import one_line_error, run_cli
+from tests.helpers import one_line_error, one_line_in_process, run_cli
 from workbench.errors import WorkbenchError
 from workbench.models.inception import Inception3
 from workbench.models.msrnet import ModelConfig, MSRnet
@@ -159,22 +159,22 @@ def test_task_specific_and_fine_tuning(train_dataset, tmp_path):
 
 
 
-def test_bad_inputs(train_dataset, tmp_path):
+def test_bad_inputs(train_dataset, tmp_path, capsys):
     base = ["train", "--dataset", str(train_dataset), "--profile", "smoke", "--epochs", "1", "--quiet"]
     out = ["--out", str(tmp_path / "x")]
-    assert "unknown variant" in one_line_error(run_cli(*base, *out, "--variant", "resnet"))
-    assert "unknown backbone" in one_line_error(run_cli(*base, *out, "--backbone", "alexnet"))
-    assert "--task" in one_line_error(run_cli(*base, *out, "--variant", "task-specific"))
-    assert "gpu9000" in one_line_error(run_cli(*base, *out, "--profile", "gpu9000"))
-    assert "adam9" in one_line_error(run_cli(*base, *out, "--optimizer", "adam9"))
-    assert "linear9" in one_line_error(run_cli(*base, *out, "--schedule", "linear9"))
+    assert "unknown variant" in one_line_in_process(capsys, *base, *out, "--variant", "resnet")
+    assert "unknown backbone" in one_line_in_process(capsys, *base, *out, "--backbone", "alexnet")
+    assert "--task" in one_line_in_process(capsys, *base, *out, "--variant", "task-specific")
+    assert "gpu9000" in one_line_in_process(capsys, *base, *out, "--profile", "gpu9000")
+    assert "adam9" in one_line_in_process(capsys, *base, *out, "--optimizer", "adam9")
+    assert "linear9" in one_line_in_process(capsys, *base, *out, "--schedule", "linear9")
     for flag, value in (("--lr", "nan"), ("--lr", "inf"), ("--warmup", "-0.1"), ("--init-std", "nan"),
                         ("--l2", "nan"), ("--batch-size", "0")):
-        assert flag in one_line_error(run_cli(*base, *out, flag, value))
-    assert "warmup" in one_line_error(run_cli(*base, *out, "--warmup", "1.5"))
-    assert "batch-size" in one_line_error(run_cli(*base, *out, "--batch-size", "1"))
-    assert "demos-per-task" in one_line_error(run_cli(*base, *out, "--demos-per-task", "50"))
-    assert "no such file" in one_line_error(run_cli("train", "--dataset", str(tmp_path / "none.hdf5"), *out))
+        assert flag in one_line_in_process(capsys, *base, *out, flag, value)
+    assert "warmup" in one_line_in_process(capsys, *base, *out, "--warmup", "1.5")
+    assert "batch-size" in one_line_in_process(capsys, *base, *out, "--batch-size", "1")
+    assert "demos-per-task" in one_line_in_process(capsys, *base, *out, "--demos-per-task", "50")
+    assert "no such file" in one_line_in_process(capsys, "train", "--dataset", str(tmp_path / "none.hdf5"), *out)
 
     nokeys = tmp_path / "nokeys.hdf5"
     with h5py.File(nokeys, "w") as f:
@@ -182,18 +182,18 @@ def test_bad_inputs(train_dataset, tmp_path):
         f["data"].attrs["env_args"] = "{}"
         for k in ("train", "valid"):
             f.create_dataset(f"mask/{k}", data=np.array([b"demo_0"]))
-    assert "lacks" in one_line_error(run_cli("train", "--dataset", str(nokeys), "--profile", "smoke", *out))
+    assert "lacks" in one_line_in_process(capsys, "train", "--dataset", str(nokeys), "--profile", "smoke", *out)
 
     renamed = tmp_path / "renamed.pth"
     torch.save({k.replace("Mixed_5b", "Mixed_5x"): v for k, v in Inception3().state_dict().items()}, renamed)
-    assert "do not fit" in one_line_error(run_cli(*base, *out, "--pretrained", str(renamed)))
+    assert "do not fit" in one_line_in_process(capsys, *base, *out, "--pretrained", str(renamed))
 
     corrupt = tmp_path / "corrupt.pt"
     corrupt.write_bytes(b"PK\x03\x04 truncated")
-    assert "corrupt" in one_line_error(run_cli(*base, *out, "--init-from", str(corrupt)))
+    assert "corrupt" in one_line_in_process(capsys, *base, *out, "--init-from", str(corrupt))
     pickled = tmp_path / "pickled.pt"
     torch.save({"format": "workbench-checkpoint", "thing": Path("/")}, pickled)   # an object: refused
-    assert "corrupt or not" in one_line_error(run_cli(*base, *out, "--init-from", str(pickled)))
+    assert "corrupt or not" in one_line_in_process(capsys, *base, *out, "--init-from", str(pickled))
 
 
 def test_a_run_from_before_a_recipe_field_existed_resumes_with_its_default(train_dataset, tmp_path):

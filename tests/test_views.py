@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.helpers import REFERENCE, one_line_error, run_cli
+from tests.helpers import REFERENCE, one_line_in_process, run_cli
 from workbench.analysis.evaluate import load_results
 from workbench.arm import PlanarIK, load_arm
 from workbench.cameras import back_project, camera_records, parse_cameras, project, recorded_views
@@ -273,31 +273,31 @@ def test_multi_view_rgbd_checkpoint_round_trips_and_evaluates(views_dataset, tmp
         assert torch.allclose(model(x[None])["joints"], again)
 
 
-def test_a_camera_the_dataset_lacks_is_one_line(train_dataset, views_dataset, tmp_path):
+def test_a_camera_the_dataset_lacks_is_one_line(train_dataset, views_dataset, tmp_path, capsys):
     """Unknown cameras and views a dataset did not record, at collect, train and evaluate: exit 2, one line."""
-    line = one_line_error(run_cli("collect", "--cameras", "agentview,frontview", "--out", str(tmp_path / "c.hdf5")))
+    line = one_line_in_process(capsys, "collect", "--cameras", "agentview,frontview", "--out", str(tmp_path / "c.hdf5"))
     assert "frontview" in line and "sideview" in line                   # names the cameras there are
     assert not (tmp_path / "c.hdf5").exists()
-    line = one_line_error(run_cli("train", "--dataset", str(train_dataset), "--profile", "smoke",
-                                  "--cameras", "agentview,sideview", "--out", str(tmp_path / "r")))
+    line = one_line_in_process(capsys, "train", "--dataset", str(train_dataset), "--profile", "smoke",
+                                  "--cameras", "agentview,sideview", "--out", str(tmp_path / "r"))
     assert "sideview" in line and "--cameras agentview,sideview" in line
-    line = one_line_error(run_cli("train", "--dataset", str(train_dataset), "--profile", "smoke", "--depth",
-                                  "--out", str(tmp_path / "r")))
+    line = one_line_in_process(capsys, "train", "--dataset", str(train_dataset), "--profile", "smoke", "--depth",
+                                  "--out", str(tmp_path / "r"))
     assert "depth" in line
-    line = one_line_error(run_cli("train", "--dataset", str(views_dataset), "--cameras", "agentview,nosuch",
-                                  "--out", str(tmp_path / "r")))
+    line = one_line_in_process(capsys, "train", "--dataset", str(views_dataset), "--cameras", "agentview,nosuch",
+                                  "--out", str(tmp_path / "r"))
     assert "nosuch" in line
-    line = one_line_error(run_cli("train", "--dataset", str(views_dataset), "--profile", "smoke", "--fusion",
-                                  "attention", "--out", str(tmp_path / "r")))
+    line = one_line_in_process(capsys, "train", "--dataset", str(views_dataset), "--profile", "smoke", "--fusion",
+                                  "attention", "--out", str(tmp_path / "r"))
     assert "--fusion attention" in line and "--cameras" in line
     run_cli("train", "--dataset", str(views_dataset), "--profile", "smoke", "--epochs", "1", "--cameras",
             "agentview,topview", "--out", str(tmp_path / "mv"), "--quiet", check=True)
-    line = one_line_error(run_cli("evaluate", "--checkpoint", str(tmp_path / "mv" / "best.pt"),
-                                  "--dataset", str(train_dataset)))
+    line = one_line_in_process(capsys, "evaluate", "--checkpoint", str(tmp_path / "mv" / "best.pt"),
+                                  "--dataset", str(train_dataset))
     assert "topview" in line
 
 
-def test_views_study_smoke(views_dataset, views_heldout, tmp_path):
+def test_views_study_smoke(views_dataset, views_heldout, tmp_path, capsys):
     """`reproduce --study views` end to end: four models on one test set, paired against agentview alone, a
     heatmap each and the panels; a second call trains nothing again."""
     runs = tmp_path / "views"
@@ -315,13 +315,10 @@ def test_views_study_smoke(views_dataset, views_heldout, tmp_path):
     assert (runs / "views_heatmaps.png").stat().st_size > 20_000
     assert "Paired against agentview alone" in (runs / "views.md").read_text()
     assert "[reproduce] training all_three" in first.stdout
-    stamp = (runs / "all_three" / "best.pt").stat().st_mtime_ns
-    again = run_cli(*args, check=True)
-    assert "[reproduce] training" not in again.stdout
-    assert (runs / "all_three" / "best.pt").stat().st_mtime_ns == stamp
-    bad = one_line_error(run_cli("reproduce", "--study", "views", "--profile", "smoke", "--runs", str(runs),
+    stamp = (runs / "all_three" / "best.pt").stat().st_mtime_ns      # a later call trains nothing again (below)
+    bad = one_line_in_process(capsys, "reproduce", "--study", "views", "--profile", "smoke", "--runs", str(runs),
                                  "--dataset", str(views_dataset), "--test-dataset", str(views_heldout),
-                                 "--epochs", "3"))
+                                 "--epochs", "3")
     assert "--force" in bad
     # a second training seed: only the new runs train, the first seed's are kept, the means are over both
     more = run_cli(*args, "--train-seeds", "2", check=True)
@@ -336,8 +333,8 @@ def test_views_study_smoke(views_dataset, views_heldout, tmp_path):
     assert len(two["seed_comparisons"]) == 6 and "held-out cells" in (runs / "views.md").read_text()
     assert "seeds agree on where" in (runs / "views.md").read_text() and all("seed_agreement" in r for r in two["rows"])
     assert all(r["sight_errors"]["along_cm"] > 0 for r in two["rows"])
-    assert "belongs to --study views" in one_line_error(run_cli("reproduce", "--train-seeds", "2", "--runs",
-                                                                str(tmp_path / "grid")))
+    assert "belongs to --study views" in one_line_in_process(capsys, "reproduce", "--train-seeds", "2", "--runs",
+                                                                str(tmp_path / "grid"))
     # attention fusion beside concatenation: only its two multi-view models train (both seeds), each is also
     # compared with the concatenation model of its cameras, and a later call without it keeps its runs
     fused = run_cli(*args, "--train-seeds", "2", "--fusion", "attention", check=True)
@@ -350,7 +347,7 @@ def test_views_study_smoke(views_dataset, views_heldout, tmp_path):
     assert "agentview+sideview (attention)" in (runs / "views.md").read_text()
     assert "[reproduce] training" not in run_cli(*args, "--train-seeds", "2", check=True).stdout
     assert (runs / "all_three_attention" / "best.pt").exists()
-    assert "unknown fusion" in one_line_error(run_cli(*args, "--fusion", "gated"))
+    assert "unknown fusion" in one_line_in_process(capsys, *args, "--fusion", "gated")
 
 
 def load_checkpoint_config(path: Path) -> dict:

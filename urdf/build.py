@@ -148,7 +148,10 @@ def sugar_urdf_text(cat: Catalogue) -> str:
     g = cat.sugar
     shapes = _shape("cube", _box((g.size, g.size, g.size)), (0, 0, 0), (0, 0, 0), "sugar")
     inertial = _inertial(g.mass, _box_inertia(g.mass, g.size, g.size, g.size))
-    return _robot("sugar", _material("sugar", g.rgba) + _link("sugar", inertial + shapes))
+    # spinning and rolling friction: without them a cube that lands on a corner spins on the cup's floor for ever
+    contact = ('    <contact><lateral_friction value="1.0"/><spinning_friction value="0.002"/>'
+               '<rolling_friction value="0.0002"/></contact>\n')
+    return _robot("sugar", _material("sugar", g.rgba) + _link("sugar", inertial + shapes + contact))
 
 
 def saucer_urdf_text(cat: Catalogue, saucer: str) -> str:

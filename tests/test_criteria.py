@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from workbench.analysis.criteria import success
+from workbench.errors import WorkbenchError
 
 TARGET = np.array([0.2, -0.1, 0.09])
 
@@ -36,5 +37,5 @@ def test_batched():
 
 
 def test_unknown_task():
-    with pytest.raises(ValueError):
+    with pytest.raises(WorkbenchError, match="unknown task 'juggle'"):      # one line, naming the tasks there are
         success("juggle", TARGET, TARGET, 0.0, 0.01)

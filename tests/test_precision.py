@@ -14,7 +14,7 @@ from workbench.train.checkpoint import load_checkpoint
 from workbench.train.data import CMDataset, select_demos
 from workbench.train.precision import as_fp32, resolve_precision
 from workbench.train.predict import predict
-from workbench.train.trainer import TASKS, TrainConfig, train
+from workbench.train.trainer import TrainConfig, train
 
 pytestmark = pytest.mark.slow          # trainings: `make test-fast` leaves them out
 
@@ -64,7 +64,7 @@ def test_a_bf16_checkpoint_predicts_at_fp32_within_tolerance(train_dataset, tmp_
     assert all(v.dtype == torch.float32 for v in ck["model"].values() if v.is_floating_point())
     model = model_from_checkpoint(ck, run / "best.pt")
     samples = select_demos(train_dataset, "test")
-    ds = CMDataset(train_dataset, samples, TASKS, model.cfg.input_size)
+    ds = CMDataset(train_dataset, samples, model.cfg.tasks, model.cfg.input_size)
     at = {p: predict(model, DataLoader(ds, batch_size=8), torch.device("cpu"), p) for p in ("fp32", "bf16")}
     diff = np.abs(at["fp32"]["joints"] - at["bf16"]["joints"]).max()
     assert 0 < diff < JOINT_TOLERANCE, diff

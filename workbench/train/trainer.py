@@ -310,7 +310,13 @@ def resolve(cfg: TrainConfig) -> tuple[Recipe, ModelConfig, str]:
 def run_tasks(cfg: TrainConfig, dataset: Path) -> tuple[str, ...]:
     """A model's tasks (its reasoning branch's classes, in the registry's order): every task of the dataset's training
     demos of the run's scenes, or those of --tasks. The paper's file gives the paper's three, a six-task file six."""
-    present = {s.task for s in select_demos(dataset, "train", cfg.scenes)}
+    samples = select_demos(dataset, "train", cfg.scenes)
+    foreign = next((s for s in samples if s.task not in TASKS), None)
+    if foreign is not None:                  # named as check_demos names a damaged demo, before the model is made
+        raise WorkbenchError(f"{dataset}: {foreign.demo} has task_name {foreign.task!r}, which no installed task is "
+                             f"(registered: {', '.join(TASKS)}); a damaged or foreign demo, or a task whose package is "
+                             "not installed here")
+    present = {s.task for s in samples}
     if cfg.tasks:
         missing = [t for t in cfg.tasks if t not in present]
         if missing:

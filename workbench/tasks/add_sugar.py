@@ -13,28 +13,25 @@ import numpy as np
 from workbench.arm import PlanarIK
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
-from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
+from workbench.tasks.base import Descent, Held, SceneSpec, choose, cup_dims, pitch_range
 from workbench.tasks.outcome import in_cup_frame
 from workbench.tasks.registry import register_task
-from workbench.tasks.release import HOLD, OPEN, RELEASE_ABOVE, RestJudge
+from workbench.tasks.release import HOLD, OPEN, RestJudge, SetDown
 from workbench.urdf import SUGAR, cup_urdf
 
 PITCHES = pitch_range(math.pi / 2, math.radians(40))   # pointing down: the cube drops straight
 ABOVE_RIM = 0.03         # the cube's centre (the TCP) this far above the rim when it is let go
 APPROACH = 0.06
-OPEN_S, LIFT_S = 0.3, 0.5
 
 
 @register_task
-class AddSugar(Task):
+class AddSugar(SetDown):
     name = "add_sugar"
     index = 4
     tcp_above = True                # over the rim
     home_tcp = (0.12, 0.0, 0.20)
     home_pitch = math.pi / 2
-    home_gripper = HOLD
     descent = Descent(APPROACH, PITCHES, reach_s=0.9, descend_s=0.4, steps=4)
-    release_above = RELEASE_ABOVE
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
         return Held("sugar", "sugar", SUGAR, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
@@ -54,34 +51,8 @@ class AddSugar(Task):
         return (ik.solve_near(goal, PITCHES, 0.0, OPEN) is not None
                 and ik.solve_near(goal + [0, 0, APPROACH], PITCHES, 0.0, HOLD) is not None)
 
-    def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
-        d = self.descent
-        goal = np.array(spec.target_xyz) + [0, 0, ABOVE_RIM]
-        pre = ik.solve_near(goal + [0, 0, d.offset], PITCHES, 0.0, HOLD)
-        down = line(ik, goal + [0, 0, d.offset], goal, PITCHES, 0.0, HOLD, n=d.steps)
-        if pre is None or down is None:
-            return None
-        opened = down[-1].copy()
-        opened[5] = OPEN
-        lift = self.complete(opened, spec, cat, ik)
-        if not lift:
-            return None
-        return Plan([Segment("approach", [pre], d.reach_s), Segment("lower", down, d.descend_s),
-                     *self.finish(opened, down[-1], spec, cat, ik), *lift])
-
-    def carried(self, goal: np.ndarray) -> tuple[float, float]:
-        """Down with the cube held: the goal's gripper is the open one."""
-        return float(goal[4]), HOLD
-
-    def finish(self, goal: np.ndarray, last: np.ndarray, spec: SceneSpec, cat: Catalogue,
-               ik: PlanarIK) -> list[Segment]:
-        return [Segment("open", [goal], OPEN_S, goal=True, release=True)]
-
-    def complete(self, goal: np.ndarray, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> list[Segment]:
-        """Straight up, the gripper open: out of the cube's way."""
-        at = ik.arm.fk(goal)[:3, 3]
-        up = line(ik, at, at + [0, 0, APPROACH], PITCHES, float(goal[4]), float(goal[5]), n=3)
-        return [Segment("lift", up, LIFT_S)] if up is not None else []
+    def goal_point(self, spec: SceneSpec) -> np.ndarray:
+        return np.array(spec.target_xyz) + [0, 0, ABOVE_RIM]
 
     def judge(self, world, spec: SceneSpec) -> "AddSugarJudge":
         return AddSugarJudge(world, spec, world.cat)

@@ -13,16 +13,15 @@ from workbench.arm import PlanarIK
 from workbench.bullet import link_frame
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
-from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line
+from workbench.tasks.base import Descent, Held, SceneSpec, choose, cup_dims
 from workbench.tasks.outcome import tilt_deg
 from workbench.tasks.pour import GRIP_BELOW_RIM, PITCHES
 from workbench.tasks.registry import register_task
-from workbench.tasks.release import HOLD, OPEN, RELEASE_ABOVE, RestJudge
+from workbench.tasks.release import HOLD, OPEN, RestJudge, SetDown
 from workbench.urdf import cup_urdf, saucer_urdf
 
 DROP = 0.004             # the held cup's bottom this far above the saucer when it is let go
 APPROACH = 0.05
-OPEN_S, LIFT_S = 0.3, 0.5
 ON_SAUCER = 0.006        # a cup resting on the saucer has its bottom within this of the saucer's top
 
 
@@ -48,15 +47,14 @@ def tcp_for(ik: PlanarIK, bottom, offset) -> tuple[np.ndarray, np.ndarray] | Non
 
 
 @register_task
-class PlaceCup(Task):
+class PlaceCup(SetDown):
     name = "place_cup"
     index = 6
     tcp_above = True                # the held cup's bottom not pushed into the saucer (height_ref)
     home_tcp = (0.20, 0.0, 0.26)
     home_pitch = 0.0
-    home_gripper = HOLD
     descent = Descent(APPROACH, PITCHES, reach_s=1.0, descend_s=0.5, steps=4)
-    release_above = RELEASE_ABOVE
+    first = "carry"
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
         variant = choose(rng, [c.name for c in cat.cups])
@@ -87,34 +85,12 @@ class PlaceCup(Task):
         return at is not None and ik.solve_near(at[0] + [0, 0, APPROACH], PITCHES, 0.0, HOLD) is not None \
             and ik.solve_near(at[0], PITCHES, 0.0, OPEN) is not None
 
-    def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
-        d = self.descent
-        goal = np.array(spec.target_xyz)
-        pre = ik.solve_near(goal + [0, 0, d.offset], PITCHES, 0.0, HOLD)
-        down = line(ik, goal + [0, 0, d.offset], goal, PITCHES, 0.0, HOLD, n=d.steps)
-        if pre is None or down is None:
-            return None
-        opened = down[-1].copy()
-        opened[5] = OPEN
-        lift = self.complete(opened, spec, cat, ik)
-        if not lift:
-            return None
-        return Plan([Segment("carry", [pre], d.reach_s), Segment("lower", down, d.descend_s),
-                     *self.finish(opened, down[-1], spec, cat, ik), *lift])
+    def goal_point(self, spec: SceneSpec) -> np.ndarray:
+        return np.array(spec.target_xyz)
 
     def carried(self, goal: np.ndarray) -> tuple[float, float]:
         """The held cup upright (no roll) and held until it is down: the goal's gripper is the open one."""
         return 0.0, HOLD
-
-    def finish(self, goal: np.ndarray, last: np.ndarray, spec: SceneSpec, cat: Catalogue,
-               ik: PlanarIK) -> list[Segment]:
-        return [Segment("open", [goal], OPEN_S, goal=True, release=True)]
-
-    def complete(self, goal: np.ndarray, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> list[Segment]:
-        """Straight up, the gripper open, leaving the cup on the saucer."""
-        at = ik.arm.fk(goal)[:3, 3]
-        up = line(ik, at, at + [0, 0, APPROACH], PITCHES, float(goal[4]), float(goal[5]), n=3)
-        return [Segment("lift", up, LIFT_S)] if up is not None else []
 
     def judge(self, world, spec: SceneSpec) -> "PlaceCupJudge":
         return PlaceCupJudge(world, spec, world.cat)

@@ -13,29 +13,26 @@ import numpy as np
 from workbench.arm import PlanarIK
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
-from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
+from workbench.tasks.base import Descent, Held, SceneSpec, choose, cup_dims, pitch_range
 from workbench.tasks.outcome import in_cup_frame, local_point
 from workbench.tasks.registry import register_task
-from workbench.tasks.release import HOLD, OPEN, RELEASE_ABOVE, RestJudge
+from workbench.tasks.release import HOLD, OPEN, RestJudge, SetDown
 from workbench.urdf import cup_urdf, spoon_urdf
 
 GOAL_PITCHES = pitch_range(math.pi / 2, math.radians(65))   # steep: the spoon goes in bowl first
 PATH_PITCHES = pitch_range(math.pi / 2, math.radians(25))
 ABOVE_RIM = 0.025        # the TCP this far above the rim when the spoon is let go: its bowl is deep in the cup
 APPROACH = 0.08
-OPEN_S, LIFT_S = 0.3, 0.5
 
 
 @register_task
-class StowSpoon(Task):
+class StowSpoon(SetDown):
     name = "stow_spoon"
     index = 5
     tcp_above = True                # over the rim
     home_tcp = (0.12, 0.0, 0.20)
     home_pitch = math.pi / 2
-    home_gripper = HOLD
     descent = Descent(APPROACH, PATH_PITCHES, reach_s=0.9, descend_s=0.4, steps=4)
-    release_above = RELEASE_ABOVE
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
         variant = choose(rng, [s.name for s in cat.spoons])
@@ -56,34 +53,12 @@ class StowSpoon(Task):
         return (ik.solve_near(goal, GOAL_PITCHES, 0.0, OPEN) is not None
                 and ik.solve_near(goal + [0, 0, APPROACH], PATH_PITCHES, 0.0, HOLD) is not None)
 
-    def plan(self, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> Plan | None:
-        d = self.descent
-        goal = np.array(spec.target_xyz) + [0, 0, ABOVE_RIM]
-        pre = ik.solve_near(goal + [0, 0, d.offset], PATH_PITCHES, 0.0, HOLD)
-        down = line(ik, goal + [0, 0, d.offset], goal, PATH_PITCHES, 0.0, HOLD, n=d.steps)
-        if pre is None or down is None or ik.solve_near(goal, GOAL_PITCHES) is None:
-            return None
-        opened = down[-1].copy()
-        opened[5] = OPEN
-        lift = self.complete(opened, spec, cat, ik)
-        if not lift:
-            return None
-        return Plan([Segment("approach", [pre], d.reach_s), Segment("lower", down, d.descend_s),
-                     *self.finish(opened, down[-1], spec, cat, ik), *lift])
+    def goal_point(self, spec: SceneSpec) -> np.ndarray:
+        return np.array(spec.target_xyz) + [0, 0, ABOVE_RIM]
 
-    def carried(self, goal: np.ndarray) -> tuple[float, float]:
-        """Down with the spoon held: the goal's gripper is the open one."""
-        return float(goal[4]), HOLD
-
-    def finish(self, goal: np.ndarray, last: np.ndarray, spec: SceneSpec, cat: Catalogue,
-               ik: PlanarIK) -> list[Segment]:
-        return [Segment("open", [goal], OPEN_S, goal=True, release=True)]
-
-    def complete(self, goal: np.ndarray, spec: SceneSpec, cat: Catalogue, ik: PlanarIK) -> list[Segment]:
-        """Straight up, the gripper open, leaving the spoon in the cup."""
-        at = ik.arm.fk(goal)[:3, 3]
-        up = line(ik, at, at + [0, 0, APPROACH], PATH_PITCHES, float(goal[4]), float(goal[5]), n=3)
-        return [Segment("lift", up, LIFT_S)] if up is not None else []
+    def goal_ok(self, ik: PlanarIK, goal: np.ndarray) -> bool:
+        """Steep enough at the goal for the spoon to go in bowl first."""
+        return ik.solve_near(goal, GOAL_PITCHES) is not None
 
     def judge(self, world, spec: SceneSpec) -> "StowSpoonJudge":
         return StowSpoonJudge(world, spec, world.cat)

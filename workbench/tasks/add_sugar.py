@@ -13,7 +13,7 @@ import numpy as np
 from workbench.arm import PlanarIK
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
-from workbench.tasks.base import Descent, Held, SceneSpec, choose, cup_dims, pitch_range
+from workbench.tasks.base import Descent, Held, SceneSpec, choose, cup_dims, pitch_range, rim_target
 from workbench.tasks.outcome import in_cup_frame
 from workbench.tasks.registry import register_task
 from workbench.tasks.release import HOLD, OPEN, RestJudge, SetDown
@@ -43,8 +43,7 @@ class AddSugar(SetDown):
                      accept=lambda x, y, yaw: self._reach(ik, np.array([x, y, h + ABOVE_RIM])))]
 
     def target(self, cat: Catalogue, target: Placed, held: Held | None = None):
-        r, h = cup_dims(cat, target.variant)
-        return (target.xyz[0], target.xyz[1], h), h
+        return rim_target(cat, target)
 
     @staticmethod
     def _reach(ik: PlanarIK, goal: np.ndarray) -> bool:

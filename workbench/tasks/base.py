@@ -18,7 +18,7 @@ import numpy as np
 from workbench.arm import PlanarIK
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want, place
-from workbench.urdf import distractor_urdf
+from workbench.urdf import distractor_urdf, spoon_urdf
 
 SCENE_TYPES = ("simple", "complex")
 SCENE_CHOICES = (*SCENE_TYPES, "all")          # what --scenes accepts
@@ -286,6 +286,19 @@ def cup_dims(cat: Catalogue, variant: str) -> tuple[float, float]:
     """(rim radius, height) of a cup variant."""
     c = cat.cup(variant)
     return c.rim_diameter / 2, c.height
+
+
+def rim_target(cat: Catalogue, target: Placed) -> tuple[tuple[float, float, float], float]:
+    """A cup task's goal point and height reference: the rim's centre, and the rim's height (pour, stir, add_sugar,
+    stow_spoon)."""
+    _, h = cup_dims(cat, target.variant)
+    return (target.xyz[0], target.xyz[1], h), h
+
+
+def held_spoon(rng: np.random.Generator, cat: Catalogue) -> Held:
+    """A spoon in the gripper from the first frame, its grasp point at the TCP (stir, stow_spoon)."""
+    variant = choose(rng, [s.name for s in cat.spoons])
+    return Held("spoon", variant, spoon_urdf(variant), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
 
 def choose(rng: np.random.Generator, names) -> str:

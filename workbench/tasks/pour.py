@@ -12,7 +12,7 @@ import numpy as np
 from workbench.arm import PlanarIK
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
-from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line
+from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, rim_target
 from workbench.tasks.outcome import Judge, Outcome, tilt_deg
 from workbench.tasks.registry import register_task
 from workbench.urdf import cup_urdf
@@ -57,8 +57,7 @@ class Pour(Task):
                      content="powder", accept=lambda x, y, yaw: self._goal_q(ik, (x, y, h), lift) is not None)]
 
     def target(self, cat: Catalogue, target: Placed, held: Held | None = None):
-        r, h = cup_dims(cat, target.variant)
-        return (target.xyz[0], target.xyz[1], h), h
+        return rim_target(cat, target)
 
     @staticmethod
     def _goal_q(ik: PlanarIK, rim, lift: float):

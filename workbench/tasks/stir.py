@@ -9,10 +9,23 @@ from workbench.arm import PlanarIK
 from workbench.bullet import link_frame
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
-from workbench.tasks.base import Descent, Held, Plan, SceneSpec, Segment, Task, choose, cup_dims, line, pitch_range
+from workbench.tasks.base import (
+    Descent,
+    Held,
+    Plan,
+    SceneSpec,
+    Segment,
+    Task,
+    choose,
+    cup_dims,
+    held_spoon,
+    line,
+    pitch_range,
+    rim_target,
+)
 from workbench.tasks.outcome import Judge, Outcome, in_cup_frame, local_point, seconds, tilt_deg
 from workbench.tasks.registry import register_task
-from workbench.urdf import cup_urdf, spoon_urdf
+from workbench.urdf import cup_urdf
 
 GOAL_PITCHES = pitch_range(math.pi / 2, math.radians(65))   # steep enough for the spoon to sit in the cup
 PATH_PITCHES = pitch_range(math.pi / 2, math.radians(25))   # high above the cup the arm cannot point down
@@ -34,8 +47,7 @@ class Stir(Task):
     free_roles = ("stir_cup",)
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
-        variant = choose(rng, [s.name for s in cat.spoons])
-        return Held("spoon", variant, spoon_urdf(variant), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        return held_spoon(rng, cat)
 
     def wants(self, rng, cat: Catalogue, ik: PlanarIK, held):
         variant = choose(rng, [c.name for c in cat.cups])
@@ -44,8 +56,7 @@ class Stir(Task):
                      accept=lambda x, y, yaw: self._reach(ik, np.array([x, y, h + ABOVE_RIM])))]
 
     def target(self, cat: Catalogue, target: Placed, held: Held | None = None):
-        r, h = cup_dims(cat, target.variant)
-        return (target.xyz[0], target.xyz[1], h), h
+        return rim_target(cat, target)
 
     @staticmethod
     def _reach(ik: PlanarIK, goal: np.ndarray) -> bool:

@@ -13,11 +13,11 @@ import numpy as np
 from workbench.arm import PlanarIK
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
-from workbench.tasks.base import Descent, Held, SceneSpec, choose, cup_dims, pitch_range
+from workbench.tasks.base import Descent, Held, SceneSpec, choose, cup_dims, held_spoon, pitch_range, rim_target
 from workbench.tasks.outcome import in_cup_frame, local_point
 from workbench.tasks.registry import register_task
 from workbench.tasks.release import HOLD, OPEN, RestJudge, SetDown
-from workbench.urdf import cup_urdf, spoon_urdf
+from workbench.urdf import cup_urdf
 
 GOAL_PITCHES = pitch_range(math.pi / 2, math.radians(65))   # steep: the spoon goes in bowl first
 PATH_PITCHES = pitch_range(math.pi / 2, math.radians(25))
@@ -35,8 +35,7 @@ class StowSpoon(SetDown):
     descent = Descent(APPROACH, PATH_PITCHES, reach_s=0.9, descend_s=0.4, steps=4)
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
-        variant = choose(rng, [s.name for s in cat.spoons])
-        return Held("spoon", variant, spoon_urdf(variant), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        return held_spoon(rng, cat)
 
     def wants(self, rng, cat: Catalogue, ik: PlanarIK, held):
         variant = choose(rng, [c.name for c in cat.cups])
@@ -45,8 +44,7 @@ class StowSpoon(SetDown):
                      accept=lambda x, y, yaw: self._reach(ik, np.array([x, y, h + ABOVE_RIM])))]
 
     def target(self, cat: Catalogue, target: Placed, held: Held | None = None):
-        r, h = cup_dims(cat, target.variant)
-        return (target.xyz[0], target.xyz[1], h), h
+        return rim_target(cat, target)
 
     @staticmethod
     def _reach(ik: PlanarIK, goal: np.ndarray) -> bool:

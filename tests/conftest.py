@@ -1,37 +1,79 @@
-"""Shared fixtures: small datasets made once per session, at a small resolution so the suite stays fast."""
+"""Shared fixtures: small datasets made once per test run, at a small resolution so the suite stays fast.
+
+Under pytest-xdist every worker would build a session fixture again; `shared` builds each file once for all
+workers (the recipe of pytest-xdist's docs: a lock in the run's common temp folder, the first worker makes the
+file, the others wait for it and read it). Tests read these files and never change them."""
 from __future__ import annotations
 
+import os
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # One core a worker: `make test` runs a worker per core, and a torch (or OpenMP) pool of every core in each,
+    # inherited by each CLI subprocess, oversubscribes them; on 2 busy cores a smoke training took twice the wall
+    # time at 2 threads as at 1. Set before torch or numpy load; a value the user set is kept.
+    for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
+
+import fcntl
+import shutil
 from pathlib import Path
+from typing import Callable
 
 import pytest
 
 from tests.helpers import SMALL, collect_job, run_cli
 
 
+def shared(tmp_path_factory, worker_id: str, name: str, make: Callable[[Path], None]) -> Path:
+    """The file `name`, made by `make(path)` once for the whole run, whichever worker asks first."""
+    if worker_id == "master":                            # no xdist: a session fixture is already once
+        out = tmp_path_factory.mktemp(name) / name
+        make(out)
+        return out
+    root = tmp_path_factory.getbasetemp().parent / "shared"
+    root.mkdir(exist_ok=True)
+    out = root / name
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (root / f"{name}.done").exists():
+            if out.is_dir():
+                shutil.rmtree(out)
+            out.unlink(missing_ok=True)
+            make(out)
+            (root / f"{name}.done").touch()
+    return out
+
+
 @pytest.fixture(scope="session")
-def small_dataset(tmp_path_factory) -> Path:
+def small_dataset(tmp_path_factory, worker_id) -> Path:
     """2 simple + 2 complex demos per task, collected with 2 workers."""
-    out = tmp_path_factory.mktemp("small") / "small.hdf5"
-    run_cli("collect", "--simple", "2", "--complex", "2", "--seed", "7", "--workers", "2", "--out", str(out),
-            *SMALL, check=True)
-    return out
+    return shared(tmp_path_factory, worker_id, "small.hdf5", lambda out: run_cli(
+        "collect", "--simple", "2", "--complex", "2", "--seed", "7", "--workers", "2", "--out", str(out), *SMALL,
+        check=True))
 
 
 @pytest.fixture(scope="session")
-def train_dataset(tmp_path_factory) -> Path:
+def train_dataset(tmp_path_factory, worker_id) -> Path:
     """4 simple + 3 complex demos per task: every stratum has a train, a valid and a test demo."""
-    out = tmp_path_factory.mktemp("train") / "train.hdf5"
-    run_cli("collect", "--simple", "4", "--complex", "3", "--seed", "11", "--workers", "2", "--out", str(out),
-            *SMALL, check=True)
-    return out
+    return shared(tmp_path_factory, worker_id, "train.hdf5", lambda out: run_cli(
+        "collect", "--simple", "4", "--complex", "3", "--seed", "11", "--workers", "2", "--out", str(out), *SMALL,
+        check=True))
 
 
 @pytest.fixture(scope="session")
-def original(tmp_path_factory) -> Path:
+def smoke_run(tmp_path_factory, worker_id, train_dataset) -> Path:
+    """A smoke MSRnet trained one epoch on `train_dataset`, once for the run. Shared: a test that writes beside
+    it (evaluate's default --out is the run's folder) takes a copy (`tests.helpers.copy_run`)."""
+    from workbench.train.trainer import TrainConfig, train
+
+    return shared(tmp_path_factory, worker_id, "smoke_run", lambda out: train(
+        TrainConfig(dataset=str(train_dataset), out=str(out), profile="smoke", epochs=1), progress=False))
+
+
+@pytest.fixture(scope="session")
+def original(tmp_path_factory, worker_id) -> Path:
     """The integrity tests' job (tests.helpers.INTEGRITY_JOB): 9 demos, about 250 KB, never changed by a test."""
-    out = tmp_path_factory.mktemp("integrity") / "cm.hdf5"
-    collect_job(out, check=True)
-    return out
+    return shared(tmp_path_factory, worker_id, "cm.hdf5", lambda out: collect_job(out, check=True))
 
 
 @pytest.fixture

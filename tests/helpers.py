@@ -48,6 +48,35 @@ def one_line_in_process(capsys, *argv: str) -> str:
     return lines[0]
 
 
+def copy_run(run: Path, folder: Path) -> Path:
+    """A private copy of a shared run folder (conftest's smoke_run), to evaluate into or damage."""
+    import shutil
+
+    return Path(shutil.copytree(run, folder))
+
+
+def cli_here(*argv: str) -> subprocess.CompletedProcess:
+    """The CLI run in this interpreter, its exit code and output as `run_cli` gives them: for the many refusals
+    whose start-up is not what a test is about (run_cli pays seconds for each interpreter and its imports)."""
+    import contextlib
+    import io
+
+    from workbench.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        try:
+            rc = main(list(argv))
+        except SystemExit as exc:                # argparse's refusals
+            rc = exc.code if isinstance(exc.code, int) else 1
+    return subprocess.CompletedProcess(["workbench", *argv], rc or 0, out.getvalue(), err.getvalue())
+
+
+def one_line_here(*argv: str) -> str:
+    """`one_line_error` of the command run in this interpreter (`cli_here`): the refusal's one line."""
+    return one_line_error(cli_here(*argv))
+
+
 def pybullet_tcp(qs: np.ndarray) -> np.ndarray:
     """TCP positions that PyBullet gives for joint vectors, one body, one at a time."""
     import pybullet as p

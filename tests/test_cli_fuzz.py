@@ -9,18 +9,16 @@ from pathlib import Path
 import h5py
 import pytest
 
-from tests.helpers import one_line_error, one_line_in_process, run_cli
-from workbench.train.trainer import TrainConfig, train
+from tests.helpers import cli_here, copy_run, one_line_error, one_line_in_process, run_cli
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 
 
 @pytest.fixture(scope="module")
-def world(train_dataset, small_dataset, tmp_path_factory) -> dict[str, Path]:
+def world(train_dataset, small_dataset, smoke_run, tmp_path_factory) -> dict[str, Path]:
     """A trained smoke run, its evaluation, a foreign HDF5 and hand-edited JSON, beside the dataset."""
     root = tmp_path_factory.mktemp("fuzz")
-    run = root / "run"
-    train(TrainConfig(dataset=str(train_dataset), out=str(run), profile="smoke", epochs=1), progress=False)
+    run = copy_run(smoke_run, root / "run")
     run_cli("evaluate", "--checkpoint", str(run / "best.pt"), "--out", str(root / "ev"), check=True)
     with h5py.File(root / "foreign.hdf5", "w") as f:
         f.create_dataset("images", data=[1, 2, 3])
@@ -165,6 +163,7 @@ def test_a_read_only_output_is_one_line_for_every_writer(world, capsys):
 
 
 def test_two_concurrent_collects_on_one_out_one_proceeds_the_other_says_so(tmp_path):
+    import signal
     import subprocess
     import sys
     import time
@@ -172,7 +171,7 @@ def test_two_concurrent_collects_on_one_out_one_proceeds_the_other_says_so(tmp_p
     from tests.helpers import ROOT
 
     out = tmp_path / "cm.hdf5"
-    args = ["collect", "--simple", "10", "--complex", "0", "--resolution", "64x48", "--workers", "1", "--quiet",
+    args = ["collect", "--simple", "1", "--complex", "0", "--resolution", "64x48", "--workers", "1", "--quiet",
             "--out", str(out)]
     first = subprocess.Popen([sys.executable, "-m", "workbench.cli", *args], cwd=ROOT, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
@@ -181,21 +180,27 @@ def test_two_concurrent_collects_on_one_out_one_proceeds_the_other_says_so(tmp_p
         if lock.exists() or first.poll() is not None:
             break
         time.sleep(0.05)
-    second = run_cli(*args)
+    time.sleep(0.2)                         # the lock file is made a moment before it is locked
+    assert first.poll() is None, "the first collect ended before it was seen holding its lock"
+    first.send_signal(signal.SIGSTOP)       # paused while it holds the lock: the second meets it whatever the speed
+    try:
+        second = run_cli(*args)
+    finally:
+        first.send_signal(signal.SIGCONT)
     stdout, stderr = first.communicate(timeout=600)
     assert first.returncode == 0, stderr
     assert "another run holds it" in one_line_error(second)
     info = run_cli("info", str(out), "--json", check=True)
-    assert json.loads(info.stdout)["demos"] == 30
+    assert json.loads(info.stdout)["demos"] == 3
 
 
-def test_a_checkpoint_tested_on_frames_of_another_resolution_says_so(world, tmp_path):
-    other = tmp_path / "small64.hdf5"
-    run_cli("collect", "--simple", "1", "--complex", "0", "--resolution", "64x48", "--workers", "1", "--quiet",
-            "--out", str(other), check=True)
+def test_a_checkpoint_tested_on_frames_of_another_resolution_says_so(world, original, tmp_path):
+    other = original                                    # the integrity tests' job: frames of 64x48
     out = run_cli("evaluate", "--checkpoint", str(world["ck"]), "--dataset", str(other), "--split", "all",
                   "--out", str(tmp_path / "ev"), check=True).stdout
     assert "note: trained on frames of 96x72, tested on 64x48" in out
     assert json.loads((tmp_path / "ev" / "results.json").read_text())["notes"]
-    same = run_cli("evaluate", "--checkpoint", str(world["ck"]), "--out", str(tmp_path / "ev2"), check=True).stdout
+    same = cli_here("evaluate", "--checkpoint", str(world["ck"]), "--out", str(tmp_path / "ev2"))
+    assert same.returncode == 0, same.stderr
+    same = same.stdout
     assert "note:" not in same

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.helpers import one_line_error, one_line_in_process, pybullet_tcp, run_cli
+from tests.helpers import cli_here, copy_run, one_line_error, one_line_here, one_line_in_process, pybullet_tcp, run_cli
 from workbench.analysis.closed_loop import drive_to
 from workbench.analysis.evaluate import evaluate
 from workbench.recorders.hdf5 import mask_names
@@ -18,10 +18,8 @@ pytestmark = pytest.mark.slow          # collections, trainings or whole studies
 
 
 @pytest.fixture(scope="module")
-def checkpoint(train_dataset, tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("ck") / "msrnet"
-    train(TrainConfig(dataset=str(train_dataset), out=str(out), profile="smoke", epochs=1), progress=False)
-    return out / "best.pt"
+def checkpoint(smoke_run, tmp_path_factory) -> Path:
+    return copy_run(smoke_run, tmp_path_factory.mktemp("ck") / "msrnet") / "best.pt"
 
 
 def test_results_format_and_fk_equals_pybullet(checkpoint, train_dataset, tmp_path):
@@ -145,10 +143,10 @@ def test_evaluate_never_overwrites_results_of_another_test_set_unasked(checkpoin
     out = ["--checkpoint", str(checkpoint), "--out", str(tmp_path / "ev")]
     run_cli("evaluate", *out, check=True)
     before = (tmp_path / "ev" / "results.json").read_bytes()
-    run_cli("evaluate", *out, check=True)                                  # the same evaluation again: fine
-    assert "another split" in one_line_error(run_cli("evaluate", *out, "--split", "valid"))
+    assert cli_here("evaluate", *out).returncode == 0                      # the same evaluation again: fine
+    assert "another split" in one_line_here("evaluate", *out, "--split", "valid")
     assert (tmp_path / "ev" / "results.json").read_bytes() == before      # untouched
-    run_cli("evaluate", *out, "--split", "valid", "--overwrite", check=True)
+    assert cli_here("evaluate", *out, "--split", "valid", "--overwrite").returncode == 0
     assert json.loads((tmp_path / "ev" / "results.json").read_text())["split"] == "valid"
 
 

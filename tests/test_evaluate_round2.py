@@ -11,12 +11,11 @@ import numpy as np
 import pytest
 import torch
 
-from tests.helpers import one_line_error, run_cli
+from tests.helpers import copy_run, one_line_error, one_line_here, run_cli
 from workbench.analysis.evaluate import check_finite_predictions, evaluate, require_held_out, seen_flags, write_results
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import mask_names
 from workbench.train.data import Sample
-from workbench.train.trainer import TrainConfig, train
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 
@@ -24,11 +23,9 @@ UNWRITABLE = Path("/proc")         # Linux: no file can be made there, not even 
 
 
 @pytest.fixture(scope="module")
-def run(train_dataset, tmp_path_factory) -> Path:
+def run(smoke_run, tmp_path_factory) -> Path:
     """A smoke model trained on `train_dataset` (collected with --seed 11)."""
-    out = tmp_path_factory.mktemp("r2") / "run"
-    train(TrainConfig(dataset=str(train_dataset), out=str(out), profile="smoke", epochs=1), progress=False)
-    return out
+    return copy_run(smoke_run, tmp_path_factory.mktemp("r2") / "run")
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +49,9 @@ def edited_checkpoint(ck: Path, out: Path, edit) -> Path:
 
 
 def cli_error(*args: str) -> str:
-    """The one line a bad input gives at the CLI (exit 2, no traceback)."""
-    return one_line_error(run_cli(*args))
+    """The one line a bad input gives at the CLI (exit 2, no traceback), run in this interpreter (the CLI's own
+    process is the first test's and test_cli_fuzz's: here the refusal is what is tested, not the start-up)."""
+    return one_line_here(*args)
 
 
 def split_names(path: Path, *splits: str) -> set[str]:
@@ -74,7 +72,7 @@ def test_the_checkpoint_records_what_it_saw(ck, train_dataset):
 
 def test_the_whole_training_file_is_refused_in_one_line_and_nothing_is_written(ck, train_dataset, tmp_path):
     n_seen, n_all = len(split_names(train_dataset, "train", "valid")), len(split_names(train_dataset, "train", "valid", "test"))
-    line = cli_error("evaluate", "--checkpoint", str(ck), "--split", "all", "--out", str(tmp_path / "ev"))
+    line = one_line_error(run_cli("evaluate", "--checkpoint", str(ck), "--split", "all", "--out", str(tmp_path / "ev")))
     assert f"{n_seen} of {n_all} demos" in line and "seen in training" in line and "own training file" in line
     assert "--split test" in line and "--seed" in line and "--allow-seen" in line
     assert not (tmp_path / "ev").exists()

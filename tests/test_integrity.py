@@ -12,7 +12,7 @@ import h5py
 import pytest
 
 from tests.helpers import INTEGRITY_JOB as JOB
-from tests.helpers import ROOT, assert_same_contents, one_line_error, one_line_in_process, run_cli, zero, zero_images
+from tests.helpers import ROOT, assert_same_contents, cli_here, one_line_error, one_line_in_process, run_cli, zero, zero_images
 from tests.helpers import collect_job as collect
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import CHECKSUM_ATTR, PLANNED_ATTR, mask_names, merge
@@ -32,11 +32,11 @@ def refused_everywhere(path: Path, tmp_path: Path, words: tuple[str, ...], reade
     `words`; each of `lenient` (a reader that may not touch the damaged bytes) exit 0 or one line, never a
     traceback. The file is unchanged afterwards, byte for byte. Returns collect's and verify's lines."""
     before = path.read_bytes()
-    runs = {"collect": lambda: collect(path), "verify": lambda: run_cli("verify", str(path)),
-            "info": lambda: run_cli("info", str(path)),
-            "show": lambda: run_cli("show", str(path), "--out", str(tmp_path / "sheet.png")),
-            "train": lambda: run_cli("train", "--dataset", str(path), "--profile", "smoke", "--epochs", "1",
-                                     "--out", str(tmp_path / "run"), "--quiet")}
+    runs = {"collect": lambda: collect(path), "verify": lambda: run_cli("verify", str(path)),   # as a user runs them
+            "info": lambda: cli_here("info", str(path)),                                        # the readers here
+            "show": lambda: cli_here("show", str(path), "--out", str(tmp_path / "sheet.png")),
+            "train": lambda: cli_here("train", "--dataset", str(path), "--profile", "smoke", "--epochs", "1",
+                                      "--out", str(tmp_path / "run"), "--quiet")}
     lines = []
     for name in ("collect", "verify", *readers):
         line = one_line_error(runs[name]())

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.helpers import ROOT, one_line_error, run_cli
+from tests.helpers import ROOT, one_line_error, one_line_here, run_cli
 from workbench.cli import interrupted_hint
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import CHECKSUM_ATTR, mask_names, stored_digest
@@ -41,6 +41,11 @@ def cli_train(dataset: Path, out: Path, *extra: str) -> subprocess.CompletedProc
     return run_cli("train", "--dataset", str(dataset), "--out", str(out), *SMOKE, *extra)
 
 
+def train_refusal(dataset: Path, out: Path, *extra: str) -> str:
+    """The one line `cli_train` refuses with, run in this interpreter (no start-up to pay for a refusal)."""
+    return one_line_here("train", "--dataset", str(dataset), "--out", str(out), *SMOKE, *extra)
+
+
 def digests(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
 
@@ -59,16 +64,16 @@ def test_a_run_without_last_pt_is_refused_and_kept_byte_identical(train_dataset,
     shutil.copytree(finished, run)
     (run / "last.pt").unlink()                                  # best.pt, metrics.jsonl, config.json remain
     before = digests(run)
-    line = one_line_error(cli_train(train_dataset, run))
+    line = one_line_error(cli_train(train_dataset, run))          # once as a user meets it, in its own process
     assert "holds a training run already" in line and "best.pt" in line and "--overwrite" in line
     assert "--resume to continue" not in line                    # it cannot be resumed: no last.pt
-    line = one_line_error(cli_train(train_dataset, run, "--resume"))
+    line = train_refusal(train_dataset, run, "--resume")
     assert "no last.pt to resume from" in line and "--overwrite" in line
     assert digests(run) == before
 
 
 def test_resume_without_any_run_is_refused_and_makes_no_folder(train_dataset, tmp_path):
-    line = one_line_error(cli_train(train_dataset, tmp_path / "none", "--resume"))
+    line = train_refusal(train_dataset, tmp_path / "none", "--resume")
     assert "no last.pt to resume from" in line and "drop --resume" in line
     assert not (tmp_path / "none").exists()
 
@@ -78,9 +83,9 @@ def test_a_resumable_run_is_refused_without_resume_and_resume_with_overwrite_is_
     run = tmp_path / "run"
     shutil.copytree(finished, run)
     before = digests(run)
-    line = one_line_error(cli_train(train_dataset, run))
+    line = train_refusal(train_dataset, run)
     assert "holds a training run already" in line and "--resume" in line
-    assert "give one of them" in one_line_error(cli_train(train_dataset, run, "--resume", "--overwrite"))
+    assert "give one of them" in train_refusal(train_dataset, run, "--resume", "--overwrite")
     assert digests(run) == before
 
 
@@ -187,7 +192,7 @@ def test_a_split_leak_is_refused_naming_the_demo(train_dataset, tmp_path):
     bad = edited(train_dataset, tmp_path, "leak", leak)
     with h5py.File(bad, "r") as f:
         demo = f.attrs["leaked"]
-    line = one_line_error(cli_train(bad, tmp_path / "run"))
+    line = train_refusal(bad, tmp_path / "run")
     assert "leak" in line and f"{demo}" in line and "mask/train" in line and "mask/test" in line
     assert not (tmp_path / "run").exists()
 
@@ -242,7 +247,7 @@ def test_a_bad_label_or_image_is_named_in_one_line_before_training(train_dataset
     split = "valid" if "valid" in name else "train"
     with h5py.File(bad, "r") as f:
         demo = first(f, split)
-    line = one_line_error(cli_train(bad, tmp_path / "run"))
+    line = train_refusal(bad, tmp_path / "run")
     assert f"{demo} " in line and words in line, line
     assert "--lr" not in line
     assert not (tmp_path / "run").exists()                     # refused before anything was written
@@ -255,7 +260,7 @@ def test_another_tasks_bad_demo_does_not_stop_a_task_specific_run(train_dataset,
     bad = edited(train_dataset, tmp_path, "stir_nan", edit)
     proc = cli_train(bad, tmp_path / "run", "--variant", "task-specific", "--task", "pour")
     assert proc.returncode == 0, proc.stderr
-    assert "non-finite" in one_line_error(cli_train(bad, tmp_path / "all"))
+    assert "non-finite" in train_refusal(bad, tmp_path / "all")
 
 
 def test_depth_frames_are_checked_for_dtype_channels_and_finite_first_frame(tmp_path):
@@ -293,7 +298,7 @@ def test_a_non_finite_validation_is_one_line_not_a_traceback(train_dataset, tmp_
 # -- 9. --task on a model of every task ------------------------------------------------------------------------------
 @pytest.mark.parametrize("variant", ["msrnet", "msrnet-nossp"])
 def test_task_on_a_multi_task_model_is_refused(train_dataset, tmp_path, variant):
-    line = one_line_error(cli_train(train_dataset, tmp_path / "run", "--variant", variant, "--task", "pour"))
+    line = train_refusal(train_dataset, tmp_path / "run", "--variant", variant, "--task", "pour")
     assert "--task pour is for --variant task-specific" in line and variant in line
     assert not (tmp_path / "run").exists()
 

@@ -1,6 +1,8 @@
 """Each scripted expert reaches its goal (within 1 cm, and the paper's 2.25 cm criterion) over 20+ seeds."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -18,7 +20,9 @@ SEEDS = range(24)
 
 @pytest.fixture(scope="module")
 def world():
-    w = World(CAT, (64, 48))
+    """Without the pour's particles (`collect --water none`): where the arm ends is this file's question, what
+    the water did is test_outcomes' (each expert's task done, water and all)."""
+    w = World(replace(CAT, particles=replace(CAT.particles, mode="none")), (64, 48))
     yield w
     w.close()
 

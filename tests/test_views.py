@@ -302,7 +302,7 @@ def test_views_study_smoke(views_dataset, views_heldout, tmp_path, capsys):
     heatmap each and the panels; a second call trains nothing again."""
     runs = tmp_path / "views"
     args = ("reproduce", "--study", "views", "--profile", "smoke", "--runs", str(runs), "--dataset",
-            str(views_dataset), "--test-dataset", str(views_heldout), "--quiet")
+            str(views_dataset), "--test-dataset", str(views_heldout), "--epochs", "1", "--quiet")
     first = run_cli(*args, check=True)
     index = json.loads((runs / "views.json").read_text())
     assert [r["model"] for r in index["rows"]] == ["agentview", "agentview_depth", "agentview_sideview", "all_three"]

@@ -58,14 +58,15 @@ def test_wheel_in_a_fresh_venv_runs_the_smoke_loop_outside_the_tree(tmp_path):
     assert where.splitlines()[0].startswith(str(fresh_site)) and where.splitlines()[1] == "[]", where
 
     wb = str(venv / "bin" / "workbench")
+    # the grid trains and scores every model from the wheel (collect, train, evaluate, the tables' package data);
+    # `evaluate --floor` of one of its runs then, as a user would after it
     _run([wb, "collect", "--simple", "4", "--complex", "3", "--resolution", "64x48", "--workers", "1", "--quiet",
           "--out", "cm.hdf5"], away)
-    _run([wb, "train", "--dataset", "cm.hdf5", "--profile", "smoke", "--epochs", "1", "--out", "run", "--quiet"], away)
-    out = _run([wb, "evaluate", "--checkpoint", "run/best.pt", "--floor"], away).stdout
-    assert "Pre-rate(4.5)" in out and json.loads((away / "run" / "eval_test_all" / "results.json").read_text())["samples"]
-    _run([wb, "collect", "--simple", "2", "--complex", "2", "--seed", "1", "--resolution", "64x48", "--workers", "1",
+    _run([wb, "collect", "--simple", "1", "--complex", "1", "--seed", "1", "--resolution", "64x48", "--workers", "1",
           "--quiet", "--out", "test.hdf5"], away)
     _run([wb, "reproduce", "--profile", "smoke", "--dataset", "cm.hdf5", "--test-dataset", "test.hdf5", "--epochs", "1",
           "--runs", "grid", "--quiet"], away)
     tables = _run([wb, "tables", "--runs", "grid", "--no-figures"], away).stdout
     assert "83.3" in tables and "InceptionV3 + SSP" in tables          # the paper's numbers: package data
+    out = _run([wb, "evaluate", "--checkpoint", "grid/msrnet/best.pt", "--floor", "--out", "ev"], away).stdout
+    assert "Pre-rate(4.5)" in out and json.loads((away / "ev" / "results.json").read_text())["samples"]

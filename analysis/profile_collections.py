@@ -56,7 +56,9 @@ class StudyData:
 
 
 COLLECT = {
-    "smoke": Collections((160, 120), grid=Demos(6, 3), grid_test=Demos(2, 2), grid_simple=None, scaling=(),
+    # smoke: the frames the smoke model reads (96 wide; it takes 96x80), not the cpu profile's 160x120 -- its studies
+    # test the plumbing, and rendering is most of what their collections cost
+    "smoke": Collections((96, 72), grid=Demos(6, 3), grid_test=Demos(2, 2), grid_simple=None, scaling=(),
                          views=Demos(6), views_test=Demos(2), robustness=Demos(6), robustness_test=Demos(2),
                          bc=Demos(4, 4), bc_test=Demos(1, 1), bc_counts=(2, 4), tasks=Demos(4), tasks_test=Demos(2)),
     "cpu": Collections((160, 120), grid=Demos(1000, 100), grid_test=Demos(100, 100), grid_simple=300,

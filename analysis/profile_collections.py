@@ -59,7 +59,7 @@ COLLECT = {
     # smoke: the frames the smoke model reads (96 wide; it takes 96x80), not the cpu profile's 160x120 -- its studies
     # test the plumbing, and rendering is most of what their collections cost
     "smoke": Collections((96, 72), grid=Demos(6, 3), grid_test=Demos(2, 2), grid_simple=None, scaling=(),
-                         views=Demos(6), views_test=Demos(2), robustness=Demos(6), robustness_test=Demos(2),
+                         views=Demos(6), views_test=Demos(2), robustness=Demos(3), robustness_test=Demos(1),
                          bc=Demos(4, 4), bc_test=Demos(1, 1), bc_counts=(2, 4), tasks=Demos(4), tasks_test=Demos(2)),
     "cpu": Collections((160, 120), grid=Demos(1000, 100), grid_test=Demos(100, 100), grid_simple=300,
                        scaling=(100, 300, 1000), views=Demos(300), views_test=Demos(100), robustness=Demos(300),

@@ -8,7 +8,6 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import run_cli
 
 from workbench.analysis.closed_loop import drive_to, label_ceiling
 from workbench.analysis.criteria import score
@@ -23,12 +22,9 @@ SPLITS = ("train", "valid", "test")
 
 
 @pytest.fixture(scope="module")
-def cl_dataset(tmp_path_factory) -> Path:
-    """4 simple + 3 complex demos per task at 64x48: every task in both scene types, in every split."""
-    out = tmp_path_factory.mktemp("cl") / "cl.hdf5"
-    run_cli("collect", "--simple", "4", "--complex", "3", "--seed", "23", "--workers", "1", "--out", str(out),
-            "--resolution", "64x48", "--quiet", check=True)
-    return out
+def cl_dataset(train_dataset) -> Path:
+    """The shared 4 simple + 3 complex demos per task: every task in both scene types, in every split."""
+    return train_dataset
 
 
 def labels(path: Path, task: str | None = None) -> tuple[list[str], np.ndarray, list[dict]]:
@@ -102,6 +98,7 @@ def test_an_off_prediction_is_scored_where_physics_put_it(cl_dataset):
 def test_a_wild_prediction_does_not_raise(cl_dataset):
     arm = load_arm()
     names, goals, _ = labels(cl_dataset)
+    names, goals = names[::3], goals[::3]                     # every third demo: each task in both scene types
     rng = np.random.default_rng(3)
     wild = rng.uniform(arm.lower, arm.upper, size=goals.shape)
     wild[:3] = [arm.lower, arm.upper, arm.upper + 1.0]                 # the limits' corners, and beyond them

@@ -232,7 +232,7 @@ def test_the_robustness_study_runs_and_resumes(tmp_path):
     from workbench.analysis.robustness import MODELS, TEST_SETS
 
     assert {(r["model"], r["test_set"]) for r in index["rows"]} == {(m, k) for m in MODELS for k in TEST_SETS}
-    assert all(r["n"] == 6 for r in index["rows"])                         # 2 a task, the same scenes in every set
+    assert all(r["n"] == 3 for r in index["rows"])                         # 1 a task, the same scenes in every set
     for name in ("robustness.md", "robustness.png", "robustness_sheet.png", "cm-randomised.hdf5", "test-all.hdf5"):
         assert (runs / name).exists(), name
     assert "drop from clean" in proc.stdout

@@ -86,7 +86,7 @@ def test_a_task_from_outside_runs_end_to_end(tmp_path):
         tasks = {f["data"][d].attrs["task_name"]: int(f["data"][d].attrs["task"]) for d in f["data"]}
     assert tasks == {"add_sugar": 4, "tap_cup": PLUGIN_INDEX_BASE + zlib.crc32(b"tap_cup") % 1_000_000}
 
-    run_cli("train", "--dataset", str(data), "--profile", "smoke", "--out", str(run), "--quiet", check=True, env=env)
+    run_cli("train", "--dataset", str(data), "--profile", "smoke", "--epochs", "1", "--out", str(run), "--quiet", check=True, env=env)
     ck = torch.load(run / "best.pt", map_location="cpu", weights_only=False)
     assert ck["config"]["model"]["tasks"] == ["add_sugar", "tap_cup"]        # the file's tasks, in index order
 

@@ -23,17 +23,6 @@ import pytest
 
 from tests.helpers import SMALL, collect_job, run_cli
 
-# The files that take longest (`pytest --durations`, docs/throughput.md), longest first. pytest-xdist's loadfile hands
-# files to the workers in collection order, so a long file collected last (test_views, test_wheel) ran alone at the
-# end while the other core idled: collected first, the short files fill in behind them.
-LONGEST_FIRST = ("test_perturb.py", "test_views.py", "test_wheel.py", "test_evaluate.py", "test_evaluate_round2.py",
-                 "test_training.py", "test_ray.py", "test_integrity.py", "test_dataset.py", "test_training_round2.py")
-
-
-def pytest_collection_modifyitems(items: list) -> None:
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))     # stable: the rest keep their order
-
 
 def shared(tmp_path_factory, worker_id: str, name: str, make: Callable[[Path], None]) -> Path:
     """The file `name`, made by `make(path)` once for the whole run, whichever worker asks first."""

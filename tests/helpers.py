@@ -34,18 +34,9 @@ def one_line_error(proc: subprocess.CompletedProcess) -> str:
 
 
 def one_line_in_process(capsys, *argv: str) -> str:
-    """`one_line_error` for a command run in this process (no interpreter to start: for the many refusals that
-    come before any work); returns the line."""
-    from workbench.cli import main
-
-    try:
-        rc = main(list(argv))
-    except SystemExit as exc:                    # argparse's refusals
-        rc = exc.code
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert rc == 2 and len(lines) == 1 and "error" in lines[0] and "Traceback" not in err, err
-    return lines[0]
+    """`one_line_here` under the name and signature its many callers use (their `capsys` is not needed: `cli_here`
+    captures the command's output itself)."""
+    return one_line_here(*argv)
 
 
 def copy_run(run: Path, folder: Path) -> Path:

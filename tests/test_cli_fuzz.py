@@ -202,5 +202,4 @@ def test_a_checkpoint_tested_on_frames_of_another_resolution_says_so(world, orig
     assert json.loads((tmp_path / "ev" / "results.json").read_text())["notes"]
     same = cli_here("evaluate", "--checkpoint", str(world["ck"]), "--out", str(tmp_path / "ev2"))
     assert same.returncode == 0, same.stderr
-    same = same.stdout
-    assert "note:" not in same
+    assert "note:" not in same.stdout

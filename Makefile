@@ -36,11 +36,12 @@ quickstart: $(STAMP)
 	@echo "quickstart wrote everything under $(QS)/: the MSRnet run (msrnet/), its heatmap, contact_sheet.png, demo.gif,"
 	@echo "and the smoke grid's tables (smoke-grid/tables.md: untrained-scale models, the tables' structure only)"
 
-# the whole suite, on both cores (pytest-xdist: each test file's tests share a worker, Ray's and DDP's included)
+# the whole suite, on both cores (pytest-xdist: each test file's tests share a worker, Ray's and DDP's included;
+# the files in tests/conftest.py's order, longest first)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 # the edit-test loop: everything but the collections, trainings and whole studies marked slow
 test-fast: $(STAMP)

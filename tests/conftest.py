@@ -21,7 +21,22 @@ from typing import Callable
 
 import pytest
 
-from tests.helpers import SMALL, collect_job, run_cli
+from tests.helpers import SMALL, SMOKE_GRID, collect_job, run_cli
+
+# The files that take longest (docs/throughput.md), longest first; `make test` passes --no-loadscope-reorder, so
+# pytest-xdist's loadfile hands the files out in this order (its default re-sorts them by their number of tests,
+# and the one-test wheel file ran its 2 minutes last and alone while the other core idled). The short files fill
+# in behind the long ones. test_evaluate (which makes the shared smoke grid) comes well before test_wheel (which
+# reads it), so no worker waits on the other for it.
+LONGEST_FIRST = ("test_perturb.py", "test_views.py", "test_evaluate.py", "test_scheduler.py", "test_ray.py",
+                 "test_dataset.py", "test_ddp.py", "test_task_plugins.py", "test_precision.py", "test_wheel.py",
+                 "test_scaling.py", "test_training.py", "test_integrity.py", "test_evaluate_round2.py",
+                 "test_cli_fuzz.py", "test_training_round2.py")
+
+
+def pytest_collection_modifyitems(items: list) -> None:
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))     # stable: the rest keep their order
 
 
 def shared(tmp_path_factory, worker_id: str, name: str, make: Callable[[Path], None]) -> Path:
@@ -68,6 +83,16 @@ def smoke_run(tmp_path_factory, worker_id, train_dataset) -> Path:
 
     return shared(tmp_path_factory, worker_id, "smoke_run", lambda out: train(
         TrainConfig(dataset=str(train_dataset), out=str(out), profile="smoke", epochs=1), progress=False))
+
+
+@pytest.fixture(scope="session")
+def smoke_grid(tmp_path_factory, worker_id, train_dataset, small_dataset) -> Path:
+    """The smoke grid (Tables I-III's eight models, one epoch, and the scaling study at 2 demos a task), reproduced
+    once for the run: test_evaluate checks it and test_wheel writes its tables from the wheel. Shared: a test that
+    runs the grid again or writes its tables takes a copy (`tests.helpers.copy_run`)."""
+    return shared(tmp_path_factory, worker_id, "smoke_grid", lambda out: run_cli(
+        "reproduce", "--dataset", str(train_dataset), "--test-dataset", str(small_dataset), "--runs", str(out),
+        *SMOKE_GRID, check=True))
 
 
 @pytest.fixture(scope="session")

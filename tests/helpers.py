@@ -13,6 +13,8 @@ from workbench.recorders.hdf5 import IMAGE_KEY
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "tests" / "reference"          # torchvision names and reference logits, shipped
 SMALL = ["--resolution", "96x72", "--quiet"]
+# the smoke grid's settings (conftest's smoke_grid; test_evaluate runs it again on a copy with these)
+SMOKE_GRID = ["--profile", "smoke", "--epochs", "1", "--cpus-per-run", "1", "--scaling", "2", "--quiet"]
 
 
 def run_cli(*args: str, check: bool = False, timeout: float = 600,

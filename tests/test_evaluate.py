@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.helpers import cli_here, copy_run, one_line_error, one_line_here, one_line_in_process, pybullet_tcp, run_cli
+from tests.helpers import SMOKE_GRID, cli_here, copy_run, one_line_error, one_line_here, one_line_in_process, pybullet_tcp, run_cli
 from workbench.analysis.closed_loop import drive_to
 from workbench.analysis.evaluate import evaluate
 from workbench.recorders.hdf5 import mask_names
@@ -74,11 +74,11 @@ def test_task_specific_is_scored_on_its_own_task(train_dataset, tmp_path):
     assert {s["task"] for s in res["samples"]} == {"stir"} and res["overall"]["rea_rate"] is None
 
 
-def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(train_dataset, small_dataset, tmp_path):
-    runs = tmp_path / "runs"
-    base = ["reproduce", "--profile", "smoke", "--dataset", str(train_dataset), "--test-dataset", str(small_dataset),
-            "--runs", str(runs), "--epochs", "1", "--cpus-per-run", "1", "--scaling", "2", "--quiet"]
-    run_cli(*base, check=True)
+def test_reproduce_smoke_writes_three_tables_comparisons_and_a_heatmap(smoke_grid, train_dataset, small_dataset,
+                                                                       tmp_path):
+    runs = copy_run(smoke_grid, tmp_path / "runs")      # conftest's grid, made by the same command as `base`
+    base = ["reproduce", "--dataset", str(train_dataset), "--test-dataset", str(small_dataset), "--runs", str(runs),
+            *SMOKE_GRID]
     scaling = json.loads((runs / "scaling" / "scaling.json").read_text())
     assert [r["demos_per_task"] for r in scaling["rows"]] == [2] and (runs / "scaling" / "msrnet_2" / "done.json").exists()
     for name in ("tables.md", "table_1.png", "table_2.png", "table_3.png", "heatmap_msrnet.png", "reproduce.json",

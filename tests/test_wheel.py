@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import ROOT
+from tests.helpers import ROOT, copy_run
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 
@@ -25,7 +25,7 @@ def _run(cmd: list[str], cwd: Path, timeout: float = 600) -> subprocess.Complete
     return proc
 
 
-def test_wheel_in_a_fresh_venv_runs_the_smoke_loop_outside_the_tree(tmp_path):
+def test_wheel_in_a_fresh_venv_runs_the_smoke_loop_outside_the_tree(smoke_grid, tmp_path):
     dist = tmp_path / "dist"
     try:
         import setuptools  # noqa: F401  (build here, offline, with the environment's setuptools)
@@ -58,15 +58,14 @@ def test_wheel_in_a_fresh_venv_runs_the_smoke_loop_outside_the_tree(tmp_path):
     assert where.splitlines()[0].startswith(str(fresh_site)) and where.splitlines()[1] == "[]", where
 
     wb = str(venv / "bin" / "workbench")
-    # the grid trains and scores every model from the wheel (collect, train, evaluate, the tables' package data);
-    # `evaluate --floor` of one of its runs then, as a user would after it
+    # the wheel collects, trains and scores a model (`evaluate --floor`: the floor from the training collection),
+    # and writes Tables I-III beside the paper's numbers (package data) from conftest's smoke grid, which the
+    # source tree reproduced (test_evaluate checks the grid itself; here it is the wheel's reading of it)
     _run([wb, "collect", "--simple", "4", "--complex", "3", "--resolution", "64x48", "--workers", "1", "--quiet",
           "--out", "cm.hdf5"], away)
-    _run([wb, "collect", "--simple", "1", "--complex", "1", "--seed", "1", "--resolution", "64x48", "--workers", "1",
-          "--quiet", "--out", "test.hdf5"], away)
-    _run([wb, "reproduce", "--profile", "smoke", "--dataset", "cm.hdf5", "--test-dataset", "test.hdf5", "--epochs", "1",
-          "--runs", "grid", "--quiet"], away)
-    tables = _run([wb, "tables", "--runs", "grid", "--no-figures"], away).stdout
-    assert "83.3" in tables and "InceptionV3 + SSP" in tables          # the paper's numbers: package data
-    out = _run([wb, "evaluate", "--checkpoint", "grid/msrnet/best.pt", "--floor", "--out", "ev"], away).stdout
+    _run([wb, "train", "--dataset", "cm.hdf5", "--profile", "smoke", "--epochs", "1", "--out", "run", "--quiet"], away)
+    out = _run([wb, "evaluate", "--checkpoint", "run/best.pt", "--floor", "--out", "ev"], away).stdout
     assert "Pre-rate(4.5)" in out and json.loads((away / "ev" / "results.json").read_text())["samples"]
+    grid = copy_run(smoke_grid, away / "grid")
+    tables = _run([wb, "tables", "--runs", str(grid), "--no-figures"], away).stdout
+    assert "83.3" in tables and "InceptionV3 + SSP" in tables          # the paper's numbers: package data

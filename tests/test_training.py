@@ -62,7 +62,12 @@ def test_resume_gives_the_same_weights_and_same_seed_same_weights(train_dataset,
     smoke(train_dataset, tmp_path / "again", epochs=3)
     smoke(train_dataset, tmp_path / "sliced", epochs=3, stop_after=2)
     assert load_checkpoint(tmp_path / "sliced" / "last.pt")["epoch"] == 2
-    smoke(train_dataset, tmp_path / "sliced", epochs=3, resume=True)
+    first = load_checkpoint(tmp_path / "sliced" / "last.pt")["record"]["elapsed_s"]
+    rest = smoke(train_dataset, tmp_path / "sliced", epochs=3, resume=True)
+    # the resumed call's clock starts where the first call's kept epochs ended: wall_s is the whole training's
+    log = [json.loads(line)["elapsed_s"] for line in (tmp_path / "sliced" / "metrics.jsonl").read_text().splitlines()]
+    assert log == sorted(log) and log[1] == first and log[2] > first
+    assert rest["wall_s"] >= log[2] > first
     straight = load_checkpoint(tmp_path / "straight" / "last.pt")["model"]
     assert same_weights(straight, load_checkpoint(tmp_path / "again" / "last.pt")["model"])
     assert same_weights(straight, load_checkpoint(tmp_path / "sliced" / "last.pt")["model"])

@@ -236,6 +236,7 @@ class Session:
     scaler: Any = None                               # fp16's gradient scaler, else None
     step_net: nn.Module | None = None                # what training batches go through: `net`, compiled or not
     algo: Algorithm | None = None                    # None: MSRnet's (MSRNET)
+    trained_s: float = 0.0                           # seconds of training behind last.pt's epoch (restore)
 
 
 def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None,
@@ -436,6 +437,7 @@ def restore(s: Session) -> None:
     torch.set_rng_state(ck["rng"])
     s.gen.set_state(ck["loader_rng"])
     s.start_epoch, s.best = int(ck["epoch"]), ck.get("best_metrics")
+    s.trained_s = float((ck.get("record") or {}).get("elapsed_s", 0.0))     # a resumed run's clock goes on
     if s.ranks.main:
         mend_after_kill(s.out, ck)
 
@@ -605,7 +607,7 @@ def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
         write_config(s)
     epochs, steps = s.recipe.epochs, len(s.train_dl)
     history = []
-    t0 = time.perf_counter()
+    t0 = time.perf_counter() - s.trained_s       # elapsed_s and wall_s count every call's kept epochs, not this call's
     bar = tqdm(total=epochs * steps, initial=s.start_epoch * steps, disable=not progress, unit="batch",
                dynamic_ncols=True)
     last = epochs if cfg.stop_after is None else min(epochs, s.start_epoch + cfg.stop_after)

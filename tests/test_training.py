@@ -215,3 +215,33 @@ def test_a_run_from_before_a_recipe_field_existed_resumes_with_its_default(train
     torch.save(ck, path)
     with pytest.raises(WorkbenchError, match="select"):                      # but not as another value
         smoke(train_dataset, tmp_path / "run", epochs=2, resume=True, select="last")
+
+
+def test_ema_weights_are_what_the_checkpoint_predicts_with_and_resume_keeps_the_average(train_dataset, tmp_path):
+    from workbench.train.ema import ema_decay
+    from workbench.train.predict import predict
+    from workbench.train.trainer import build
+
+    smoke(train_dataset, tmp_path / "straight", epochs=3, ema=0.9)
+    smoke(train_dataset, tmp_path / "sliced", epochs=3, ema=0.9, stop_after=1)
+    smoke(train_dataset, tmp_path / "sliced", epochs=3, ema=0.9, resume=True)
+    straight, sliced = (load_checkpoint(tmp_path / r / "last.pt") for r in ("straight", "sliced"))
+    assert same_weights(straight["model"], sliced["model"])              # the average, across the resume
+    assert same_weights(straight["live_model"], sliced["live_model"])
+    assert straight["ema"]["steps"] == sliced["ema"]["steps"] >= 3       # one update a step, counted across it
+    assert not same_weights(straight["model"], straight["live_model"])   # the average is not the last step's weights
+    # best.pt's `model` (what evaluate loads) is the average: its validation predictions are the recorded metrics
+    best = load_checkpoint(tmp_path / "straight" / "best.pt")
+    s = build(TrainConfig(dataset=str(train_dataset), out=str(tmp_path / "probe"), profile="smoke", ema=0.9))
+    s.model.load_state_dict(best["model"])
+    pred = predict(s.model, s.valid_dl, s.device)
+    from workbench.train.trainer import validation_metrics
+    assert validation_metrics(pred, s.valid_s, s.cfg.loss)["prediction_loss"] == pytest.approx(
+        best["metrics"]["prediction_loss"], rel=1e-5)
+    s.model.load_state_dict(best["live_model"])
+    live = validation_metrics(predict(s.model, s.valid_dl, s.device), s.valid_s, s.cfg.loss)["prediction_loss"]
+    assert live != pytest.approx(best["metrics"]["prediction_loss"], rel=1e-5)
+    # the warm-up: the first steps follow the young model, later ones keep the recipe's decay
+    assert ema_decay(0.9, 1) == pytest.approx(2 / 11) and ema_decay(0.9, 1000) == 0.9
+    with pytest.raises(WorkbenchError, match="--ema"):
+        smoke(train_dataset, tmp_path / "bad", ema=1.0)

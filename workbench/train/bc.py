@@ -141,7 +141,7 @@ def run_epoch(s: Session, bar=None, epoch: int = 0) -> dict[str, float]:
             s.scaler.scale(loss).backward()
             s.scaler.step(s.opt)
             s.scaler.update()
-        s.sched.step()
+        s.stepped()
         total += float(loss.detach()) * len(x)
         n += len(x)
         if bar is not None:
@@ -153,10 +153,10 @@ def run_epoch(s: Session, bar=None, epoch: int = 0) -> dict[str, float]:
 @torch.no_grad()
 def validate(s: Session) -> dict:
     """The chunk's L1 over mask/valid's frames, and the next action's alone (what the policy sends first)."""
-    s.model.eval()
+    s.eval_model.eval()
     chunk, first, n = 0.0, 0.0, 0
     for x, pos, task, target in s.valid_dl:
-        err = (_forward(s, s.model, x, pos, task).float().cpu() - target).abs()
+        err = (_forward(s, s.eval_model, x, pos, task).float().cpu() - target).abs()
         chunk += float(err.mean(dim=(1, 2)).sum())
         first += float(err[:, 0].mean(dim=1).sum())
         n += len(x)

@@ -45,6 +45,8 @@ class Recipe:
     bn_recalibrate: bool = flag(False, "recompute BatchNorm statistics on the training set before each validation")
     clutter: float = flag(0.0, "share of training images given painted distractor boxes (0 = none; README: profiles)",
                           metavar="SHARE", rule="nonneg")                         # augment.py
+    ema: float = flag(0.0, "decay of the weights' moving average that validation, best.pt and prediction use (0 = off; "
+                      "e.g. 0.98: train/ema.py)", metavar="DECAY", rule="nonneg")
     select: str = flag("best", "which epoch best.pt keeps: the best validation, or the last (default: best; last "
                        "with --init-from, a fine-tune)", choices=SELECTIONS)      # last: a validation too small to rank
 
@@ -65,6 +67,8 @@ class Recipe:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise WorkbenchError(f"--{name.replace('_', '-')} must be a finite number >= 0, got {v}")
+        if self.ema >= 1:
+            raise WorkbenchError(f"--ema is a decay below 1 (0 = off), got {self.ema}")
         if self.momentum >= 1:
             raise WorkbenchError(f"--momentum must be below 1, got {self.momentum}")
         if self.batch_size < 2:

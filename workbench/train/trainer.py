@@ -37,6 +37,7 @@ from workbench.tasks import PAPER_RADII_CM, PAPER_RADIUS_KEYS, TASKS
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
 from workbench.train.checkpoint import SEEN, load_checkpoint, save_checkpoint, seen_record
+from workbench.train.ema import WeightAverage
 from workbench.train.data import (
     CMDataset,
     Sample,
@@ -237,6 +238,22 @@ class Session:
     step_net: nn.Module | None = None                # what training batches go through: `net`, compiled or not
     algo: Algorithm | None = None                    # None: MSRnet's (MSRNET)
     trained_s: float = 0.0                           # seconds of training behind last.pt's epoch (restore)
+    ema: WeightAverage | None = None                 # the weights' moving average (recipe.ema > 0), else None
+
+    def __post_init__(self) -> None:
+        if self.ema is None and self.recipe.ema > 0:
+            self.ema = WeightAverage(self.model, self.recipe.ema)
+
+    @property
+    def eval_model(self) -> nn.Module:
+        """What validation, best.pt and prediction use: the moving average where the recipe keeps one."""
+        return self.model if self.ema is None else self.ema.model
+
+    def stepped(self) -> None:
+        """After every optimiser step (and its schedule's): the moving average follows."""
+        self.sched.step()
+        if self.ema is not None:
+            self.ema.update(self.model)
 
 
 def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None,
@@ -431,7 +448,11 @@ def restore(s: Session) -> None:
             n = diff[0]
             raise WorkbenchError(f"{last}: was made with {key} {n}={theirs_v.get(n)!r}, this run asks "
                                  f"{mine_v.get(n)!r}; cannot resume (pick another --out)")
-    s.model.load_state_dict(ck["model"])
+    if s.ema is not None:
+        s.model.load_state_dict(ck["live_model"])
+        s.ema.load(ck["model"], ck["ema"])
+    else:
+        s.model.load_state_dict(ck["model"])
     s.opt.load_state_dict(ck["optimizer"])
     s.sched.load_state_dict(ck["scheduler"])
     torch.set_rng_state(ck["rng"])
@@ -492,7 +513,7 @@ def train_on_batch(s: Session, x: torch.Tensor, j: torch.Tensor, t: torch.Tensor
         s.scaler.scale(terms["total"]).backward()
         s.scaler.step(s.opt)
         s.scaler.update()
-    s.sched.step()
+    s.stepped()
     return {k: float(v.detach()) for k, v in terms.items()}
 
 
@@ -539,8 +560,8 @@ def validate(s: Session) -> dict:
         ds = cast(CMDataset, s.train_dl.dataset)
         batches = DataLoader(ds, batch_size=min(s.recipe.batch_size, len(ds)), shuffle=False,
                              drop_last=len(ds) > s.recipe.batch_size)   # equal batches: each counts the same
-        recalibrate_batchnorm(s.model, batches, s.device, s.precision)
-    pred = distributed.gather_predictions(predict(cast(MSRnet, s.model), s.valid_dl, s.device, s.precision), s.ranks)
+        recalibrate_batchnorm(s.eval_model, batches, s.device, s.precision)
+    pred = distributed.gather_predictions(predict(cast(MSRnet, s.eval_model), s.valid_dl, s.device, s.precision), s.ranks)
     return validation_metrics(pred, s.valid_s, s.cfg.loss)
 
 
@@ -561,11 +582,13 @@ def save(s: Session, epoch: int, metrics: dict, record: dict) -> None:
         s.best = metrics
     if not s.ranks.main:
         return
-    payload = {"model": s.model.state_dict(), "config": s.config,
+    payload = {"model": s.eval_model.state_dict(), "config": s.config,
                "dataset": {"path": s.config["train"]["dataset"], "fingerprint": s.fingerprint}, SEEN: s.seen,
                "epoch": epoch, "metrics": metrics, "optimizer": s.opt.state_dict(), "scheduler": s.sched.state_dict(),
                "rng": torch.get_rng_state(), "loader_rng": s.gen.get_state(), "best_metrics": s.best,
                "improved": improved, "record": record}
+    if s.ema is not None:                     # `model` is what predicts (the average); resume needs the live weights too
+        payload |= {"live_model": s.model.state_dict(), "ema": s.ema.state()}
     save_checkpoint(s.out / "last.pt", payload)
     if improved:
         save_checkpoint(s.out / "best.pt", payload)

@@ -26,16 +26,12 @@ def register(sub) -> dict:
                                                     "(McNemar)"))
     add_tables_args(sub.add_parser("tables", help="Tables I-III beside the paper's numbers, and their figures"))
     add_heatmap_args(sub.add_parser("heatmap", help="failure heatmap over the table from a results.json"))
-    from workbench.analysis.rollout import add_rollout_args, cmd_rollout
-
-    add_rollout_args(sub.add_parser("rollout", help="score a policy (expert, replay, msrnet, or your own) in the "
-                                                    "Gymnasium environments by physical outcome; eval_info.json"))
-    from workbench.analysis.proxy import add_proxy_args, cmd_proxy
+    from workbench.analysis.eval.proxy import add_proxy_args, cmd_proxy
 
     add_proxy_args(sub.add_parser("proxy", help="the paper's criterion against physical success, from a closed-loop "
                                                 "results.json: 2x2 tables, kappa, the best-agreeing radius"))
     return {"evaluate": cmd_evaluate, "reproduce": cmd_reproduce, "scaling": cmd_scaling, "compare": cmd_compare,
-            "tables": cmd_tables, "heatmap": cmd_heatmap, "rollout": cmd_rollout, "proxy": cmd_proxy}
+            "tables": cmd_tables, "heatmap": cmd_heatmap, "proxy": cmd_proxy}
 
 
 def add_evaluate_args(e: argparse.ArgumentParser) -> None:
@@ -160,7 +156,8 @@ def add_heatmap_args(h: argparse.ArgumentParser) -> None:
 
 
 def cmd_evaluate(args) -> int:
-    from workbench.analysis.evaluate import check_out_folder, evaluate, summary_table, write_results
+    from workbench.analysis.eval.evaluate import evaluate
+    from workbench.analysis.eval.results import check_out_folder, summary_table, write_results
     from workbench.train.checkpoint import load_checkpoint
 
     out = args.out or args.checkpoint.parent / f"eval_{args.split}_{args.scenes}"
@@ -176,7 +173,7 @@ def cmd_evaluate(args) -> int:
         print(f"note: {note}")
     print(f"wrote {path} and {csv_path}")
     if args.floor:
-        from workbench.analysis.floor import per_task_mean_results
+        from workbench.analysis.eval.floor import per_task_mean_results
 
         trained = load_checkpoint(args.checkpoint)["config"]["train"]
         floor = per_task_mean_results(Path(trained["dataset"]), trained["scenes"], Path(result["dataset"]),
@@ -191,7 +188,7 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from workbench.analysis.reproduce import reproduce
+    from workbench.analysis.studies.reproduce import reproduce
     from workbench.collect import default_workers
     from workbench.models.backbones import BACKBONES
 
@@ -201,7 +198,7 @@ def cmd_reproduce(args) -> int:
         if not sep or name not in BACKBONES or not path:
             raise WorkbenchError(f"--pretrained wants BACKBONE=PATH ({', '.join(BACKBONES)}), got {item!r}")
         pretrained[name] = Path(path)
-    from workbench.analysis.scheduler import Resources
+    from workbench.analysis.studies.scheduler import Resources
 
     cpus = args.cpus_per_run or 1
     parallel = args.parallel or (1 if args.backend == "local" else max(1, default_workers() // cpus))
@@ -233,7 +230,7 @@ def cmd_reproduce(args) -> int:
 
 
 def _views(args, resources) -> int:
-    from workbench.analysis.views import format_views, run_views
+    from workbench.analysis.studies.views import format_views, run_views
     from workbench.collect import default_workers
 
     if args.scaling or args.pretrained or args.closed_loop:
@@ -250,7 +247,7 @@ def _views(args, resources) -> int:
 
 
 def _robustness(args, resources) -> int:
-    from workbench.analysis.robustness import format_robustness, run_robustness
+    from workbench.analysis.studies.robustness import format_robustness, run_robustness
     from workbench.collect import default_workers
     from workbench.perturb import parse_factors
 
@@ -269,7 +266,7 @@ def _robustness(args, resources) -> int:
 
 
 def _bc(args, resources) -> int:
-    from workbench.analysis.bc_study import format_bc, run_bc
+    from workbench.analysis.studies.bc import format_bc, run_bc
     from workbench.collect import default_workers
     from workbench.tasks import SCENE_TYPES
 
@@ -287,7 +284,7 @@ def _bc(args, resources) -> int:
 
 
 def _tasks(args, resources) -> int:
-    from workbench.analysis.tasks_study import format_tasks, run_tasks
+    from workbench.analysis.studies.tasks import format_tasks, run_tasks
     from workbench.collect import default_workers
 
     if args.scaling or args.pretrained or args.train_seeds != 1 or args.fusion != "concat" or args.closed_loop:
@@ -303,14 +300,14 @@ def _tasks(args, resources) -> int:
 
 
 def cmd_scaling(args) -> int:
-    from workbench.analysis.scaling import run_scaling
+    from workbench.analysis.studies.scaling import run_scaling
 
     for p in (args.dataset, args.test_dataset):
         if not p.exists():
             raise WorkbenchError(f"{p}: no such file")
     index = run_scaling(args.runs, args.dataset, args.test_dataset, args.counts, args.profile, args.seed,
                         args.epochs, progress=not args.quiet, force=args.force)
-    from workbench.analysis.scaling import format_scaling
+    from workbench.analysis.studies.scaling import format_scaling
 
     print(format_scaling(index), end="")
     print(f"wrote {args.runs / 'scaling.json'}, {args.runs / 'scaling.md'} and {args.runs / 'scaling.png'}")
@@ -318,8 +315,8 @@ def cmd_scaling(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from workbench.analysis.compare import compare, format_comparisons
-    from workbench.analysis.evaluate import load_results
+    from workbench.analysis.eval.results import load_results
+    from workbench.analysis.stats.compare import compare, format_comparisons
 
     a, b = load_results(args.a), load_results(args.b)
     la, lb = args.labels or ((a.get("model") or {}).get("variant") or "A", (b.get("model") or {}).get("variant") or "B")
@@ -327,7 +324,7 @@ def cmd_compare(args) -> int:
     if not (args.a_seeds or args.b_seeds):
         print(json.dumps(rows, indent=1) if args.json else format_comparisons(rows))
         return 0
-    from workbench.analysis.seeds import format_seed_differences, seed_difference
+    from workbench.analysis.stats.seeds import format_seed_differences, seed_difference
 
     runs_a = [a] + [load_results(p) for p in args.a_seeds]
     runs_b = [b] + [load_results(p) for p in args.b_seeds]
@@ -342,7 +339,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_tables(args) -> int:
-    from workbench.analysis.tables import collect_rows, format_report, plot_tables
+    from workbench.analysis.report.tables import collect_rows, format_report, plot_tables
 
     print(format_report(args.runs, args.format), end="")
     if not args.no_figures:
@@ -352,7 +349,7 @@ def cmd_tables(args) -> int:
 
 
 def cmd_heatmap(args) -> int:
-    from workbench.analysis.heatmap import heatmap
+    from workbench.analysis.report.heatmap import heatmap
 
     out = args.out or args.results.with_name("heatmap.png")
     print(f"wrote {heatmap(args.results, out, args.cells)}")

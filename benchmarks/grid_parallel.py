@@ -20,7 +20,7 @@ from pathlib import Path
 
 
 def timed_grid(runs: Path, dataset: Path, profile: str, epochs: int, resources) -> float:
-    from workbench.analysis.reproduce import _train_grid
+    from workbench.analysis.studies.reproduce import _train_grid
 
     t0 = time.perf_counter()
     _train_grid(runs, dataset, profile, 0, epochs, {}, False, lambda *_: None, resources)
@@ -50,8 +50,8 @@ def main() -> None:
 
     import torch
 
-    from workbench.analysis.reproduce import RUNS
-    from workbench.analysis.scheduler import Resources
+    from workbench.analysis.studies.reproduce import RUNS
+    from workbench.analysis.studies.scheduler import Resources
 
     threads = torch.get_num_threads()
     out: dict = {"profile": args.profile, "epochs": args.epochs, "parallel": args.parallel, "backend": args.backend}

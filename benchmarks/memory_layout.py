@@ -18,7 +18,8 @@ import torch
 
 from workbench.arm import load_arm
 from workbench.device import available_cores, fast_layout
-from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.policies.msrnet.config import ModelConfig
+from workbench.policies.msrnet.model import MSRnet
 from workbench.tasks import PAPER_TASKS
 from workbench.train.loss import LossConfig, combined_loss
 from workbench.train.profiles import PROFILES

@@ -38,7 +38,7 @@ def env_rates(episodes: int, resolution: tuple[int, int]) -> dict[str, float]:
     import gymnasium as gym
 
     import workbench.envs  # noqa: F401
-    from workbench.envs.policies import ExpertPolicy
+    from workbench.policies.expert import ExpertPolicy
 
     out = {}
     for name, env_id, water in (("pour steps/s, particles", "workbench/Pour-v0", "particles"),

@@ -6,7 +6,7 @@ one run, so the ratios hold on a shared, noisy machine.
     python benchmarks/train_roofline.py --dataset data/cm-cpu.hdf5 [--profiles cpu paper] [--compile]
         [--steps 12] [--json out.json]
 
-Each row times, in rounds interleaved with the other rows, `workbench.train.trainer.train_on_batch` (the real
+Each row times, in rounds interleaved with the other rows, `workbench.policies.goal.training.train_on_batch` (the real
 step: autocast forward, fp32 loss, backward, optimiser, schedule) on batches of the real loader held in memory, so
 the loader's cost is measured apart.
 """
@@ -22,6 +22,7 @@ from pathlib import Path
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
+from workbench.policies.goal import training as goal
 from workbench.train import trainer
 from workbench.train.augment import epoch_generator, paste_clutter
 from workbench.train.optim import make_optimizer, make_scheduler
@@ -61,7 +62,7 @@ def step_flops(s: trainer.Session, x: torch.Tensor, j: torch.Tensor, t: torch.Te
     """FLOPs of one training step (forward and backward; the optimiser's are counted too, and are negligible)."""
     counter = FlopCounterMode(display=False)
     with counter:
-        trainer.train_on_batch(s, x, j, t)
+        goal.train_on_batch(s, x, j, t)
     return int(counter.get_total_flops())
 
 
@@ -69,7 +70,7 @@ def first_step(s: trainer.Session, batches: list) -> float:
     """Seconds of the first two steps (the compile's, where there is one): outside the rates."""
     t0 = time.perf_counter()
     for b in batches[:2]:
-        trainer.train_on_batch(s, *b)
+        goal.train_on_batch(s, *b)
     return time.perf_counter() - t0
 
 
@@ -81,7 +82,7 @@ def interleaved_rates(sessions: list[trainer.Session], batches: list, steps: int
         for k, s in enumerate(sessions):
             t0 = time.perf_counter()
             for i in range(steps):
-                trainer.train_on_batch(s, *batches[i % len(batches)])
+                goal.train_on_batch(s, *batches[i % len(batches)])
             times[k].append((time.perf_counter() - t0) / steps)
     return [statistics.median(t) for t in times]
 

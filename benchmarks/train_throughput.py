@@ -18,7 +18,8 @@ from torch.utils.data import DataLoader
 from workbench.arm import load_arm
 from workbench.device import fast_layout
 from workbench.models.backbones import make_backbone
-from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.policies.msrnet.config import ModelConfig
+from workbench.policies.msrnet.model import MSRnet
 from workbench.tasks import PAPER_TASKS
 from workbench.train.data import CMDataset, select_demos
 from workbench.train.loss import LossConfig, combined_loss

@@ -41,7 +41,8 @@ def training(cameras: tuple[str, ...], depth: bool, steps: int, fusion: str = "c
 
     from workbench.arm import load_arm
     from workbench.device import fast_layout
-    from workbench.models.msrnet import ModelConfig, MSRnet
+    from workbench.policies.msrnet.config import ModelConfig
+    from workbench.policies.msrnet.model import MSRnet
     from workbench.train.profiles import PROFILES
 
     prof = PROFILES["cpu"]

@@ -13,13 +13,14 @@ import torch
 from conftest import run_cli
 from helpers import one_line_in_process
 
-from workbench.analysis.policies import temporal_ensemble
 from workbench.arm import load_arm
 from workbench.errors import WorkbenchError
-from workbench.models.bc import BCConfig, BCNet
+from workbench.policies.bc.config import BCConfig
+from workbench.policies.bc.data import BCFrames, chunk_targets
+from workbench.policies.bc.model import BCNet
+from workbench.policies.bc.rollout import temporal_ensemble
+from workbench.policies.bc.training import chunk_l1
 from workbench.tasks import PAPER_TASKS
-from workbench.train.bc import chunk_l1
-from workbench.train.bc_data import BCFrames, chunk_targets
 from workbench.train.data import select_demos
 from workbench.train.precision import autocast, native_bf16
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from helpers import one_line_in_process
 
-from workbench.analysis.bc_study import (
+from workbench.analysis.studies.bc import (
     CEILING,
     POLICIES,
     BCStudy,
@@ -17,7 +17,7 @@ from workbench.analysis.bc_study import (
     run_name,
     summarise,
 )
-from workbench.analysis.study import StudyRun
+from workbench.analysis.studies.study import StudyRun
 from workbench.errors import WorkbenchError
 
 TASKS = ("pour", "take_spoon", "stir")

@@ -9,9 +9,9 @@ import h5py
 import numpy as np
 import pytest
 
-from workbench.analysis.closed_loop import drive_to, label_ceiling
-from workbench.analysis.criteria import score
-from workbench.analysis.evaluate import load_results, summary_table, write_results
+from workbench.analysis.eval.closed_loop import drive_to, label_ceiling
+from workbench.analysis.eval.criteria import score
+from workbench.analysis.eval.results import load_results, summary_table, write_results
 from workbench.arm import PlanarIK, load_arm
 from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import PAPER_TASKS, TASKS

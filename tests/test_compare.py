@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from workbench.analysis.compare import (
+from workbench.analysis.stats.compare import (
     combine,
     compare,
     format_comparisons,
@@ -16,8 +16,8 @@ from workbench.analysis.compare import (
     paired_counts,
     paired_difference_ci,
 )
-from workbench.analysis.rates import wilson
 from workbench.errors import WorkbenchError
+from workbench.rates import wilson
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 

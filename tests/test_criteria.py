@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.analysis.criteria import success
+from workbench.analysis.eval.criteria import success
 from workbench.errors import WorkbenchError
 
 TARGET = np.array([0.2, -0.1, 0.09])

@@ -5,10 +5,11 @@ import json
 import pytest
 
 from tests.helpers import one_line_error, run_cli
-from workbench.models.msrnet import MSRnet
+from workbench.policies.msrnet.model import MSRnet
+from workbench.policies.msrnet.training import model_config
 from workbench.train.checkpoint import load_checkpoint
 from workbench.train.distributed import Ranks, RankShare, spawn
-from workbench.train.trainer import TrainConfig, model_config, train
+from workbench.train.trainer import TrainConfig, train
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 

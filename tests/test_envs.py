@@ -17,7 +17,8 @@ from helpers import one_line_in_process
 
 import workbench.envs  # noqa: F401
 from workbench.envs.coffee import env_ids
-from workbench.envs.policies import ExpertPolicy, ReplayPolicy
+from workbench.policies.expert import ExpertPolicy
+from workbench.policies.replay import ReplayPolicy
 
 REFERENCE = Path(__file__).parent / "reference"
 RES = (64, 48)

@@ -9,8 +9,8 @@ import pytest
 import torch
 
 from tests.helpers import SMOKE_GRID, cli_here, copy_run, one_line_error, one_line_here, one_line_in_process, pybullet_tcp, run_cli
-from workbench.analysis.closed_loop import drive_to
-from workbench.analysis.evaluate import evaluate
+from workbench.analysis.eval.closed_loop import drive_to
+from workbench.analysis.eval.evaluate import evaluate
 from workbench.recorders.hdf5 import mask_names
 from workbench.train.trainer import TrainConfig, train
 

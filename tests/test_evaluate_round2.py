@@ -12,7 +12,8 @@ import pytest
 import torch
 
 from tests.helpers import copy_run, one_line_error, one_line_here, run_cli
-from workbench.analysis.evaluate import check_finite_predictions, evaluate, require_held_out, seen_flags, write_results
+from workbench.analysis.eval.evaluate import check_finite_predictions, evaluate, require_held_out, seen_flags
+from workbench.analysis.eval.results import write_results
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import mask_names
 from workbench.train.data import Sample
@@ -256,7 +257,7 @@ def _edited_results(results: Path, out: Path, edit) -> Path:
     (lambda d: d.update(samples=[]), "no samples"),
 ])
 def test_heatmap_on_a_bad_results_file_is_one_line(results, tmp_path, edit, words):
-    from workbench.analysis.heatmap import heatmap
+    from workbench.analysis.report.heatmap import heatmap
 
     bad = _edited_results(results, tmp_path / "bad.json", edit)
     with pytest.raises(WorkbenchError) as e:

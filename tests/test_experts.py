@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from workbench.analysis.criteria import success
+from workbench.analysis.eval.criteria import success
 from workbench.arm import PlanarIK, load_arm
 from workbench.expert import run_expert
 from workbench.scenes.catalogue import load_catalogue

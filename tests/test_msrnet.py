@@ -6,7 +6,8 @@ import torch
 
 from workbench.errors import WorkbenchError
 from workbench.models.backbones import make_backbone, stem_prefixes
-from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.policies.msrnet.config import ModelConfig
+from workbench.policies.msrnet.model import MSRnet
 
 BACKBONES = ["inception_v3", "vgg16", "darknet53"]
 LAST_STEM = {"inception_v3": "maxpool2", "vgg16": "features.9", "darknet53": "stage1"}

@@ -42,10 +42,10 @@ def test_the_aliases_of_the_loss_weights_still_parse():
 
 def test_the_cli_choices_are_the_registries_and_an_unknown_name_is_the_registrys_line():
     from workbench.models.backbones import BACKBONES
-    from workbench.models.bc import BC_VARIANTS
     from workbench.models.encoders import ENCODERS
     from workbench.models.fusion import FUSIONS
-    from workbench.models.msrnet import VARIANTS
+    from workbench.policies.bc.config import BC_VARIANTS
+    from workbench.policies.msrnet.config import VARIANTS
 
     flags = {a.dest: a for a in _train_parser()._actions}
     assert list(flags["backbone"].choices) == list(BACKBONES) == ["inception_v3", "vgg16", "vgg16_bn", "darknet53"]
@@ -71,12 +71,12 @@ def test_validation_and_evaluation_score_the_same_predictions_alike():
     """The trainer's validation_metrics and evaluate's rows and aggregate count one scoring (workbench/metrics.py)."""
     import torch
 
-    from workbench.analysis.evaluate import aggregate, scored_rows
+    from workbench.analysis.eval.scoring import aggregate, scored_rows
     from workbench.arm import load_arm, tcp_positions
+    from workbench.policies.goal.training import validation_metrics
     from workbench.tasks import PAPER_RADII_CM, PAPER_TASKS, TASKS
     from workbench.train.data import Sample
     from workbench.train.loss import LossConfig, denormalise
-    from workbench.train.trainer import validation_metrics
 
     rng = np.random.default_rng(0)
     arm = load_arm()

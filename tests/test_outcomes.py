@@ -156,7 +156,7 @@ def test_collected_demos_carry_their_outcome_and_info_counts_them(tmp_path: Path
 
 
 def test_the_proxy_report_counts_agreement_and_finds_the_radius_physics_agrees_with():
-    from workbench.analysis.proxy import agreement, proxy_report
+    from workbench.analysis.eval.proxy import agreement, proxy_report
 
     a = agreement([True, True, True, False], [True, False, True, False])
     assert (a["both"], a["criterion_only"], a["physics_only"], a["neither"]) == (2, 1, 0, 1)

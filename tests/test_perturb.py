@@ -180,7 +180,7 @@ def test_resume_and_remake_keep_the_factors(twins):
 
 
 def test_twins_are_checked_before_a_drop_is_computed(twins, tmp_path):
-    from workbench.analysis.robustness import check_twins
+    from workbench.analysis.studies.robustness import check_twins
 
     check_twins(twins["clean"], twins["all"])
     other = tmp_path / "other.hdf5"
@@ -197,7 +197,7 @@ def _results(path: str, outcomes: dict[str, tuple[bool, bool]]) -> dict:
 
 
 def test_drops_are_paired_differences_and_the_targets_read_them():
-    from workbench.analysis.robustness import MODELS, TEST_SETS, format_robustness, summarise
+    from workbench.analysis.studies.robustness import MODELS, TEST_SETS, format_robustness, summarise
 
     demos = [f"demo_{i}" for i in range(10)]
     right = {d: (True, True) for d in demos}
@@ -229,7 +229,7 @@ def test_the_robustness_study_runs_and_resumes(tmp_path):
     proc = run_cli("reproduce", "--study", "robustness", "--profile", "smoke", "--epochs", "1", "--runs", str(runs),
                    "--quiet", "--workers", "2", check=True, timeout=900)
     index = json.loads((runs / "robustness.json").read_text())
-    from workbench.analysis.robustness import MODELS, TEST_SETS
+    from workbench.analysis.studies.robustness import MODELS, TEST_SETS
 
     assert {(r["model"], r["test_set"]) for r in index["rows"]} == {(m, k) for m in MODELS for k in TEST_SETS}
     assert all(r["n"] == 3 for r in index["rows"])                         # 1 a task, the same scenes in every set

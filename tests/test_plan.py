@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from workbench.analysis.plan import check_plan
+from workbench.analysis.studies.plan import check_plan
 from workbench.errors import WorkbenchError
 from workbench.train.profiles import get_profile
 

@@ -7,13 +7,15 @@ import pytest
 import torch
 from torch.utils.data import DataLoader
 
-from workbench.analysis.evaluate import evaluate, model_from_checkpoint
+from workbench.analysis.eval.evaluate import evaluate
 from workbench.errors import WorkbenchError
+from workbench.policies.goal import training as goal
+from workbench.policies.goal.predict import predict
+from workbench.policies.loading import load_policy_model
 from workbench.train import trainer
 from workbench.train.checkpoint import load_checkpoint
 from workbench.train.data import CMDataset, select_demos
 from workbench.train.precision import as_fp32, resolve_precision
-from workbench.train.predict import predict
 from workbench.train.trainer import TrainConfig, train
 
 pytestmark = pytest.mark.slow          # trainings: `make test-fast` leaves them out
@@ -31,7 +33,7 @@ def test_a_bf16_step_lowers_the_loss_and_keeps_fp32_weights(train_dataset, tmp_p
     s = session(train_dataset, tmp_path / "run", precision="bf16", lr=3e-3)
     assert s.precision == "bf16" and s.config["train"]["precision"] == "bf16"
     x, j, t = next(iter(s.train_dl))
-    losses = [trainer.train_on_batch(s, x, j, t)["total"] for _ in range(12)]
+    losses = [goal.train_on_batch(s, x, j, t)["total"] for _ in range(12)]
     assert losses[-1] < 0.7 * losses[0], losses
     assert all(p.dtype == torch.float32 for p in s.model.parameters())
     state = s.opt.state_dict()["state"]
@@ -62,7 +64,7 @@ def test_a_bf16_checkpoint_predicts_at_fp32_within_tolerance(train_dataset, tmp_
     ck = load_checkpoint(run / "best.pt")
     assert ck["config"]["train"]["precision"] == "bf16"
     assert all(v.dtype == torch.float32 for v in ck["model"].values() if v.is_floating_point())
-    model = model_from_checkpoint(ck, run / "best.pt")
+    model = load_policy_model(ck, run / "best.pt")
     samples = select_demos(train_dataset, "test")
     ds = CMDataset(train_dataset, samples, model.cfg.tasks, model.cfg.input_size)
     at = {p: predict(model, DataLoader(ds, batch_size=8), torch.device("cpu"), p) for p in ("fp32", "bf16")}
@@ -86,8 +88,8 @@ def test_the_compiled_step_trains_the_same_weights(train_dataset, tmp_path, monk
     assert compiled.config["train"]["compile"] is True and eager.config["train"]["compile"] is False
     assert compiled.step_net is not compiled.net
     x, j, t = next(iter(eager.train_dl))
-    a = [trainer.train_on_batch(eager, x, j, t)["total"] for _ in range(3)]
-    b = [trainer.train_on_batch(compiled, x, j, t)["total"] for _ in range(3)]
+    a = [goal.train_on_batch(eager, x, j, t)["total"] for _ in range(3)]
+    b = [goal.train_on_batch(compiled, x, j, t)["total"] for _ in range(3)]
     assert np.allclose(a[:2], b[:2], rtol=1e-4), (a, b)      # the initial weights and one update; later steps drift
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from workbench.analysis.rates import rate, wilson
+from workbench.rates import rate, wilson
 
 
 @pytest.mark.parametrize("k, n, lo, hi", [

@@ -46,7 +46,7 @@ def test_a_study_trains_at_the_profiles_study_epochs_unless_told(train_dataset, 
     (the cpu profile: half of one `train`'s), and --epochs overrides both."""
     from dataclasses import replace
 
-    from workbench.analysis.scaling import run_scaling
+    from workbench.analysis.studies.scaling import run_scaling
     from workbench.train import profiles
 
     assert profiles.get_profile("cpu").epochs_for_study(None) == profiles.CPU_STUDY_EPOCHS

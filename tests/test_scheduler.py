@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from workbench.analysis.scheduler import LOG, Job, Resources, run_jobs
+from workbench.analysis.studies.scheduler import LOG, Job, Resources, run_jobs
 from workbench.errors import WorkbenchError
 from workbench.train.trainer import TrainConfig
 
@@ -54,7 +54,7 @@ def test_resources_are_checked():
 
 def test_the_costliest_ready_job_starts_first():
     """Longest-processing-time order: side by side, a long run started last would end alone on one core."""
-    from workbench.analysis.scheduler import _ready
+    from workbench.analysis.studies.scheduler import _ready
 
     js = [Job("small", None, cost=1), Job("big", None, cost=9), Job("tie_a", None, cost=3),
           Job("tie_b", None, cost=3), Job("waits", None, after="big", cost=100)]

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from workbench.analysis.markdown import md_table
-from workbench.analysis.profile_collections import COLLECT, Demos
-from workbench.analysis.scheduler import Job, Resources
-from workbench.analysis.study import Evaluation, Plan, StudyRun, ensure_datasets, run_study
+from workbench.analysis.report.markdown import md_table
+from workbench.analysis.studies.profile_collections import COLLECT, Demos
+from workbench.analysis.studies.scheduler import Job, Resources
+from workbench.analysis.studies.study import Evaluation, Plan, StudyRun, ensure_datasets, run_study
 from workbench.errors import WorkbenchError
 from workbench.train.profiles import PROFILE_NAMES
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 from helpers import one_line_in_process
 
-from workbench.analysis.study import StudyRun
-from workbench.analysis.tasks_study import (
+from workbench.analysis.studies.study import StudyRun
+from workbench.analysis.studies.tasks import (
     FLOOR,
     RUNS,
     SIX,

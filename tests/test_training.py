@@ -12,11 +12,13 @@ import torch
 from tests.helpers import one_line_error, one_line_in_process, run_cli
 from workbench.errors import WorkbenchError
 from workbench.models.inception import Inception3
-from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.policies.msrnet.config import ModelConfig
+from workbench.policies.msrnet.model import MSRnet
+from workbench.policies.msrnet.training import model_config
 from workbench.train.checkpoint import FORMAT, load_checkpoint
 from workbench.train.optim import make_optimizer
 from workbench.train.profiles import get_profile
-from workbench.train.trainer import TrainConfig, model_config, train
+from workbench.train.trainer import TrainConfig, train
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 
@@ -129,10 +131,11 @@ def test_a_last_batch_of_one_sample_trains(train_dataset, tmp_path):
 
 
 def test_a_run_that_turns_non_finite_stops_and_keeps_the_last_good_checkpoint(train_dataset, tmp_path, monkeypatch):
+    import workbench.policies.goal.training as goal
     import workbench.train.trainer as trainer
 
     calls = {"n": 0}
-    real = trainer.combined_loss
+    real = goal.combined_loss
 
     def poisoned(*a, **kw):
         calls["n"] += 1
@@ -141,7 +144,7 @@ def test_a_run_that_turns_non_finite_stops_and_keeps_the_last_good_checkpoint(tr
             terms["total"] = terms["total"] * float("nan")
         return terms
 
-    monkeypatch.setattr(trainer, "combined_loss", poisoned)
+    monkeypatch.setattr(goal, "combined_loss", poisoned)
     with pytest.raises(WorkbenchError, match="non-finite.*epoch 2.*keeps epoch 1"):
         smoke(train_dataset, tmp_path / "run", epochs=3)
     ck = load_checkpoint(tmp_path / "run" / "last.pt")
@@ -218,8 +221,8 @@ def test_a_run_from_before_a_recipe_field_existed_resumes_with_its_default(train
 
 
 def test_ema_weights_are_what_the_checkpoint_predicts_with_and_resume_keeps_the_average(train_dataset, tmp_path):
+    from workbench.policies.goal.predict import predict
     from workbench.train.ema import ema_decay
-    from workbench.train.predict import predict
     from workbench.train.trainer import build
 
     smoke(train_dataset, tmp_path / "straight", epochs=3, ema=0.9)
@@ -235,7 +238,7 @@ def test_ema_weights_are_what_the_checkpoint_predicts_with_and_resume_keeps_the_
     s = build(TrainConfig(dataset=str(train_dataset), out=str(tmp_path / "probe"), profile="smoke", ema=0.9))
     s.model.load_state_dict(best["model"])
     pred = predict(s.model, s.valid_dl, s.device)
-    from workbench.train.trainer import validation_metrics
+    from workbench.policies.goal.training import validation_metrics
     assert validation_metrics(pred, s.valid_s, s.cfg.loss)["prediction_loss"] == pytest.approx(
         best["metrics"]["prediction_loss"], rel=1e-5)
     s.model.load_state_dict(best["live_model"])

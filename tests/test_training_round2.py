@@ -286,10 +286,10 @@ def test_depth_frames_are_checked_for_dtype_channels_and_finite_first_frame(tmp_
 
 
 def test_a_non_finite_validation_is_one_line_not_a_traceback(train_dataset, tmp_path, monkeypatch):
-    import workbench.train.trainer as trainer
+    import workbench.policies.goal.training as goal
 
-    real = trainer.validation_metrics
-    monkeypatch.setattr(trainer, "validation_metrics", lambda *a: real(*a) | {"prediction_loss": float("nan")})
+    real = goal.validation_metrics
+    monkeypatch.setattr(goal, "validation_metrics", lambda *a: real(*a) | {"prediction_loss": float("nan")})
     with pytest.raises(WorkbenchError, match="validation turned non-finite in epoch 1.*no checkpoint"):
         smoke(train_dataset, tmp_path / "run")
     assert not (tmp_path / "run" / "last.pt").exists()

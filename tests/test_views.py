@@ -12,12 +12,13 @@ import pytest
 import torch
 
 from tests.helpers import REFERENCE, one_line_in_process, run_cli
-from workbench.analysis.evaluate import load_results
+from workbench.analysis.eval.results import load_results
 from workbench.arm import PlanarIK, load_arm
 from workbench.cameras import back_project, camera_records, parse_cameras, project, recorded_views
 from workbench.collect import CollectConfig
 from workbench.errors import WorkbenchError
-from workbench.models.msrnet import ModelConfig, MSRnet
+from workbench.policies.msrnet.config import ModelConfig
+from workbench.policies.msrnet.model import MSRnet
 from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import TASKS
 
@@ -229,13 +230,13 @@ def test_clutter_paints_each_view_and_leaves_depth():
 def test_checkpoint_from_before_views_loads_and_computes_the_same():
     """A one-view checkpoint written before multi-view models existed: it loads strictly, and gives the outputs
     it gave then (recorded beside it) on the same input."""
-    from workbench.analysis.evaluate import model_from_checkpoint
+    from workbench.policies.loading import load_policy_model
     from workbench.train.checkpoint import load_checkpoint
 
     path = REFERENCE / "checkpoint_before_views.pt"
     ck = load_checkpoint(path)
     assert "cameras" not in ck["config"]["model"]
-    model = model_from_checkpoint(ck, path)
+    model = load_policy_model(ck, path)
     assert model.cfg.cameras == ("agentview",) and not model.cfg.depth
     want = json.loads((REFERENCE / "checkpoint_before_views.json").read_text())
     torch.manual_seed(0)
@@ -247,7 +248,8 @@ def test_checkpoint_from_before_views_loads_and_computes_the_same():
 
 
 def test_multi_view_rgbd_checkpoint_round_trips_and_evaluates(views_dataset, tmp_path):
-    from workbench.analysis.evaluate import evaluate, model_from_checkpoint
+    from workbench.analysis.eval.evaluate import evaluate
+    from workbench.policies.loading import load_policy_model
     from workbench.train.checkpoint import load_checkpoint
     from workbench.train.data import CMDataset, select_demos
     from workbench.train.trainer import TrainConfig, train
@@ -257,7 +259,7 @@ def test_multi_view_rgbd_checkpoint_round_trips_and_evaluates(views_dataset, tmp
                       cameras=("agentview", "sideview"), depth=True), progress=False)
     ck = load_checkpoint(run / "best.pt")
     assert ck["config"]["model"]["cameras"] == ["agentview", "sideview"] and ck["config"]["model"]["depth"] is True
-    model = model_from_checkpoint(ck, run / "best.pt")
+    model = load_policy_model(ck, run / "best.pt")
     samples = select_demos(views_dataset, "valid")
     ds = CMDataset(views_dataset, samples, model.cfg.tasks, tuple(model.cfg.input_size),
                    cameras=model.cfg.cameras, depth=True)
@@ -269,7 +271,7 @@ def test_multi_view_rgbd_checkpoint_round_trips_and_evaluates(views_dataset, tmp
     assert res["overall"]["n"] == len(select_demos(views_dataset, "test"))
     # the reloaded model predicts what the trained one validated with
     with torch.no_grad():
-        again = model_from_checkpoint(load_checkpoint(run / "best.pt"), run / "best.pt")(x[None])["joints"]
+        again = load_policy_model(load_checkpoint(run / "best.pt"), run / "best.pt")(x[None])["joints"]
         assert torch.allclose(model(x[None])["joints"], again)
 
 
@@ -366,8 +368,8 @@ def _runs(*rows: list[int]) -> list[dict]:
 def test_seed_statistics():
     """Over seeds: the mean of the runs' rates; with one seed the bootstrap interval is the paired one (Newcombe)
     up to resampling; runs that disagree widen it; each seed's difference is run i against run i."""
-    from workbench.analysis.compare import paired_difference_ci
-    from workbench.analysis.seeds import seed_difference, seed_rate
+    from workbench.analysis.stats.compare import paired_difference_ci
+    from workbench.analysis.stats.seeds import seed_difference, seed_rate
 
     rng = np.random.default_rng(3)
     a = (rng.random(300) < 0.65).astype(int)
@@ -395,7 +397,7 @@ def test_seed_statistics():
 
 
 def test_worst_cells_and_misses():
-    from workbench.analysis.cells import misses_in, worst_cells
+    from workbench.analysis.studies.cells import misses_in, worst_cells
 
     def sample(x, y, ok):
         return {"target_xyz": [x, y, 0.0], "success": {"2.25": ok}}
@@ -414,7 +416,7 @@ def test_worst_cells_and_misses():
 def test_seed_agreement_tells_a_failure_region_from_chance():
     """Seeds that miss in the same cells agree (r = 1), seeds whose misses trade places do not (r < 0); cells
     with too few demos are left out, and one seed has nothing to agree with."""
-    from workbench.analysis.cells import cell_misses, seed_agreement
+    from workbench.analysis.studies.cells import cell_misses, seed_agreement
 
     xs = (0.10, 0.21, 0.32)                       # three cells along x (y = 0), 20 demos each
 
@@ -432,7 +434,7 @@ def test_seed_agreement_tells_a_failure_region_from_chance():
 def test_sight_errors_split_the_error_along_and_across_the_line_of_sight():
     """A camera whose eye stands at the origin: an error pointing away from it is along its sight, one at right
     angles is across, wherever the target stands."""
-    from workbench.analysis.cells import sight_errors
+    from workbench.analysis.studies.cells import sight_errors
 
     def sample(target, error):
         t = np.array(target, dtype=float)

@@ -37,7 +37,7 @@ def test_wheel_in_a_fresh_venv_runs_the_smoke_loop_outside_the_tree(smoke_grid, 
     names = zipfile.ZipFile(wheel).namelist()
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith((".dist-info", ".data"))}
     assert tops == {"workbench"}, tops                                    # one import name, ours
-    for needed in ("workbench/models/msrnet.py", "workbench/train/trainer.py", "workbench/analysis/paper_tables.json",
+    for needed in ("workbench/policies/msrnet/model.py", "workbench/train/trainer.py", "workbench/analysis/report/paper_tables.json",
                    "workbench/urdf/so101_arm.urdf", "workbench/scenes/catalogue.toml", "workbench/recorders/hdf5.py"):
         assert needed in names, needed
 

@@ -1,7 +1,8 @@
 """The `workbench` console script: one subcommand per job.
 
-collect, merge, info, verify, show (data); train (models); evaluate, reproduce, scaling, compare, tables, heatmap
-(analysis, registered through the `workbench.commands` entry point: the CLI itself never imports analysis).
+collect, merge, info, verify, show (data); train (models); rollout (any policy in the environments); evaluate,
+reproduce, scaling, compare, tables, heatmap, proxy (analysis, registered through the `workbench.commands` entry
+point: the CLI itself never imports analysis).
 """
 from __future__ import annotations
 
@@ -57,8 +58,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_verify_args(sub.add_parser("verify", help="check that every planned demo is present, whole and matches its "
                                                   "checksum"))
     add_show_args(sub.add_parser("show", help="contact sheet PNG of initial frames (and a GIF of one demo)"))
+    from workbench.envs.rollout import add_rollout_args, cmd_rollout
+
+    add_rollout_args(sub.add_parser("rollout", help="score a policy (expert, replay, msrnet, bc, or your own) in the "
+                                                    "Gymnasium environments by physical outcome; eval_info.json"))
     COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info,
-                     "verify": cmd_verify, "show": cmd_show})
+                     "verify": cmd_verify, "show": cmd_show, "rollout": cmd_rollout})
     for ep in sorted(entry_points(group="workbench.commands"), key=lambda e: e.name):
         COMMANDS.update(ep.load()(sub))                      # the analysis commands, and any plug-in's
     return top
@@ -104,28 +109,17 @@ def add_collect_args(c: argparse.ArgumentParser) -> None:
 
 def add_train_args(t: argparse.ArgumentParser) -> None:
     from workbench.models.backbones import BACKBONES
-    from workbench.models.bc import BC_VARIANTS
-    from workbench.models.encoders import ENCODERS
     from workbench.models.fusion import FUSIONS
-    from workbench.models.msrnet import VARIANTS
-    from workbench.registry import Registry
+    from workbench.policies import POLICIES
     from workbench.tasks import SCENE_CHOICES, TASKS
     from workbench.train.profiles import PROFILE_NAMES, Recipe
 
     t.add_argument("--dataset", type=Path, required=True)
-    variants: Registry[object] = Registry("variant")             # MSRnet's and BC's, one list for the flag
-    for reg in (VARIANTS, BC_VARIANTS):
-        for name in reg:
-            variants.add(name, reg.get(name))
-    t.add_argument("--variant", default="msrnet", type=one_of(variants), choices=variants.names(),
-                   help=f"{listing(VARIANTS)}: MSRnet and the paper's baselines; {listing(BC_VARIANTS)}: closed-loop "
-                        "behaviour cloning, not told / told the task (docs/bc.md)")
+    variants = POLICIES.variants()                    # every policy's, one list for the flag
+    t.add_argument("--variant", default="msrnet", choices=list(variants),
+                   help="; ".join(f"{listing(s.variants)}: {s.about}" for s in POLICIES.specs() if s.variants))
     t.add_argument("--backbone", default="inception_v3", type=one_of(BACKBONES), choices=BACKBONES.names(),
                    help=listing(BACKBONES, {n: BACKBONES.get(n).about for n in BACKBONES}))
-    t.add_argument("--encoder", default="resnet18", type=one_of(ENCODERS), choices=ENCODERS.names(),
-                   help=f"a BC policy's image encoder: {listing(ENCODERS, {n: ENCODERS.get(n).about for n in ENCODERS})}")
-    t.add_argument("--chunk", type=bounded(int, 1, 100), default=10, metavar="K",
-                   help="a BC policy's action chunk: the next K actions predicted a step (ACT)")
     t.add_argument("--task", choices=list(TASKS), help="the task of a task-specific model")
     t.add_argument("--tasks", nargs="+", choices=list(TASKS), metavar="TASK",
                    help="the tasks a multi-task model learns (default: every task of the training demos)")
@@ -138,6 +132,9 @@ def add_train_args(t: argparse.ArgumentParser) -> None:
     t.add_argument("--fusion", default="concat", type=one_of(FUSIONS), choices=FUSIONS.names(),
                    help=f"{listing(FUSIONS)}: how several views are joined (attention mixes them before joining)")
     add_dataclass_flags(t.add_argument_group("recipe (default: the profile's)"), Recipe)
+    for spec in POLICIES.specs():                     # a policy's own options: --variant of that policy only
+        if (options := spec.options()) is not None:
+            add_dataclass_flags(t.add_argument_group(f"{spec.name} options ({', '.join(spec.variants)})"), options)
     t.add_argument("--seed", type=seed, default=0)
     t.add_argument("--pretrained", type=Path, help="torchvision ImageNet checkpoint file for the backbone")
     t.add_argument("--init-from", type=Path, help="workbench checkpoint to fine-tune from")
@@ -239,9 +236,19 @@ def cmd_collect(args) -> int:
     return 0
 
 
+def policy_options(args) -> dict:
+    """The policy options given on the command line (every policy's flags are parsed; None = not given)."""
+    from dataclasses import fields
+
+    from workbench.policies import POLICIES
+
+    return {f.name: getattr(args, f.name) for s in POLICIES.specs() if (o := s.options()) is not None
+            for f in fields(o) if getattr(args, f.name, None) is not None}
+
+
 def cmd_train(args) -> int:
     from workbench.cameras import parse_cameras
-    from workbench.models.bc import is_bc
+    from workbench.policies import POLICIES
     from workbench.scenes.catalogue import load_catalogue
     from workbench.train.loss import LossConfig
     from workbench.train.profiles import recipe_overrides
@@ -258,7 +265,7 @@ def cmd_train(args) -> int:
                       device=args.device, loader_workers=args.loader_workers, precision=args.precision,
                       compile=args.compile,
                       stop_after=args.stop_after, demos_per_task=args.demos_per_task, loss=loss,
-                      encoder=args.encoder, chunk=args.chunk)
+                      options=policy_options(args))
     if args.nproc > 1:
         from workbench.train.distributed import spawn
 
@@ -270,16 +277,7 @@ def cmd_train(args) -> int:
         result = train(cfg, progress=not args.quiet and main_rank)
         if not main_rank:                    # under torchrun: rank 0 speaks for the job
             return 0
-    if is_bc(cfg.variant):
-        from workbench.train.bc import describe
-
-        print(describe(result, cfg.variant, args.out))
-        return 0
-    b = result["best"]
-    rea = "n/a" if b["rea_rate"] is None else f"{b['rea_rate']:.3f}"
-    print(f"trained {cfg.variant}/{cfg.backbone} at {result['precision']} in {result['wall_s']:.1f} s ({result['epochs']} epochs, "
-          f"{result['train_demos']} train demos): kept epoch's valid Pre-rate(4.5) {b['pre_rate_4.5']:.3f}, "
-          f"Pre-rate(2.25) {b['pre_rate_2.25']:.3f}, Rea-rate {rea} (n={b['n']}); wrote {args.out}/best.pt")
+    print(POLICIES.for_variant(cfg.variant).describe(result, cfg.variant, args.out))
     return 0
 
 

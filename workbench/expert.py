@@ -9,10 +9,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from workbench.constants import PHYSICS_HZ
 from workbench.tasks import get_task
 from workbench.tasks.base import Plan, SceneSpec, Segment
 from workbench.tasks.outcome import Judge, Outcome
-from workbench.world import PHYSICS_HZ, World
+from workbench.world import World
 
 GRASP_RADIUS = 0.0225   # the paper's tighter radius: a demo is kept only if the expert meets it
 

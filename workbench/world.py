@@ -11,12 +11,12 @@ from workbench import perturb, water
 from workbench.arm import JOINT_NAMES, TCP_LINK, load_arm
 from workbench.bullet import connect, p
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key, linear_depth, pybullet_matrices
+from workbench.constants import PHYSICS_HZ
 from workbench.scenes.catalogue import Catalogue, CupSpec, Light
 from workbench.tasks import get_task
 from workbench.tasks.base import SceneSpec
 from workbench.urdf import ARM, urdf_path
 
-PHYSICS_HZ = 240
 GRIPPER_LINKS = ("gripper", "jaw", TCP_LINK)
 # The backdrop the background factor colours (visual only), where the renderer's white shows round the table:
 # (centre xyz, size xyz) of a floor below the table and of four walls around it, metres.

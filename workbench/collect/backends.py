@@ -16,7 +16,7 @@ from itertools import islice
 from pathlib import Path
 from typing import Callable
 
-from workbench.collect import worker
+import workbench.collect.worker as worker
 from workbench.collect.config import CollectConfig
 from workbench.collect.plan import Slot
 from workbench.device import available_cores

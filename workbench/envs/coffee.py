@@ -22,13 +22,14 @@ from gymnasium import spaces
 
 from workbench.arm import PlanarIK, load_arm
 from workbench.cameras import depth_key, image_key
+from workbench.constants import PHYSICS_HZ
 from workbench.errors import WorkbenchError
 from workbench.perturb import draw, looks, parse_factors
 from workbench.scenes.catalogue import PAPER_CAMERA, WATER_MODES, load_catalogue
 from workbench.tasks import PAPER_TASKS, SCENE_TYPES, TASKS, env_name
 from workbench.tasks.base import SceneSpec
 from workbench.tasks.outcome import Judge, Outcome
-from workbench.world import PHYSICS_HZ, World
+from workbench.world import World
 
 COFFEE_MAKER = "workbench/CoffeeMaker-v0"
 

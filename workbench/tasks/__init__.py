@@ -1,5 +1,6 @@
 """The coffee tasks, one a file, in a registry (registry.py): the paper's three (tasks 1..3, `PAPER_TASKS`), the
-workbench's own, and any an installed package declares (entry points `workbench.tasks`). `TASKS` reads them all."""
+workbench's own, and any an installed package declares (entry points `workbench.tasks`). `TASKS` reads them all the
+first time it is asked (importing this package imports no task, and so no simulator)."""
 from __future__ import annotations
 
 from workbench.tasks.base import (
@@ -13,9 +14,6 @@ from workbench.tasks.base import (
     radius_key,
 )
 from workbench.tasks.registry import PAPER_TASKS, TASKS, env_name, get_task, register_task
-
-# the built-in tasks register themselves on import, as a user's do
-from workbench.tasks import add_sugar, place_cup, pour, stir, stow_spoon, take_spoon  # noqa: E402,F401  isort: skip
 
 
 def success(task: str, tcp, target, height_ref, radius: float):

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from workbench.bullet import in_frame, link_frame, p
+from workbench.constants import PHYSICS_HZ
 
 if TYPE_CHECKING:
     from workbench.scenes.catalogue import Catalogue
@@ -66,8 +67,6 @@ class Judge(ABC):
 
 
 def seconds(steps: int) -> float:
-    from workbench.world import PHYSICS_HZ  # world imports the tasks: not at the top
-
     return steps / PHYSICS_HZ
 
 

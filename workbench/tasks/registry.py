@@ -14,16 +14,20 @@ own: the built-in tasks number 1..6; one that declares none gets a stable one fr
 """
 from __future__ import annotations
 
+import importlib
 import re
 import zlib
 from collections.abc import Iterator, Mapping
 from importlib import metadata
 
+from workbench.constants import PAPER_TASKS  # noqa: F401  (re-exported: the registry's default task set)
 from workbench.errors import WorkbenchError
 from workbench.tasks.base import Task
 
 ENTRY_POINTS = "workbench.tasks"
-PAPER_TASKS = ("pour", "take_spoon", "stir")     # the paper's three, tasks 1..3: every command's default task set
+# the built-in tasks' modules, imported (so registered, as a user's are) on the registry's first use; they are also
+# declared as entry points (pyproject.toml), which find the same classes again
+BUILT_IN = ("pour", "take_spoon", "stir", "add_sugar", "stow_spoon", "place_cup")
 NAME = re.compile(r"[a-z][a-z0-9_]*\Z")
 PLUGIN_INDEX_BASE = 1000                         # a task without an index of its own gets one above every built-in
 
@@ -68,6 +72,8 @@ class TaskRegistry(Mapping[str, Task]):
         if self._loaded:
             return
         self._loaded = True
+        for name in BUILT_IN:
+            importlib.import_module(f"workbench.tasks.{name}")
         for ep in sorted(metadata.entry_points(group=ENTRY_POINTS), key=lambda e: e.name):
             try:
                 obj = ep.load()

@@ -1,7 +1,9 @@
-"""`workbench train`: SGD on mask/train, model selection on mask/valid (mask/test is never read).
+"""`workbench train`: the training loop every policy shares (robomimic's train_utils, LeRobot's lerobot_train): the
+run's --out, its demos (mask/train to learn from, mask/valid to select on; mask/test is never read), optimiser,
+schedule, precision, DDP, checkpoints, --resume and the log. What a policy does in it (its model, a batch's loss,
+its validation) is its Algorithm, built by the policy's own session function (workbench/policies/<name>/).
 
-Validation reports the paper's rates: Rea-rate (task accuracy) and Pre-rate(4.5) (TCP through FK
-within 4.5 cm of the target, with the task's height rule). The checkpoint is written at the end of every
+The checkpoint is written at the end of every
 epoch (`last.pt`, for --resume) and at every new best validation (`best.pt`; every epoch under select="last",
 a fine-tune's default), then the epoch's line of metrics.jsonl. Every checkpoint records the demos it was
 trained and selected on (`seen`). An --out that holds a run is refused unless --resume or --overwrite.
@@ -12,34 +14,25 @@ import json
 import os
 import shutil
 import time
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from collections.abc import Callable, Sized
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
-import numpy as np
 import torch
 from torch import nn
-from torch.utils.data import DataLoader
+from torch.utils.data import DataLoader, Dataset
 
-from workbench.arm import load_arm
 from workbench.cameras import DEFAULT_CAMERAS
-from workbench.device import fast_layout, pick_device
+from workbench.device import pick_device
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 from workbench.lock import hold_folder
-from workbench.metrics import pre_hits, rea_hits, score_joints, share
-from workbench.models.backbones import load_imagenet, transfer
-from workbench.models.bc import CHUNK, is_bc
-from workbench.models.msrnet import ModelConfig, MSRnet, one_task
 from workbench.recorders.meta import DatasetMeta, collection_seed, data_resolution, dataset_fingerprint
-from workbench.tasks import PAPER_RADII_CM, PAPER_RADIUS_KEYS, TASKS
+from workbench.tasks import TASKS
 from workbench.train import distributed
-from workbench.train.augment import epoch_generator, paste_clutter
 from workbench.train.checkpoint import SEEN, load_checkpoint, save_checkpoint, seen_record
-from workbench.train.ema import WeightAverage
 from workbench.train.data import (
-    CMDataset,
     Sample,
     check_demos,
     first_slots,
@@ -48,10 +41,10 @@ from workbench.train.data import (
     select_demos,
     slots_per_stratum,
 )
-from workbench.train.loss import LossConfig, combined_loss, denormalise
+from workbench.train.ema import WeightAverage
+from workbench.train.loss import LossConfig
 from workbench.train.optim import make_optimizer, make_scheduler
-from workbench.train.precision import as_fp32, autocast, grad_scaler, resolve_precision
-from workbench.train.predict import predict
+from workbench.train.precision import grad_scaler, resolve_precision
 from workbench.train.profiles import Recipe, get_profile, recipe_overrides, with_recipe_overrides
 
 # what a run leaves in its --out that a new run would lose (metrics.jsonl once it holds a line; done.json is
@@ -88,19 +81,25 @@ class TrainConfig:
     stop_after: int | None = None     # end this run after N more epochs (time-sliced jobs; --resume goes on)
     demos_per_task: int | None = None  # train on the first N slots of each (task, scene) only (data scaling)
     loss: LossConfig = field(default_factory=LossConfig)
-    encoder: str = "resnet18"         # a BC policy's image encoder (models/encoders.py)
-    chunk: int = CHUNK                # the actions a BC policy predicts a step (models/bc.py)
+    options: dict[str, Any] = field(default_factory=dict)   # the policy's own (its PolicySpec's options dataclass)
 
     if TYPE_CHECKING:        # what the type checker cannot see: the recipe's fields, added by the decorator
         def __init__(self, dataset: str, out: str, **options: Any) -> None: ...
 
-    def recipe(self) -> Recipe:
-        """The profile's recipe with this run's overrides, checked."""
+    def recipe(self, epochs: int | None = None) -> Recipe:
+        """The profile's recipe with this run's overrides, checked; `epochs` a policy's own default (BC's)."""
         given = recipe_overrides(self)
         given["select"] = given["select"] or ("last" if self.init_from else None)   # a fine-tune: see FINETUNE_LR_SCALE
+        given["epochs"] = given["epochs"] or epochs
         r = get_profile(self.profile).recipe.override(**given)
         r.validate()
         return r
+
+    def resolved_precision(self) -> str:
+        """The run's precision (given, else the profile's) resolved for its device; the seed checked beside it."""
+        if not 0 <= self.seed < 2**63:
+            raise WorkbenchError(f"--seed must be in [0, 2**63), got {self.seed}")
+        return resolve_precision(self.precision or get_profile(self.profile).precision, pick_device(self.device))
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -137,61 +136,12 @@ def claim_out(out: Path, resume: bool, overwrite: bool, remove: bool = False) ->
                 raise WorkbenchError(f"{out / n}: cannot replace it ({exc.strerror or exc})") from None
 
 
-def refuse_task_option(cfg: TrainConfig) -> None:
-    """--task picks a task-specific model's task; a multi-task model ignoring it would train on every task."""
-    if cfg.task is not None and not one_task(cfg.variant):
-        raise WorkbenchError(f"--task {cfg.task} is for --variant task-specific; {cfg.variant} learns every task "
-                             f"(pass --variant task-specific --task {cfg.task} for a model of that task alone)")
-
-
 def seen_demos(samples: list[Sample], fingerprint: str, seed: int | None, inherited: dict | None) -> dict:
     """The checkpoint's `seen`: every demo trained or selected on, and a fine-tune's source model's too (its
     weights learnt from them), each once."""
     pairs = [(d, k) for d, k in zip(inherited["digests"], inherited["keys"])] if inherited else []
     pairs += [(x.digest, x.key) for x in samples]
     return seen_record(fingerprint, seed, list(dict.fromkeys(pairs)))
-
-
-def model_config(cfg: TrainConfig, recipe: Recipe | None = None, tasks: tuple[str, ...] | None = None) -> ModelConfig:
-    """The model of a run; `tasks` its classes (run_tasks: the dataset's), every registered task until they are read."""
-    prof = get_profile(cfg.profile)
-    recipe = recipe or cfg.recipe()
-    arm = load_arm()
-    return ModelConfig(variant=cfg.variant, backbone=cfg.backbone, width=prof.width, input_size=prof.input_size,
-                       tasks=tasks or TASKS.ordered(cfg.tasks or TASKS), joints=arm.names, joint_low=tuple(arm.lower.tolist()),
-                       joint_high=tuple(arm.upper.tolist()), task=cfg.task if one_task(cfg.variant) else None,
-                       init_std=recipe.init_std, cameras=tuple(cfg.cameras), depth=bool(cfg.depth),
-                       fusion=cfg.fusion)
-
-
-def load_pretrained(model: MSRnet, path: Path) -> int:
-    """ImageNet weights (a torchvision file, checked strictly) into every branch of the model."""
-    state = load_imagenet(model.cfg.backbone, path)
-    if model.cfg.width != 1.0:
-        raise WorkbenchError(f"--pretrained needs width 1 (the paper profile); this profile has width {model.cfg.width}")
-    n = transfer(model.feature_branch, state)
-    if model.reasoning:
-        n += transfer(model.reasoning_branch, state)
-    return n
-
-
-def validation_metrics(pred: dict, samples: list[Sample], loss_cfg: LossConfig) -> dict:
-    """Pre-rate(4.5) and Pre-rate(2.25) (through FK), Rea-rate (workbench/metrics.py, as `evaluate` scores), and
-    the prediction loss."""
-    q = denormalise(torch.from_numpy(pred["joints"]).double()).numpy()
-    success = [x.success for x in score_joints(samples, q, PAPER_RADII_CM)]
-    rea = rea_hits(None if pred["logits"] is None else pred["logits"].argmax(axis=1), pred["true_task"])
-    mu = np.asarray(loss_cfg.mu)
-    pred_loss = float((((pred["joints"] - pred["true_joints"]) ** 2) * mu).sum(axis=1).mean())
-    return {"n": len(samples), **{f"pre_rate_{k}": float(share(pre_hits(success, k))) for k in PAPER_RADIUS_KEYS},
-            "rea_rate": None if rea is None else float(share(rea)), "prediction_loss": pred_loss}
-
-
-def _better(m: dict, best: dict | None) -> bool:
-    """Validation Pre-rate(4.5), ties broken by the prediction loss (the recipe's select="best")."""
-    if best is None:
-        return True
-    return (m["pre_rate_4.5"], -m["prediction_loss"]) > (best["pre_rate_4.5"], -best["prediction_loss"])
 
 
 class NonFinite(Exception):
@@ -214,7 +164,7 @@ class Session:
     """Everything one training run holds between its steps (build, restore, epochs, save)."""
     cfg: TrainConfig
     recipe: Recipe
-    mcfg: Any                                        # ModelConfig (MSRnet) or BCConfig (models/bc.py)
+    mcfg: Any                                        # the policy's config (msrnet's ModelConfig, bc's BCConfig, ...)
     device: torch.device
     model: nn.Module
     net: nn.Module                                   # what the batches go through: the model, or its DDP wrapper
@@ -236,7 +186,7 @@ class Session:
     precision: str = "fp32"                          # resolved: fp32, bf16 or fp16 (train/precision.py)
     scaler: Any = None                               # fp16's gradient scaler, else None
     step_net: nn.Module | None = None                # what training batches go through: `net`, compiled or not
-    algo: Algorithm | None = None                    # None: MSRnet's (MSRNET)
+    algo: Algorithm | None = None                    # the policy's (open_session sets it)
     trained_s: float = 0.0                           # seconds of training behind last.pt's epoch (restore)
     ema: WeightAverage | None = None                 # the weights' moving average (recipe.ema > 0), else None
 
@@ -256,43 +206,41 @@ class Session:
             self.ema.update(self.model)
 
 
-def _loader(ds: CMDataset, batch: int, workers: int, gen: torch.Generator | None = None,
-            sampler: distributed.RankShare | None = None) -> DataLoader:
+def loader(ds: Dataset, batch: int, workers: int, gen: torch.Generator | None = None,
+           sampler: distributed.RankShare | None = None) -> DataLoader:
     """Training order from `gen` (or a rank's share from `sampler`); a last batch of one sample is dropped in
     training (BatchNorm needs two)."""
     shuffled = gen is not None and sampler is None                 # RankShare orders (and drops) on its own
-    drop = shuffled and len(ds) > batch and len(ds) % batch == 1
+    n = len(cast(Sized, ds))
+    drop = shuffled and n > batch and n % batch == 1
     return DataLoader(ds, batch_size=batch, shuffle=shuffled, generator=gen if shuffled else None, sampler=sampler,
                       drop_last=drop, num_workers=workers, persistent_workers=workers > 0)
 
 
-def build(cfg: TrainConfig) -> Session:
-    """Resolve the configuration, check the --out and every demo to be read, select the demos, make the model,
-    optimiser, schedule and loaders."""
-    claim_out(Path(cfg.out), cfg.resume, cfg.overwrite)
-    recipe, mcfg, precision = resolve(cfg)
-    dataset = Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
-    mcfg = replace(mcfg, tasks=run_tasks(cfg, dataset))
-    mcfg.validate()
-    train_s, valid_s = choose_demos(cfg, mcfg, dataset)
-    ranks = distributed.from_environment()
-    if recipe.batch_size % ranks.world or recipe.batch_size // ranks.world < 2:
-        raise WorkbenchError(f"--batch-size {recipe.batch_size} does not share out among {ranks.world} processes "
-                             "(a multiple of the process count, at least 2 each)")
-    device = distributed.start(ranks, pick_device(cfg.device))
-    model, inherited = make_model(cfg, mcfg, device)
-    gen = torch.Generator().manual_seed(cfg.seed)         # the shuffle order; saved so a resume sees the same batches
-    train_dl, valid_dl, sampler = make_loaders(cfg, mcfg, recipe, dataset, (train_s, valid_s), ranks, gen)
-    model, net = parallel(model, ranks, device)
+def open_session(cfg: TrainConfig, recipe: Recipe, mcfg: Any, algo: Algorithm, model: nn.Module, dataset: Path,
+                 demos: tuple[list[Sample], list[Sample]], loaders: tuple[DataLoader, DataLoader], gen: torch.Generator,
+                 precision: str, device: torch.device, *, net: nn.Module | None = None, inherited: dict | None = None,
+                 ranks: distributed.Ranks | None = None, sampler: distributed.RankShare | None = None) -> Session:
+    """A policy's session from its parts: the optimiser and schedule over its model, the run's record (config.json),
+    its `seen` demos, its precision's scaler and its compiled step, the same for every policy."""
+    ranks = ranks or distributed.Ranks()
+    train_s, valid_s = demos
+    train_dl, valid_dl = loaders
     opt = make_optimizer(model, recipe)
     sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
     compiled = get_profile(cfg.profile).compile if cfg.compile is None else cfg.compile
     config = run_config(cfg, mcfg, recipe, dataset, precision, compiled, ranks.world)
     fingerprint = dataset_fingerprint(dataset)
     seen = seen_demos(train_s + valid_s, fingerprint, collection_seed(dataset), inherited)
-    return Session(cfg, recipe, mcfg, device, model, net, opt, sched, train_s, valid_s, train_dl, valid_dl, gen,
-                   fingerprint, Path(cfg.out), config, seen, ranks=ranks, sampler=sampler, precision=precision,
-                   scaler=grad_scaler(precision, device), step_net=compile_model(net) if compiled else net)
+    net = net or model
+    return Session(cfg, recipe, mcfg, device, model, net, opt, sched, train_s, valid_s, train_dl, valid_dl, gen, fingerprint,
+                   Path(cfg.out), config, seen, ranks=ranks, sampler=sampler, precision=precision,
+                   scaler=grad_scaler(precision, device), step_net=compile_model(net) if compiled else net, algo=algo)
+
+
+def dataset_path(cfg: TrainConfig) -> Path:
+    """The run's dataset, absolute where it exists (the record names it so)."""
+    return Path(cfg.dataset).resolve() if Path(cfg.dataset).exists() else Path(cfg.dataset)
 
 
 def run_config(cfg: TrainConfig, mcfg: Any, recipe: Recipe, dataset: Path, precision: str, compiled: bool,
@@ -309,20 +257,6 @@ def compile_model(net: nn.Module) -> nn.Module:
     """The training step's model through torch.compile (inductor): BatchNorm, ReLU and the casts fused around each
     convolution. Validation runs the eager model (one graph to compile, not two), on the same weights."""
     return cast(nn.Module, torch.compile(net))
-
-
-def resolve(cfg: TrainConfig) -> tuple[Recipe, ModelConfig, str]:
-    """The run's recipe, model and precision (resolved for its device), every option checked before anything is
-    read."""
-    recipe = cfg.recipe()
-    cfg.loss.validate()
-    mcfg = model_config(cfg, recipe)
-    mcfg.validate()
-    refuse_task_option(cfg)
-    precision = resolve_precision(cfg.precision or get_profile(cfg.profile).precision, pick_device(cfg.device))
-    if not 0 <= cfg.seed < 2**63:
-        raise WorkbenchError(f"--seed must be in [0, 2**63), got {cfg.seed}")
-    return recipe, mcfg, precision
 
 
 def run_tasks(cfg: TrainConfig, dataset: Path) -> tuple[str, ...]:
@@ -343,7 +277,7 @@ def run_tasks(cfg: TrainConfig, dataset: Path) -> tuple[str, ...]:
     return TASKS.ordered(present)
 
 
-def choose_demos(cfg: TrainConfig, mcfg: ModelConfig, dataset: Path) -> tuple[list[Sample], list[Sample]]:
+def choose_demos(cfg: TrainConfig, mcfg: Any, dataset: Path) -> tuple[list[Sample], list[Sample]]:
     """The training and validation demos of the run's scenes and the model's tasks (a task-specific model's one),
     every one checked before the work: a file that cannot train is one line now, not an error in an epoch."""
     task_filter = mcfg.own_task
@@ -374,48 +308,12 @@ def first_demos(dataset: Path, train_s: list[Sample], scenes: str, n: int, task_
     return first_slots(train_s, n)
 
 
-def make_model(cfg: TrainConfig, mcfg: ModelConfig, device: torch.device) -> tuple[MSRnet, dict | None]:
-    """The model on `device` at the run's seed, from ImageNet weights (--pretrained) or the model it fine-tunes
-    (--init-from); with that model's record of the demos it saw, which this run inherits."""
-    torch.manual_seed(cfg.seed)
-    model = cast(MSRnet, fast_layout(MSRnet(mcfg).to(device)))
-    if cfg.pretrained:
-        load_pretrained(model, Path(cfg.pretrained))
-    if not cfg.init_from:
-        return model, None
-    src = load_checkpoint(Path(cfg.init_from))
-    if ModelConfig.from_dict(src["config"]["model"]) != mcfg:
-        raise WorkbenchError(f"{cfg.init_from}: its model ({src['config']['model'].get('variant')}, "
-                             f"{src['config']['model'].get('backbone')}) differs from this run's")
-    model.load_state_dict(src["model"])
-    return model, src.get(SEEN)
-
-
-def make_loaders(cfg: TrainConfig, mcfg: ModelConfig, recipe: Recipe, dataset: Path,
-                 demos: tuple[list[Sample], list[Sample]], ranks: distributed.Ranks,
-                 gen: torch.Generator) -> tuple[DataLoader, DataLoader, distributed.RankShare | None]:
-    """Training batches in `gen`'s order and validation batches; under DDP each rank's share of the first and
-    its slice of the validation demos."""
-    train_s, valid_s = demos
-    cache = get_profile(cfg.profile).cache_images
-
-    def frames(samples: list[Sample]) -> CMDataset:
-        return CMDataset(dataset, samples, mcfg.tasks, mcfg.input_size, cache=cache, cameras=mcfg.cameras, depth=mcfg.depth)
-
-    train_ds = frames(train_s)
-    valid_ds = frames(valid_s[ranks.rank::ranks.world] if ranks.active else valid_s)
-    sampler = distributed.RankShare(len(train_ds), gen, recipe.batch_size, ranks) if ranks.active else None
-    train_dl = _loader(train_ds, recipe.batch_size // ranks.world, cfg.loader_workers, gen, sampler)
-    valid_dl = _loader(valid_ds, max(recipe.batch_size, 16), cfg.loader_workers)
-    return train_dl, valid_dl, sampler
-
-
-def parallel(model: MSRnet, ranks: distributed.Ranks, device: torch.device) -> tuple[MSRnet, nn.Module]:
+def parallel(model: nn.Module, ranks: distributed.Ranks, device: torch.device) -> tuple[nn.Module, nn.Module]:
     """(the model, what the batches go through): under DDP its wrapper, with BatchNorm synchronised on GPUs."""
     if not ranks.active:
         return model, model
     if device.type == "cuda":
-        model = cast(MSRnet, nn.SyncBatchNorm.convert_sync_batchnorm(model))     # the same parameter names
+        model = nn.SyncBatchNorm.convert_sync_batchnorm(model)     # the same parameter names
     # the feature branch's classifier head is never used (MSRnet's design): DDP must be told
     net = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None,
                                               find_unused_parameters=True)
@@ -497,74 +395,6 @@ def reconcile_log(path: Path, epoch: int, record: dict | None) -> None:
     os.replace(tmp, path)
 
 
-def train_on_batch(s: Session, x: torch.Tensor, j: torch.Tensor, t: torch.Tensor) -> dict[str, float]:
-    """One optimiser step; the loss terms as numbers. Raises NonFinite before a non-finite step is taken."""
-    x, j, t = x.to(s.device), j.to(s.device), t.to(s.device)
-    with autocast(s.precision, s.device):                      # the forward (and so its backward) at the precision
-        out = (s.net if s.step_net is None else s.step_net)(x)
-    terms = combined_loss(as_fp32(out), j, t, s.cfg.loss)      # the loss, and its FK, in fp32
-    if not distributed.all_finite(terms["total"], s.ranks):
-        raise NonFinite(f"loss {float(terms['total'].detach())}")
-    s.opt.zero_grad(set_to_none=True)
-    if s.scaler is None:
-        terms["total"].backward()
-        s.opt.step()
-    else:                                                      # fp16: scaled, and a step with inf gradients skipped
-        s.scaler.scale(terms["total"]).backward()
-        s.scaler.step(s.opt)
-        s.scaler.update()
-    s.stepped()
-    return {k: float(v.detach()) for k, v in terms.items()}
-
-
-def run_epoch(s: Session, bar=None, epoch: int = 0) -> dict[str, float]:
-    """One pass over the training demos (with the recipe's clutter); the sample-weighted mean of every loss term."""
-    s.net.train()
-    sums: dict[str, float] = {}
-    n = 0
-    clutter = epoch_generator(s.cfg.seed, epoch, s.ranks.rank) if s.recipe.clutter > 0 else None
-    for x, j, t in s.train_dl:
-        if clutter is not None:
-            x = paste_clutter(x, s.recipe.clutter, clutter)
-        terms = train_on_batch(s, x, j, t)
-        for k, v in terms.items():
-            sums[k] = sums.get(k, 0.0) + v * len(x)
-        n += len(x)
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(loss=f"{terms['total']:.3f}")
-    return distributed.mean_over_ranks(sums, n, s.ranks)
-
-
-@torch.no_grad()
-def recalibrate_batchnorm(model: nn.Module, loader: DataLoader, device: torch.device, precision: str = "fp32") -> None:
-    """Precise BatchNorm: replace the running statistics by their average over the training set, so that
-    eval-mode statistics match the final weights (they lag behind under a fast schedule on small data)."""
-    bns = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
-    if not bns:
-        return
-    saved = [m.momentum for m in bns]
-    for m in bns:
-        m.reset_running_stats()
-        m.momentum = None                      # cumulative average over the batches below
-    model.train()
-    for x, _, _ in loader:
-        with autocast(precision, device):
-            model(x.to(device))
-    for m, mom in zip(bns, saved):
-        m.momentum = mom
-
-
-def validate(s: Session) -> dict:
-    if s.recipe.bn_recalibrate:
-        ds = cast(CMDataset, s.train_dl.dataset)
-        batches = DataLoader(ds, batch_size=min(s.recipe.batch_size, len(ds)), shuffle=False,
-                             drop_last=len(ds) > s.recipe.batch_size)   # equal batches: each counts the same
-        recalibrate_batchnorm(s.eval_model, batches, s.device, s.precision)
-    pred = distributed.gather_predictions(predict(cast(MSRnet, s.eval_model), s.valid_dl, s.device, s.precision), s.ranks)
-    return validation_metrics(pred, s.valid_s, s.cfg.loss)
-
-
 def weights_finite_state(state: dict[str, torch.Tensor]) -> bool:
     return all(bool(torch.isfinite(p).all()) for p in state.values() if p.is_floating_point())
 
@@ -577,7 +407,7 @@ def save(s: Session, epoch: int, metrics: dict, record: dict) -> None:
     """`last.pt` every epoch, then `best.pt` at a new best validation (every epoch with select="last"); both
     atomically, by rank 0 alone (every rank keeps the same `best`, since all see the same gathered validation).
     last.pt first and its `improved` and `record` let a resume mend whatever a kill cut short (mend_after_kill)."""
-    improved = s.recipe.select == "last" or algorithm(s).better(metrics, s.best)
+    improved = s.recipe.select == "last" or cast(Algorithm, s.algo).better(metrics, s.best)
     if improved:
         s.best = metrics
     if not s.ranks.main:
@@ -599,14 +429,18 @@ def write_config(s: Session) -> None:
     write_json(s.out / "config.json", s.config)
 
 
+def build(cfg: TrainConfig) -> Session:
+    """The run's session, built by the policy that trains its --variant (workbench/policies): every option and every
+    demo to be read checked, the model, loaders, optimiser and schedule made."""
+    from workbench.policies import POLICIES
+
+    return POLICIES.for_variant(cfg.variant).session(cfg)
+
+
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
     """Train one model (holding its --out against a second run); returns the best validation metrics and timings.
     Under torchrun (or `--nproc`) every rank calls this; rank 0 holds the folder and writes."""
-    if is_bc(cfg.variant):
-        from workbench.train.bc import build_bc
-        s = build_bc(cfg)
-    else:
-        s = build(cfg)
+    s = build(cfg)
     try:
         if not s.ranks.main:
             return _train_locked(s, cfg, False)
@@ -624,7 +458,7 @@ def _kept(s: Session, epoch: int) -> str:
 def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
     from tqdm import tqdm
 
-    algo = algorithm(s)
+    algo = cast(Algorithm, s.algo)
     restore(s)
     if s.ranks.main:
         write_config(s)
@@ -661,15 +495,4 @@ def _train_locked(s: Session, cfg: TrainConfig, progress: bool) -> dict:
         bar.close()
     return {"best": s.best, "epochs": epochs, "wall_s": time.perf_counter() - t0, "out": str(s.out),
             "train_demos": len(s.train_s), "valid_demos": len(s.valid_s), "history": history,
-            "recipe": s.recipe.to_dict(), "precision": s.precision}
-
-
-def _postfix(m: dict) -> dict[str, str]:
-    return {"pre45": f"{m['pre_rate_4.5']:.2f}", "rea": "-" if m["rea_rate"] is None else f"{m['rea_rate']:.2f}"}
-
-
-MSRNET = Algorithm(run_epoch, validate, _better, _postfix)
-
-
-def algorithm(s: Session) -> Algorithm:
-    return s.algo or MSRNET
+            "recipe": s.recipe.to_dict(), "precision": s.precision, "model": s.config["model"]}

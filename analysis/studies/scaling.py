@@ -1,0 +1,164 @@
+"""`workbench scaling`: MSRnet trained at several demos per task, Pre-rate against data scale.
+
+The paper's own future work is "a larger dataset": a simulator can make one. Each size N trains on the
+first N slots of every simple-scene (task, scene) stratum of one collection (a demo depends only on its
+seed, task, scene and slot, so these are exactly the demos a collection of N per task would hold),
+selects on the collection's whole validation split (one yardstick for every size) and is scored on one
+held-out test set, beside the per-task-mean floor, with 95% Wilson intervals.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from workbench.analysis.eval.floor import per_task_mean_results
+from workbench.analysis.eval.results import load_results
+from workbench.analysis.report.markdown import md_table
+from workbench.analysis.studies.plan import done_record
+from workbench.analysis.studies.scheduler import Job, Resources
+from workbench.analysis.studies.study import Evaluation, Plan, StudyRun, checkpoint_evaluation, run_study, start_study
+from workbench.errors import WorkbenchError
+from workbench.jsonio import write_json
+from workbench.rates import percent_with_interval as pct
+from workbench.tasks import PAPER_RADIUS_KEYS
+
+if TYPE_CHECKING:
+    from workbench.train.trainer import TrainConfig
+
+EVAL = "eval_heldout_simple"           # each run's folder of its results on the held-out set
+
+
+def check_counts(dataset: Path, counts: list[int], scenes: str = "simple") -> None:
+    """Refuse, in one line, a size the dataset cannot provide."""
+    from workbench.train.data import slots_per_stratum
+
+    held = slots_per_stratum(dataset, scenes)
+    if not held:
+        raise WorkbenchError(f"{dataset}: holds no {scenes} demos")
+    have = min(held.values())
+    bad = [n for n in counts if n > have]
+    if bad:
+        raise WorkbenchError(f"{dataset}: holds {have} {scenes} demos per task, fewer than the asked {bad[0]}")
+    if any(n < 2 for n in counts):
+        raise WorkbenchError("scaling counts must be at least 2 demos per task")
+
+
+@dataclass
+class ScalingStudy:
+    """One MSRnet per count, scored on the held-out set: on its own (`workbench scaling`) or inside the grid
+    (`reproduce`), whose workers train it and whose MSRnet is the run of the count the grid trains on (`reuse`)."""
+    ctx: StudyRun
+    counts: list[int]
+    test_split: str = "all"
+    reuse: dict[int, Path] | None = None       # count -> a finished run of the same configuration
+    tag = "scaling"
+
+    def __post_init__(self) -> None:
+        self.counts = sorted(set(self.counts))
+
+    def folder(self, n: int) -> Path:
+        return (self.reuse or {}).get(n) or self.ctx.runs / f"msrnet_{n}"
+
+    @cached_property
+    def configs(self) -> dict[int, TrainConfig]:
+        from workbench.train.trainer import TrainConfig
+
+        ctx = self.ctx
+        return {n: TrainConfig(dataset=str(ctx.dataset), out=str(ctx.runs / f"msrnet_{n}"), scenes="simple",
+                               profile=ctx.profile, seed=ctx.seed, epochs=ctx.epochs, demos_per_task=n)
+                for n in self.counts}
+
+    def plans(self) -> list[Plan]:
+        ctx = self.ctx
+        check_counts(ctx.dataset, self.counts)
+        settings = ctx.plan_settings() | {"test_split": self.test_split}
+        return [Plan(ctx.runs, settings, [ctx.runs / f"msrnet_{n}" for n in self.counts])]
+
+    def jobs(self) -> list[Job]:
+        """Each count's training, costing its demos (the scheduler starts the costliest first); a reused one has none."""
+        return [Job(f"scaling_{n}", cfg, what=f"MSRnet on {n} simple demos per task (scaling)", cost=3 * n)
+                for n, cfg in self.configs.items() if n not in (self.reuse or {})]
+
+    def evaluations(self) -> list[Evaluation]:
+        return [checkpoint_evaluation(self.folder(n), self.ctx.test_dataset, self.test_split, "simple", EVAL)
+                for n in self.counts]
+
+    def report(self, trained: dict[str, float]) -> dict:
+        """scaling.json, scaling.md and scaling.png: each count's rates beside the floor of its own demos."""
+        ctx, rows = self.ctx, []
+        for n in self.counts:
+            info, ev = done_record(self.folder(n)), self.folder(n) / EVAL / "results.json"
+            res = load_results(ev)
+            floor = per_task_mean_results(ctx.dataset, "simple", ctx.test_dataset, self.test_split, "simple",
+                                          demos_per_task=n)
+            rows.append({"demos_per_task": n, "train_demos": info.get("train_demos"), "train_wall_s": info["wall_s"],
+                         "pre_rate": {r: res["overall"]["pre_rate"][r] for r in PAPER_RADIUS_KEYS},
+                         "rea_rate": res["overall"]["rea_rate"],
+                         "floor": {r: floor["overall"]["pre_rate"][r] for r in PAPER_RADIUS_KEYS}, "results": str(ev)})
+        index = {"profile": ctx.profile, "dataset": str(ctx.dataset), "test_dataset": str(ctx.test_dataset),
+                 "test_split": self.test_split, "rows": rows}
+        write_json(ctx.runs / "scaling.json", index)
+        (ctx.runs / "scaling.md").write_text(format_scaling(index))
+        plot_scaling(index, ctx.runs / "scaling.png")
+        return index
+
+
+def run_scaling(runs: Path, dataset: Path, test_dataset: Path, counts: list[int], profile: str, seed: int = 0,
+                epochs: int | None = None, progress: bool = True, log=print, test_split: str = "all",
+                reuse: dict[int, Path] | None = None, force: bool = False) -> dict:
+    """Train (resumably; a finished run is kept) and evaluate one MSRnet per count; writes scaling.json,
+    scaling.md, scaling.png.
+
+    `reuse` maps a count to a finished run folder of the same configuration (the grid's MSRnet), so it is
+    not trained twice."""
+    resources = Resources()
+    ctx = start_study(runs, profile, None, dataset, test_dataset, seed, epochs, 1, progress, log, force, resources)
+    return run_study(ScalingStudy(ctx, counts, test_split, reuse), resources)
+
+
+def format_scaling(index: dict) -> str:
+    n = index["rows"][0]["pre_rate"][PAPER_RADIUS_KEYS[0]]["n"] if index["rows"] else 0
+    head = ["demos per task", "train demos", *(f"Pre-rate({r}) %" for r in PAPER_RADIUS_KEYS), "Rea-rate %",
+            *(f"floor Pre-rate({r}) %" for r in PAPER_RADIUS_KEYS), "training (s)"]
+    body = [[str(r["demos_per_task"]), str(r["train_demos"]), *(pct(r["pre_rate"][k]) for k in PAPER_RADIUS_KEYS),
+             pct(r["rea_rate"]), *(pct(r["floor"][k]) for k in PAPER_RADIUS_KEYS), f"{r['train_wall_s']:.0f}"]
+            for r in index["rows"]]
+    return "\n".join([f"### Data scaling: MSRnet ({index['profile']} profile), simple scenes, held-out test set "
+                      f"{Path(index['test_dataset']).name} (n = {n})", "", md_table(head, body)]) + "\n"
+
+
+def plot_scaling(index: dict, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+    import numpy as np
+
+    x = np.array([r["demos_per_task"] for r in index["rows"]], dtype=float)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for radius, colour in zip(PAPER_RADIUS_KEYS, ("#d9730d", "#2c6fbb")):
+        y = np.array([100 * r["pre_rate"][radius]["rate"] for r in index["rows"]])
+        lo = np.array([100 * r["pre_rate"][radius]["ci95"][0] for r in index["rows"]])
+        hi = np.array([100 * r["pre_rate"][radius]["ci95"][1] for r in index["rows"]])
+        ax.errorbar(x, y, yerr=np.clip([y - lo, hi - y], 0, None), marker="o", capsize=3, color=colour,
+                    label=f"Pre-rate({radius})")
+        fl = [100 * r["floor"][radius]["rate"] for r in index["rows"]]
+        ax.plot(x, fl, ls=":", color=colour, label=f"per-task-mean floor ({radius})")
+    ax.axvline(100, color="#999", lw=0.8)
+    ax.text(100, 2, " paper's size", fontsize=8, color="#666")
+    ax.set_xscale("log")
+    ax.set_xticks(x, [str(int(v)) for v in x])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_xlabel("demos per task (simple scenes; 80% of them train)")
+    ax.set_ylabel("rate on the held-out test set (%)")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title(f"MSRnet data scaling ({index['profile']} profile)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

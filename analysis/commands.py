@@ -13,8 +13,6 @@ from workbench.cli_args import add_precision_arg, bounded, image_path, listing, 
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError
 
-STUDIES = ("grid", "views", "robustness", "bc", "tasks")
-
 
 def register(sub) -> dict:
     """Add the analysis subparsers to `sub`; returns name -> command function."""
@@ -67,14 +65,12 @@ def add_reproduce_args(r: argparse.ArgumentParser) -> None:
 
     files = " ".join(f"{n}={BACKBONES.get(n).imagenet_file}" for n in BACKBONES if BACKBONES.get(n).imagenet_file)
     r.add_argument("--profile", default="smoke", choices=PROFILE_NAMES)
-    r.add_argument("--study", choices=STUDIES, default="grid",
-                   help="grid: Tables I-III (and the data-scaling study); views: MSRnet by camera and depth "
-                        "(README: views); robustness: MSRnet plain and domain-randomised under each perturbation "
-                        "factor, paired with the clean scenes (docs/robustness.md); bc: MSRnet against closed-loop "
-                        "behaviour cloning told and not told the task, rolled out on the same held-out scenes "
-                        "(docs/bc.md); tasks: MSRnet on the paper's 3 tasks and on 6, SSP or not (docs/tasks.md)")
-    r.add_argument("--runs", type=Path, help="default: runs/reproduce-PROFILE (views: runs/views-PROFILE, robustness: "
-                                             "runs/robustness-PROFILE, bc: runs/bc-PROFILE, tasks: runs/tasks-PROFILE)")
+    from workbench.analysis.studies.registry import STUDIES
+
+    r.add_argument("--study", choices=list(STUDIES), default="grid",
+                   help="; ".join(f"{s.name}: {s.about}" for s in STUDIES.values()))
+    r.add_argument("--runs", type=Path, help="default: runs/STUDY-PROFILE (" + ", ".join(
+        f"{s.name}: {s.default_runs('PROFILE')}" for s in STUDIES.values()) + ")")
     r.add_argument("--dataset", type=Path, help="training collection (default: collect one into the runs folder)")
     r.add_argument("--test-dataset", type=Path,
                    help="held-out test set, used whole (default: collect one with seed + 1000 into the runs folder)")
@@ -188,114 +184,23 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from workbench.analysis.studies.reproduce import reproduce
-    from workbench.collect import default_workers
-    from workbench.models.backbones import BACKBONES
-
-    pretrained = {}
-    for item in args.pretrained:
-        name, sep, path = item.partition("=")
-        if not sep or name not in BACKBONES or not path:
-            raise WorkbenchError(f"--pretrained wants BACKBONE=PATH ({', '.join(BACKBONES)}), got {item!r}")
-        pretrained[name] = Path(path)
+    """Every study, one way: its flags checked against the study's own (studies/registry.py), run, reported."""
+    from workbench.analysis.studies.registry import STUDIES, study_options
     from workbench.analysis.studies.scheduler import Resources
+    from workbench.collect import default_workers
 
+    spec = STUDIES[args.study]
     cpus = args.cpus_per_run or 1
     parallel = args.parallel or (1 if args.backend == "local" else max(1, default_workers() // cpus))
     resources = Resources(args.backend, parallel, args.cpus_per_run, args.gpus_per_run, args.address)
-    if args.randomise is not None and args.study != "robustness":
-        raise WorkbenchError("--randomise belongs to --study robustness")
-    if (args.counts or args.scenes) and args.study != "bc":
-        raise WorkbenchError("--counts and --scenes belong to --study bc")
-    if args.study == "bc":
-        return _bc(args, resources)
-    if args.study == "tasks":
-        return _tasks(args, resources)
-    if args.study == "views":
-        return _views(args, resources)
-    if args.study == "robustness":
-        return _robustness(args, resources)
-    if args.train_seeds != 1:
-        raise WorkbenchError("--train-seeds belongs to --study views (the grid trains one seed a row)")
-    if args.fusion != "concat":
-        raise WorkbenchError("--fusion belongs to --study views (the grid's models see one camera)")
-    runs = args.runs or Path("runs") / f"reproduce-{args.profile}"
-    index = reproduce(runs, args.profile, args.dataset, args.workers or default_workers(), args.seed, args.epochs,
-                      args.closed_loop, progress=not args.quiet, pretrained=pretrained,
-                      test_dataset=args.test_dataset, scaling=None if args.scaling is None else tuple(args.scaling),
-                      force=args.force, resources=resources)
-    print((runs / "tables.md").read_text())
-    print(f"wrote {', '.join(index['wrote'])} ({index['wall_s_this_call']:.0f} s this call)")
-    return 0
-
-
-def _views(args, resources) -> int:
-    from workbench.analysis.studies.views import format_views, run_views
-    from workbench.collect import default_workers
-
-    if args.scaling or args.pretrained or args.closed_loop:
-        raise WorkbenchError("--scaling, --pretrained and --closed-loop belong to the grid study, not --study views")
-    runs = args.runs or Path("runs") / f"views-{args.profile}"
-    index = run_views(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
-                      args.workers or default_workers(), progress=not args.quiet, force=args.force,
-                      resources=resources, train_seeds=args.train_seeds,
-                      fusions=tuple(f.strip() for f in args.fusion.split(",") if f.strip()))
-    print(format_views(index), end="")
-    print(f"wrote {runs / 'views.json'}, {runs / 'views.md'}, {', '.join(index['wrote'])} "
-          f"({index['wall_s_this_call']:.0f} s this call)")
-    return 0
-
-
-def _robustness(args, resources) -> int:
-    from workbench.analysis.studies.robustness import format_robustness, run_robustness
-    from workbench.collect import default_workers
-    from workbench.perturb import parse_factors
-
-    if args.scaling or args.pretrained or args.train_seeds != 1 or args.fusion != "concat":
-        raise WorkbenchError("--scaling, --pretrained, --train-seeds and --fusion belong to other studies, not "
-                             "--study robustness")
-    randomise = parse_factors(args.randomise or ["all"], "--randomise")
-    runs = args.runs or Path("runs") / f"robustness-{args.profile}"
-    index = run_robustness(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
-                           args.workers or default_workers(), progress=not args.quiet, force=args.force,
-                           resources=resources, closed_loop=args.closed_loop, randomise=randomise)
-    print(format_robustness(index), end="")
-    print(f"wrote {runs / 'robustness.json'}, {runs / 'robustness.md'}, {', '.join(index['wrote'])} "
-          f"({index['wall_s_this_call']:.0f} s this call)")
-    return 0
-
-
-def _bc(args, resources) -> int:
-    from workbench.analysis.studies.bc import format_bc, run_bc
-    from workbench.collect import default_workers
-    from workbench.tasks import SCENE_TYPES
-
-    if args.scaling or args.pretrained or args.train_seeds != 1 or args.fusion != "concat" or args.closed_loop:
-        raise WorkbenchError("--scaling, --pretrained, --train-seeds, --fusion and --closed-loop belong to other "
-                             "studies, not --study bc (its policies are all scored in closed loop)")
-    runs = args.runs or Path("runs") / f"bc-{args.profile}"
-    index = run_bc(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
-                   args.workers or default_workers(), progress=not args.quiet, force=args.force, resources=resources,
-                   scenes=tuple(args.scenes or SCENE_TYPES), counts=tuple(args.counts) if args.counts else None)
-    print(format_bc(index), end="")
-    print(f"wrote {runs / 'bc.json'}, {runs / 'bc.md'}, {', '.join(index['wrote'])} "
-          f"({index['wall_s_this_call']:.0f} s this call)")
-    return 0
-
-
-def _tasks(args, resources) -> int:
-    from workbench.analysis.studies.tasks import format_tasks, run_tasks
-    from workbench.collect import default_workers
-
-    if args.scaling or args.pretrained or args.train_seeds != 1 or args.fusion != "concat" or args.closed_loop:
-        raise WorkbenchError("--scaling, --pretrained, --train-seeds, --fusion and --closed-loop belong to other "
-                             "studies, not --study tasks (its models are all scored in closed loop)")
-    runs = args.runs or Path("runs") / f"tasks-{args.profile}"
-    index = run_tasks(runs, args.profile, args.dataset, args.test_dataset, args.seed, args.epochs,
-                      args.workers or default_workers(), progress=not args.quiet, force=args.force, resources=resources)
-    print(format_tasks(index), end="")
-    print(f"wrote {runs / 'tasks.json'}, {runs / 'tasks.md'}, {', '.join(index['wrote'])} "
-          f"({index['wall_s_this_call']:.0f} s this call)")
+    options = study_options(spec, args)
+    runs = args.runs or spec.default_runs(args.profile)
+    index = spec.run(runs=runs, profile=args.profile, dataset=args.dataset, test_dataset=args.test_dataset, seed=args.seed,
+                     epochs=args.epochs, workers=args.workers or default_workers(), progress=not args.quiet,
+                     force=args.force, resources=resources, **options)
+    print(spec.report(index, runs), end="" if spec.outputs else "\n")
+    wrote = [str(runs / o) for o in spec.outputs] + list(index["wrote"])
+    print(f"wrote {', '.join(wrote)} ({index['wall_s_this_call']:.0f} s this call)")
     return 0
 
 

@@ -79,3 +79,21 @@ def test_run_study_takes_its_steps_in_order_and_refuses_another_plan(tmp_path):
     with pytest.raises(WorkbenchError, match="--force"):
         run_study(other, Resources())
     assert other.steps == ["plans"]                           # refused before any training
+
+
+def test_each_study_takes_its_own_flags_and_refuses_the_others(capsys):
+    """reproduce's one dispatcher: a flag of another study is one line naming the studies it belongs to."""
+    from tests.helpers import one_line_in_process
+    from workbench.analysis.studies.registry import OPTIONS, STUDIES
+
+    given = {"scaling": ["--scaling", "2"], "pretrained": ["--pretrained", "vgg16=x.pth"], "closed_loop": ["--closed-loop"],
+             "train_seeds": ["--train-seeds", "2"], "fusion": ["--fusion", "attention"], "randomise": ["--randomise", "light"],
+             "counts": ["--counts", "5"], "scenes": ["--scenes", "simple"]}
+    assert set(given) == set(OPTIONS)
+    for name, spec in STUDIES.items():
+        for dest, flag in given.items():
+            if dest in spec.options:
+                continue
+            owners = [s for s, sp in STUDIES.items() if dest in sp.options]
+            line = one_line_in_process(capsys, "reproduce", "--study", name, *flag, "--runs", "/nonexistent/r")
+            assert f"{OPTIONS[dest].flag} belongs to --study {', '.join(owners)}, not --study {name}" in line, line

@@ -2,8 +2,9 @@
 they were registered; the command line's choices and every "unknown ... (choose from ...)" come from here."""
 from __future__ import annotations
 
+import importlib
 from collections.abc import Iterator
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 from workbench.errors import WorkbenchError
 
@@ -40,3 +41,10 @@ class Registry(Generic[T]):
 
     def __len__(self) -> int:
         return len(self._entries)
+
+
+def resolve(ref: str) -> Any:
+    """"module:attribute" -> the attribute, its module imported now: how a registry entry names a part it loads
+    only when used (policies, studies)."""
+    module, _, attr = ref.partition(":")
+    return getattr(importlib.import_module(module), attr)

@@ -204,6 +204,11 @@ def reproduce(runs: Path, profile: str, dataset: Path | None = None, workers: in
     return run_study(GridStudy(ctx, pretrained or {}, closed_loop, None if scaling is None else tuple(scaling)), resources)
 
 
+def report(index: dict, runs: Path) -> str:
+    """What `reproduce --study grid` prints: the tables it wrote."""
+    return (runs / "tables.md").read_text()
+
+
 def write_report(runs: Path, index: dict) -> list[str]:
     """tables.md (tables, paired claims, scaling), a figure per table and MSRnet's heatmap on the held-out set."""
     from workbench.analysis.report.heatmap import heatmap

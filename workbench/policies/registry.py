@@ -14,7 +14,6 @@ A spec names its parts as "module:attribute" strings, imported when first called
 """
 from __future__ import annotations
 
-import importlib
 import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -22,17 +21,12 @@ from importlib import metadata
 from typing import Any
 
 from workbench.errors import WorkbenchError
+from workbench.registry import resolve
 
 ENTRY_POINTS = "workbench.policies"
 BUILT_IN = ("expert", "replay", "msrnet", "bc")         # modules workbench.policies.<name>, each with a POLICY
 DEFAULT_OWNER = "msrnet"      # a checkpoint's config["model"] without a "policy" key: MSRnet's, which predate the key
 NAME = re.compile(r"[a-z][a-z0-9_-]*\Z")
-
-
-def resolve(ref: str) -> Any:
-    """"module:attribute" -> the attribute (the module imported now)."""
-    module, _, attr = ref.partition(":")
-    return getattr(importlib.import_module(module), attr)
 
 
 @dataclass(frozen=True)

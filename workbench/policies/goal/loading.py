@@ -13,7 +13,8 @@ from torch import nn
 from workbench.device import fast_layout
 from workbench.errors import WorkbenchError, first_line
 from workbench.policies.checks import check_arm_and_tasks, check_finite_weights, check_input_size
-from workbench.policies.registry import POLICIES, resolve
+from workbench.policies.registry import POLICIES
+from workbench.registry import resolve
 
 
 def load(ck: dict, path: Path) -> nn.Module:

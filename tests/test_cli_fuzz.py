@@ -67,7 +67,7 @@ CASES = [
     ("compare {results} {root}/edited.json", "overall.pre_rate"),
     ("scaling --dataset {data} --test-dataset {small} --counts 50 --profile smoke --runs {root}/s", "fewer than"),
     ("reproduce --profile gpu9000 --runs {root}/r", "gpu9000"),
-    # -- the second round (issue 22): data integrity --
+    # -- data integrity --
     ("merge {data} {data} --out {root}/m.hdf5", "more than one source"),
     ("merge {root}/foreign.hdf5 --out {root}/m.hdf5", "no /data group"),
     ("merge {ck} --out {root}/m.hdf5", "not an HDF5 file"),
@@ -89,7 +89,7 @@ CASES = [
     ("evaluate --checkpoint {ck} --split all", "seen in training"),
     ("evaluate --checkpoint {ck} --out {results}", "not a folder"),
     ("evaluate --checkpoint {ck} --closed-loop --out {results}/ev", "not a folder"),
-    # -- precision (issue 23) --
+    # -- precision --
     ("train --dataset {data} --profile smoke --precision fp8 --out {root}/p", "--precision"),
     ("train --dataset {data} --profile smoke --precision fp16 --device cpu --out {root}/p", "needs a GPU"),
     ("evaluate --checkpoint {ck} --precision bf8 --out {root}/pe", "--precision"),

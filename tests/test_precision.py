@@ -1,4 +1,4 @@
-"""Mixed precision (issue 23): a bf16 step learns, its weights and checkpoint stay fp32, a bf16 checkpoint predicts
+"""Mixed precision: a bf16 step learns, its weights and checkpoint stay fp32, a bf16 checkpoint predicts
 at fp32 what it predicts at bf16 within bf16's rounding, and the compiled step runs the same model."""
 from __future__ import annotations
 

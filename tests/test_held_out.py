@@ -1,4 +1,4 @@
-"""Issue 22, the evaluation side: demos seen in training are refused or labelled, never scored as held-out in
+"""Held-out means held out: demos seen in training are refused or labelled, never scored as held-out in
 silence; outputs and checkpoints are checked before the work; bad results, images and outputs are one line."""
 from __future__ import annotations
 

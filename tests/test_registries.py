@@ -1,4 +1,4 @@
-"""One home for each concept (issue 21): the recipe's flags and TrainConfig's overrides come from Recipe's
+"""One home for each concept: the recipe's flags and TrainConfig's overrides come from Recipe's
 declaration, backbones, variants and fusions from their registries, the paper's metrics from one module, and the
 "can this folder take a file" probe from one helper (evaluate, heatmap and show ask it before they write)."""
 from __future__ import annotations

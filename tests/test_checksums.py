@@ -1,4 +1,4 @@
-"""Issue 22, data integrity: one deleted attribute must not turn the checksums off, `merge` checks its shards,
+"""Data integrity: one deleted attribute must not turn the checksums off, `merge` checks its shards,
 the fingerprint sees the demos' content, a symlinked --out is written through (never replaced), and a demo in
 two splits is a problem `verify` names."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""`workbench train`, the second round of bad input (issue 22): an occupied --out, what a checkpoint saw, split
+"""`workbench train`, what it refuses: an occupied --out, what a checkpoint saw, split
 leaks, untrusted labels and images, --task on a multi-task model, and the command printed after Ctrl-C."""
 from __future__ import annotations
 

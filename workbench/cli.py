@@ -18,14 +18,8 @@ from pathlib import Path
 
 from workbench.cli_args import (
     add_dataclass_flags,
-    add_precision_arg,
     bounded,
-    finite,
     image_path,
-    listing,
-    nonneg_float,
-    nonneg_int,
-    one_of,
     positive,
     resolution,
     seed,
@@ -108,62 +102,21 @@ def add_collect_args(c: argparse.ArgumentParser) -> None:
 
 
 def add_train_args(t: argparse.ArgumentParser) -> None:
-    from workbench.models.backbones import BACKBONES
-    from workbench.models.fusion import FUSIONS
+    """TrainConfig's fields, its loss's and recipe's (the profile's unless given), and each policy's own options: every
+    flag declared once, beside its field."""
     from workbench.policies import POLICIES
-    from workbench.tasks import SCENE_CHOICES, TASKS
-    from workbench.train.profiles import PROFILE_NAMES, Recipe
+    from workbench.train.loss import LossConfig
+    from workbench.train.profiles import Recipe
+    from workbench.train.trainer import TrainConfig
 
-    t.add_argument("--dataset", type=Path, required=True)
-    variants = POLICIES.variants()                    # every policy's, one list for the flag
-    t.add_argument("--variant", default="msrnet", choices=list(variants),
-                   help="; ".join(f"{listing(s.variants)}: {s.about}" for s in POLICIES.specs() if s.variants))
-    t.add_argument("--backbone", default="inception_v3", type=one_of(BACKBONES), choices=BACKBONES.names(),
-                   help=listing(BACKBONES, {n: BACKBONES.get(n).about for n in BACKBONES}))
-    t.add_argument("--task", choices=list(TASKS), help="the task of a task-specific model")
-    t.add_argument("--tasks", nargs="+", choices=list(TASKS), metavar="TASK",
-                   help="the tasks a multi-task model learns (default: every task of the training demos)")
-    t.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
-    t.add_argument("--profile", default="cpu", choices=PROFILE_NAMES,
-                   help="input size, width and training recipe (README: profiles)")
-    t.add_argument("--cameras", default=PAPER_CAMERA, metavar="NAMES",
-                   help=f"views the model sees, comma-separated, {PAPER_CAMERA} first (late fusion; README: views)")
-    t.add_argument("--depth", action="store_true", help="give each view its depth as a fourth input channel")
-    t.add_argument("--fusion", default="concat", type=one_of(FUSIONS), choices=FUSIONS.names(),
-                   help=f"{listing(FUSIONS)}: how several views are joined (attention mixes them before joining)")
+    add_dataclass_flags(t, TrainConfig, overrides=False)
     add_dataclass_flags(t.add_argument_group("recipe (default: the profile's)"), Recipe)
+    add_dataclass_flags(t.add_argument_group("loss weights (paper eq. 3)"), LossConfig, overrides=False)
     for spec in POLICIES.specs():                     # a policy's own options: --variant of that policy only
         if (options := spec.options()) is not None:
             add_dataclass_flags(t.add_argument_group(f"{spec.name} options ({', '.join(spec.variants)})"), options)
-    t.add_argument("--seed", type=seed, default=0)
-    t.add_argument("--pretrained", type=Path, help="torchvision ImageNet checkpoint file for the backbone")
-    t.add_argument("--init-from", type=Path, help="workbench checkpoint to fine-tune from")
-    t.add_argument("--out", type=Path, default=Path("runs/msrnet"))
-    t.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
-    t.add_argument("--overwrite", action="store_true",
-                   help="replace the run in --out (its best.pt, last.pt, metrics.jsonl, config.json); without it, or "
-                        "--resume, an --out that holds a run is refused")
-    t.add_argument("--device", default="auto")
-    add_precision_arg(t, "the profile's")
-    t.add_argument("--compile", action=argparse.BooleanOptionalAction, default=None,
-                   help="torch.compile the training step (minutes of compiling first; docs/throughput.md). Default: "
-                        "the profile's (off)")
-    t.add_argument("--loader-workers", type=nonneg_int, default=0)
     t.add_argument("--nproc", type=bounded(int, 1, 64), default=1, metavar="N",
                    help="data-parallel processes on this machine (gloo on CPU, NCCL on GPU); torchrun works too")
-    t.add_argument("--demos-per-task", type=positive(int), metavar="N",
-                   help="train on the first N demos of each (task, scene) only (data scaling; validation stays whole)")
-    t.add_argument("--stop-after", type=positive(int), metavar="N",
-                   help="end after N more epochs (for time-sliced jobs; --resume continues)")
-    # the paper's lambda weights (eq. 3); --l1/--l2 stay as aliases (in robomimic those names mean L1/L2 losses)
-    t.add_argument("--lambda-reasoning", "--l1", dest="l1", type=nonneg_float, default=1.0,
-                   help="lambda_1: weight of the reasoning loss")
-    t.add_argument("--lambda-prediction", "--l2", dest="l2", type=nonneg_float, default=10.0,
-                   help="lambda_2: weight of the prediction loss")
-    t.add_argument("--lambda-aux", "--l-aux", dest="l_aux", type=nonneg_float, default=0.4,
-                   help="weight of Inception's auxiliary loss")
-    t.add_argument("--fk-loss", type=nonneg_float, default=0.0, metavar="WEIGHT", help="weight of the FK (TCP) loss")
-    t.add_argument("--mu", type=finite, nargs=6, help="per-joint weights of the prediction loss (sum 1)")
     t.add_argument("--quiet", action="store_true")
 
 
@@ -247,25 +200,14 @@ def policy_options(args) -> dict:
 
 
 def cmd_train(args) -> int:
-    from workbench.cameras import parse_cameras
+    from workbench.cli_args import config_kwargs
     from workbench.policies import POLICIES
-    from workbench.scenes.catalogue import load_catalogue
     from workbench.train.loss import LossConfig
     from workbench.train.profiles import recipe_overrides
     from workbench.train.trainer import TrainConfig, train
 
-    loss = LossConfig(l1=args.l1, l2=args.l2, l_aux=args.l_aux, l_fk=args.fk_loss,
-                      **({"mu": tuple(args.mu)} if args.mu else {}))
-    cfg = TrainConfig(dataset=str(args.dataset), out=str(args.out), variant=args.variant, backbone=args.backbone,
-                      cameras=parse_cameras(args.cameras, load_catalogue()), depth=args.depth, fusion=args.fusion,
-                      task=args.task, tasks=tuple(args.tasks) if args.tasks else None, scenes=args.scenes,
-                      profile=args.profile, **recipe_overrides(args), seed=args.seed,
-                      pretrained=str(args.pretrained) if args.pretrained else None,
-                      init_from=str(args.init_from) if args.init_from else None, resume=args.resume, overwrite=args.overwrite,
-                      device=args.device, loader_workers=args.loader_workers, precision=args.precision,
-                      compile=args.compile,
-                      stop_after=args.stop_after, demos_per_task=args.demos_per_task, loss=loss,
-                      options=policy_options(args))
+    cfg = TrainConfig(**config_kwargs(TrainConfig, args), **recipe_overrides(args),
+                      loss=LossConfig(**config_kwargs(LossConfig, args)), options=policy_options(args))
     if args.nproc > 1:
         from workbench.train.distributed import spawn
 

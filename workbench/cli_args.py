@@ -7,7 +7,7 @@ import math
 import re
 import typing
 from collections.abc import Callable, Iterable
-from dataclasses import fields
+from dataclasses import MISSING, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -77,6 +77,17 @@ def image_path(*suffixes: str):
     return parse
 
 
+def camera_names(text: str) -> tuple[str, ...]:
+    """An argparse type: comma-separated camera names of the catalogue, agentview first."""
+    from workbench.cameras import parse_cameras
+    from workbench.scenes.catalogue import load_catalogue
+
+    try:
+        return parse_cameras(text, load_catalogue())
+    except WorkbenchError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def one_of(registry: Registry[Any]) -> Callable[[str], str]:
     """An argparse type for a name of `registry` (workbench/registry.py): an unknown one is the registry's own line
     ("unknown backbone 'x' (choose from ...)")."""
@@ -95,25 +106,86 @@ def listing(names: Iterable[str], about: dict[str, str] | None = None) -> str:
     return " | ".join(f"{n} ({about[n]})" if about.get(n) else n for n in names)
 
 
+def flag(default: Any = MISSING, help: str | None = None, *, metavar: str | None = None,
+         choices: tuple[str, ...] | Callable[[], Iterable[str]] | None = None, rule: str | None = None,
+         names: tuple[str, ...] | None = None, parse: Callable[[str], Any] | None = None, nargs: str | int | None = None,
+         default_factory: Any = MISSING) -> Any:
+    """A config field and the command-line flag it is (add_dataclass_flags): its help and metavar, its choices (names,
+    or a function giving a registry's names when the parser is built), the rule its number meets ("positive",
+    "nonneg"), or a `parse` function of the text; `names`, the flag's spellings (default --field-name); `nargs`."""
+    meta = {"help": help, "metavar": metavar, "choices": choices, "rule": rule, "names": names, "parse": parse,
+            "nargs": nargs, "flag": True}
+    if default_factory is not MISSING:
+        return field(default_factory=default_factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
 NUMBER_RULES: dict[tuple[str, type], Callable[[str], Any]] = {
     ("positive", int): positive(int), ("positive", float): positive(float),
     ("nonneg", int): nonneg_int, ("nonneg", float): nonneg_float}
 
 
-def add_dataclass_flags(group: Any, cls: type) -> None:
-    """One flag per field of dataclass `cls`, --field-name, from the field's metadata (help, metavar, and choices
-    or the number's rule; profiles.flag); every default None, a bool an --x / --no-x pair."""
+def _number_kind(kind: Any) -> type:
+    """int or float from a field's type, `int | None` included."""
+    args = [a for a in typing.get_args(kind) if a is not type(None)] or [kind]
+    return args[0]
+
+
+def add_dataclass_flags(group: Any, cls: type, overrides: bool = True) -> None:
+    """One flag per flag() field of dataclass `cls`, from the field's metadata (help, metavar, choices, the number's
+    rule or a parse function, spellings, nargs). `overrides`: every default None (the field's value comes from
+    elsewhere, a profile's recipe) and a bool an --x / --no-x pair; else the field's own default, shown in --help,
+    and a bool that defaults to False a plain switch."""
     kinds = typing.get_type_hints(cls)
     for f in fields(cls):
         meta, kind = f.metadata, kinds[f.name]
-        kw: dict[str, Any] = {k: meta[k] for k in ("help", "metavar") if meta.get(k)}
-        if kind is bool:
-            kw |= {"action": argparse.BooleanOptionalAction, "default": None}
-        elif meta.get("choices"):
-            kw["choices"] = meta["choices"]
-        elif meta.get("rule"):
-            kw["type"] = NUMBER_RULES[meta["rule"], kind]
-        group.add_argument(f"--{f.name.replace('_', '-')}", **kw)
+        if not meta.get("flag"):
+            continue
+        kw: dict[str, Any] = {k: meta[k] for k in ("help", "metavar", "nargs") if meta.get(k)}
+        default = None if overrides else (f.default if f.default is not MISSING else None)
+        if f.default is MISSING and f.default_factory is MISSING:      # a field the config cannot do without
+            kw["required"] = True
+        if kind is bool or kind == (bool | None):
+            if overrides or default is None:
+                kw |= {"action": argparse.BooleanOptionalAction, "default": None}
+            else:
+                kw |= {"action": "store_true", "default": default}
+        else:
+            kw["default"] = default
+            choices = meta.get("choices")
+            if choices is not None:
+                kw["choices"] = list(choices() if callable(choices) else choices)
+                kw["type"] = _named(str(meta.get("metavar") or f.name).lower().replace("_", " "), kw["choices"])
+            elif meta.get("parse"):
+                kw["type"] = meta["parse"]
+            elif meta.get("rule"):
+                kw["type"] = NUMBER_RULES[meta["rule"], _number_kind(kind)]
+            if not overrides and default not in (None, ()) and "help" in kw and not meta.get("nargs"):
+                shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+                kw["help"] += f" (default: {shown})"
+        group.add_argument(*(meta.get("names") or (f"--{f.name.replace('_', '-')}",)), dest=f.name, **kw)
+
+
+def _named(kind: str, names: list[str]) -> Callable[[str], str]:
+    """An argparse type for one of `names`, whose error is the registries' line ("unknown backbone 'x' (choose from
+    ...)")."""
+    def parse(text: str) -> str:
+        if text not in names:
+            raise argparse.ArgumentTypeError(f"unknown {kind} {text!r} (choose from {', '.join(names)})")
+        return text
+    return parse
+
+
+def config_kwargs(cls: type, args: Any) -> dict[str, Any]:
+    """The flag() fields of dataclass `cls` from parsed flags, leaving out those not given (None): the config's own
+    default stands for them."""
+    kinds = typing.get_type_hints(cls)
+    out = {}
+    for f in fields(cls):
+        v = getattr(args, f.name, None)
+        if f.metadata.get("flag") and v is not None:
+            out[f.name] = tuple(v) if isinstance(v, list) and "tuple" in str(kinds[f.name]) else v
+    return out
 
 
 def add_precision_arg(p: argparse.ArgumentParser, default: str) -> None:

@@ -7,22 +7,29 @@ the arm's differentiable pytorch-kinematics chain.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import torch
 import torch.nn.functional as F
 
 from workbench.arm import load_arm, tcp_positions
+from workbench.cli_args import finite, flag
 from workbench.errors import WorkbenchError
 
 
 @dataclass
 class LossConfig:
-    l1: float = 1.0            # reasoning (cla-embedding) cross-entropy
-    l2: float = 10.0           # prediction: weighted squared joint error (normalised joints)
-    l_aux: float = 0.4         # Inception's auxiliary head, predicting the task
-    l_fk: float = 0.0          # beyond the paper: TCP position error through FK (off by default)
-    mu: tuple[float, ...] = field(default=(1 / 6,) * 6)
+    """The paper's lambda weights (eq. 3) and ours; their flags are `train`'s (--l1/--l2 stay as aliases: in
+    robomimic those names mean L1/L2 losses)."""
+    l1: float = flag(1.0, "lambda_1: weight of the reasoning (cla-embedding) cross-entropy",
+                     names=("--lambda-reasoning", "--l1"), rule="nonneg")
+    l2: float = flag(10.0, "lambda_2: weight of the prediction loss (weighted squared error of normalised joints)",
+                     names=("--lambda-prediction", "--l2"), rule="nonneg")
+    l_aux: float = flag(0.4, "weight of Inception's auxiliary loss (its head predicts the task)",
+                        names=("--lambda-aux", "--l-aux"), rule="nonneg")
+    l_fk: float = flag(0.0, "beyond the paper: weight of the TCP position error through FK", names=("--fk-loss",),
+                       metavar="WEIGHT", rule="nonneg")
+    mu: tuple[float, ...] = flag((1 / 6,) * 6, "per-joint weights of the prediction loss (sum 1)", parse=finite, nargs=6)
 
     def validate(self) -> None:
         if abs(sum(self.mu) - 1.0) > 1e-6 or len(self.mu) != 6 or min(self.mu) < 0:

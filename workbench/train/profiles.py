@@ -12,19 +12,13 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any, TypeVar
 
+from workbench.cli_args import flag
 from workbench.errors import WorkbenchError
 
 OPTIMIZERS = ("sgd", "adamw")
 SCHEDULES = ("cosine", "onecycle", "constant")
 SELECTIONS = ("best", "last")
 C = TypeVar("C")
-
-
-def flag(default: Any, help: str | None = None, *, metavar: str | None = None, choices: tuple[str, ...] | None = None,
-         rule: str | None = None) -> Any:
-    """A recipe field and what its command-line flag says and takes (cli_args.add_dataclass_flags): its help and
-    metavar, its choices, or the rule its number meets ("positive", "nonneg"); the flag's default is None."""
-    return field(default=default, metadata={"help": help, "metavar": metavar, "choices": choices, "rule": rule})
 
 
 @dataclass(frozen=True)

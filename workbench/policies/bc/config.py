@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from workbench.cli_args import flag
 from workbench.errors import WorkbenchError
 from workbench.models import resnet  # noqa: F401  (registers the encoders)
 from workbench.models.encoders import ENCODERS
 from workbench.policies.config import PolicyConfig
 from workbench.registry import Registry
-from workbench.train.profiles import flag
 
 CHUNK = 10                    # actions a step predicts: 1 s at the 10 Hz the demos are recorded at
 KEYPOINTS = 32                # the spatial softmax's (robomimic's default)

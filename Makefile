@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 TORCH ?= torch==2.13.0
 STAMP := $(VENV)/.installed
 
-.PHONY: quickstart test test-fast collect reproduce-cpu bench clean
+.PHONY: quickstart smoke-grid test test-fast collect reproduce-cpu bench clean
 
 $(STAMP): pyproject.toml setup.py
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -20,21 +20,27 @@ $(STAMP): pyproject.toml setup.py
 	$(BIN)/python -m pip install -q termcolor psutil
 	touch $@
 
-# the whole loop on its small default: one MSRnet that learns *where* (reduced resolution, the cpu recipe at fp32: its
-# 20 epochs scored 82.7% at fp32 and 67.3% at bf16, one seed each, docs/throughput.md),
-# scored on a held-out test set beside the per-task-mean floor, its heatmap; then the Tables I-III grid at the
-# smoke profile (seconds a model: the tables' structure, not their numbers)
+# the whole loop on its small default: one MSRnet that learns *where* (the cpu profile at 160x120, 30 epochs, its
+# weights' moving average kept and scored: short runs end on the steep part of their curve, where the last weights
+# swing; docs/training.md), scored on a held-out test set beside the per-task-mean floor, and its heatmap. No water
+# in the pours (--water none): the quickstart scores the paper's criterion through FK, which needs no particles,
+# and the collection takes half the time. fp32 pinned: the same arithmetic, so the same number, on every CPU
 QS := out/quickstart
+QS_DATA := --scenes simple --resolution 160x120 --water none --quiet
+QS_TRAIN := --scenes simple --profile cpu --epochs 30 --ema 0.98 --precision fp32
 quickstart: $(STAMP)
-	$(BIN)/workbench collect --scenes simple --demos-per-task 300 --resolution 160x120 --out $(QS)/cm.hdf5 --quiet
-	$(BIN)/workbench collect --scenes simple --demos-per-task 50 --seed 1000 --resolution 160x120 --out $(QS)/test.hdf5 --quiet
-	$(BIN)/workbench train --dataset $(QS)/cm.hdf5 --scenes simple --profile cpu --epochs 20 --precision fp32 --out $(QS)/msrnet --quiet
+	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 300 --out $(QS)/cm.hdf5
+	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 50 --seed 1000 --out $(QS)/test.hdf5
+	$(BIN)/workbench train --dataset $(QS)/cm.hdf5 $(QS_TRAIN) --out $(QS)/msrnet --quiet
 	$(BIN)/workbench evaluate --checkpoint $(QS)/msrnet/best.pt --dataset $(QS)/test.hdf5 --split all --floor --out $(QS)/msrnet/eval_heldout
 	$(BIN)/workbench heatmap --results $(QS)/msrnet/eval_heldout/results.json --out $(QS)/heatmap_msrnet.png
 	$(BIN)/workbench show $(QS)/cm.hdf5 --out $(QS)/contact_sheet.png --gif $(QS)/demo.gif
-	$(BIN)/workbench reproduce --profile smoke --runs $(QS)/smoke-grid --quiet > $(QS)/smoke-grid.log
-	@echo "quickstart wrote everything under $(QS)/: the MSRnet run (msrnet/), its heatmap, contact_sheet.png, demo.gif,"
-	@echo "and the smoke grid's tables (smoke-grid/tables.md: untrained-scale models, the tables' structure only)"
+	@echo "quickstart wrote everything under $(QS)/: the MSRnet run (msrnet/, its held-out results in eval_heldout/),"
+	@echo "its heatmap, contact_sheet.png and demo.gif"
+
+# the Tables I-III grid at the smoke profile: seconds a model, the tables' structure, not their numbers
+smoke-grid: $(STAMP)
+	$(BIN)/workbench reproduce --profile smoke --runs $(QS)/smoke-grid --quiet
 
 # the whole suite, on both cores (pytest-xdist: each test file's tests share a worker, Ray's and DDP's included;
 # the files in tests/conftest.py's order, longest first)

@@ -18,8 +18,9 @@ from pathlib import Path
 def run(dataset: Path, out: Path, nproc: int, demos: int, epochs: int) -> dict:
     import torch
 
+    from workbench.train.config import TrainConfig
     from workbench.train.distributed import spawn
-    from workbench.train.trainer import TrainConfig, train
+    from workbench.train.trainer import train
 
     cfg = TrainConfig(dataset=str(dataset), out=str(out), scenes="simple", profile="cpu", epochs=epochs,
                       demos_per_task=demos, clutter=0.0)

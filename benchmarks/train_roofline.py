@@ -25,6 +25,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from workbench.policies.goal import training as goal
 from workbench.train import trainer
 from workbench.train.augment import epoch_generator, paste_clutter
+from workbench.train.config import TrainConfig
 from workbench.train.optim import make_optimizer, make_scheduler
 from workbench.train.precision import autocast
 from workbench.train.profiles import PROFILES
@@ -48,7 +49,7 @@ def peak_gflops(dtype: torch.dtype, n: int = 2048, reps: int = 10) -> float:
 def session(dataset: Path, profile: str, precision: str, fused: bool, compiled: bool, out: Path,
             batch: int | None, backbone: str = "inception_v3") -> trainer.Session:
     variant = "msrnet" if backbone == "inception_v3" else "msrnet-nossp"        # Table III's rows
-    cfg = trainer.TrainConfig(dataset=str(dataset), out=str(out), scenes="simple", profile=profile,
+    cfg = TrainConfig(dataset=str(dataset), out=str(out), scenes="simple", profile=profile,
                               backbone=backbone, variant=variant,
                               precision=precision, compile=compiled, batch_size=batch, overwrite=True)
     s = trainer.build(cfg)

@@ -79,7 +79,8 @@ def train_dataset(tmp_path_factory, worker_id) -> Path:
 def smoke_run(tmp_path_factory, worker_id, train_dataset) -> Path:
     """A smoke MSRnet trained one epoch on `train_dataset`, once for the run. Shared: a test that writes beside
     it (evaluate's default --out is the run's folder) takes a copy (`tests.helpers.copy_run`)."""
-    from workbench.train.trainer import TrainConfig, train
+    from workbench.train.config import TrainConfig
+    from workbench.train.trainer import train
 
     return shared(tmp_path_factory, worker_id, "smoke_run", lambda out: train(
         TrainConfig(dataset=str(train_dataset), out=str(out), profile="smoke", epochs=1), progress=False))

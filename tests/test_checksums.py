@@ -24,7 +24,8 @@ from workbench.recorders.hdf5 import (
 )
 from workbench.recorders.info import dataset_info
 from workbench.recorders.meta import dataset_fingerprint, demo_identity
-from workbench.train.trainer import TrainConfig, train
+from workbench.train.config import TrainConfig
+from workbench.train.trainer import train
 
 pytestmark = pytest.mark.slow
 

@@ -8,8 +8,9 @@ from tests.helpers import one_line_error, run_cli
 from workbench.policies.msrnet.model import MSRnet
 from workbench.policies.msrnet.training import model_config
 from workbench.train.checkpoint import load_checkpoint
+from workbench.train.config import TrainConfig
 from workbench.train.distributed import Ranks, RankShare, spawn
-from workbench.train.trainer import TrainConfig, train
+from workbench.train.trainer import train
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 

@@ -12,7 +12,8 @@ from tests.helpers import SMOKE_GRID, cli_here, copy_run, one_line_error, one_li
 from workbench.analysis.eval.closed_loop import drive_to
 from workbench.analysis.eval.evaluate import evaluate
 from workbench.recorders.hdf5 import mask_names
-from workbench.train.trainer import TrainConfig, train
+from workbench.train.config import TrainConfig
+from workbench.train.trainer import train
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 

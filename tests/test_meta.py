@@ -17,7 +17,8 @@ from workbench.recorders.meta import DatasetMeta, dataset_fingerprint, demo_orde
 from workbench.recorders.reading import mask_names
 from workbench.scenes.catalogue import load_catalogue
 from workbench.train.checkpoint import load_checkpoint
-from workbench.train.trainer import TrainConfig, train
+from workbench.train.config import TrainConfig
+from workbench.train.trainer import train
 
 CFG = CollectConfig(tasks=("pour", "stir"), counts=(("simple", 4), ("complex", 3)), seed=9, resolution=(64, 48),
                     record_hz=5.0, depth=True, cameras=("agentview", "sideview"))

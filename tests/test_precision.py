@@ -14,9 +14,10 @@ from workbench.policies.goal.predict import predict
 from workbench.policies.loading import load_policy_model
 from workbench.train import trainer
 from workbench.train.checkpoint import load_checkpoint
+from workbench.train.config import TrainConfig
 from workbench.train.data import CMDataset, select_demos
 from workbench.train.precision import as_fp32, resolve_precision
-from workbench.train.trainer import TrainConfig, train
+from workbench.train.trainer import train
 
 pytestmark = pytest.mark.slow          # trainings: `make test-fast` leaves them out
 

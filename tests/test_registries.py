@@ -20,8 +20,8 @@ def _train_parser() -> argparse.ArgumentParser:
 
 
 def test_every_recipe_field_is_a_train_flag_defaulting_to_the_profile_and_a_train_config_override():
+    from workbench.train.config import TrainConfig
     from workbench.train.profiles import Recipe, recipe_overrides
-    from workbench.train.trainer import TrainConfig
 
     flags = {a.dest: a for a in _train_parser()._actions}
     names = [f.name for f in fields(Recipe)]

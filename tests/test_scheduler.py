@@ -5,7 +5,7 @@ import pytest
 
 from workbench.analysis.studies.scheduler import LOG, Job, Resources, run_jobs
 from workbench.errors import WorkbenchError
-from workbench.train.trainer import TrainConfig
+from workbench.train.config import TrainConfig
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 

@@ -24,8 +24,9 @@ from workbench.cli import interrupted_hint
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import CHECKSUM_ATTR, mask_names, stored_digest
 from workbench.train.checkpoint import load_checkpoint
+from workbench.train.config import TrainConfig
 from workbench.train.data import check_demos, seen_identity, select_demos
-from workbench.train.trainer import TrainConfig, reconcile_log, train
+from workbench.train.trainer import reconcile_log, train
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 

@@ -16,9 +16,10 @@ from workbench.policies.msrnet.config import ModelConfig
 from workbench.policies.msrnet.model import MSRnet
 from workbench.policies.msrnet.training import model_config
 from workbench.train.checkpoint import FORMAT, load_checkpoint
+from workbench.train.config import TrainConfig
 from workbench.train.optim import make_optimizer
 from workbench.train.profiles import get_profile
-from workbench.train.trainer import TrainConfig, train
+from workbench.train.trainer import train
 
 pytestmark = pytest.mark.slow          # collections, trainings or whole studies: `make test-fast` leaves them out
 

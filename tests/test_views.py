@@ -251,8 +251,9 @@ def test_multi_view_rgbd_checkpoint_round_trips_and_evaluates(views_dataset, tmp
     from workbench.analysis.eval.evaluate import evaluate
     from workbench.policies.loading import load_policy_model
     from workbench.train.checkpoint import load_checkpoint
+    from workbench.train.config import TrainConfig
     from workbench.train.data import CMDataset, select_demos
-    from workbench.train.trainer import TrainConfig, train
+    from workbench.train.trainer import train
 
     run = tmp_path / "run"
     train(TrainConfig(dataset=str(views_dataset), out=str(run), profile="smoke", epochs=1,

@@ -105,9 +105,9 @@ def add_train_args(t: argparse.ArgumentParser) -> None:
     """TrainConfig's fields, its loss's and recipe's (the profile's unless given), and each policy's own options: every
     flag declared once, beside its field."""
     from workbench.policies import POLICIES
+    from workbench.train.config import TrainConfig
     from workbench.train.loss import LossConfig
     from workbench.train.profiles import Recipe
-    from workbench.train.trainer import TrainConfig
 
     add_dataclass_flags(t, TrainConfig, overrides=False)
     add_dataclass_flags(t.add_argument_group("recipe (default: the profile's)"), Recipe)
@@ -202,9 +202,10 @@ def policy_options(args) -> dict:
 def cmd_train(args) -> int:
     from workbench.cli_args import config_kwargs
     from workbench.policies import POLICIES
+    from workbench.train.config import TrainConfig
     from workbench.train.loss import LossConfig
     from workbench.train.profiles import recipe_overrides
-    from workbench.train.trainer import TrainConfig, train
+    from workbench.train.trainer import train
 
     cfg = TrainConfig(**config_kwargs(TrainConfig, args), **recipe_overrides(args),
                       loss=LossConfig(**config_kwargs(LossConfig, args)), options=policy_options(args))

@@ -94,7 +94,7 @@ class BCStudy:
         return EPISODE_STEPS.get(self.ctx.profile, MAX_EPISODE_STEPS)
 
     def jobs(self) -> list[Job]:
-        from workbench.train.trainer import TrainConfig
+        from workbench.train.config import TrainConfig
 
         ctx = self.ctx
         jobs = []

@@ -45,9 +45,9 @@ def grid_size(dataset: Path, profile: str) -> int | None:
 def grid_jobs(runs: Path, dataset: Path, profile: str, seed: int, epochs: int | None,
               pretrained: dict[str, Path]) -> list[Job]:
     """The grid's eight trainings, each with its estimated cost (side by side, the longest start first)."""
+    from workbench.train.config import TrainConfig
     from workbench.train.data import slots_per_stratum
     from workbench.train.profiles import finetune_overrides, get_profile
-    from workbench.train.trainer import TrainConfig
 
     prof = get_profile(profile)
     grid_simple = grid_size(dataset, profile)

@@ -124,7 +124,7 @@ class RobustnessStudy:
         return [Plan(ctx.runs, settings, [ctx.runs / m for m in MODELS])]
 
     def jobs(self) -> list[Job]:
-        from workbench.train.trainer import TrainConfig
+        from workbench.train.config import TrainConfig
 
         ctx = self.ctx
         return [Job(m, TrainConfig(dataset=str(self.train_set(m)), out=str(ctx.runs / m), scenes="simple",

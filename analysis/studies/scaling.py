@@ -25,7 +25,7 @@ from workbench.rates import percent_with_interval as pct
 from workbench.tasks import PAPER_RADIUS_KEYS
 
 if TYPE_CHECKING:
-    from workbench.train.trainer import TrainConfig
+    from workbench.train.config import TrainConfig
 
 EVAL = "eval_heldout_simple"           # each run's folder of its results on the held-out set
 
@@ -63,7 +63,7 @@ class ScalingStudy:
 
     @cached_property
     def configs(self) -> dict[int, TrainConfig]:
-        from workbench.train.trainer import TrainConfig
+        from workbench.train.config import TrainConfig
 
         ctx = self.ctx
         return {n: TrainConfig(dataset=str(ctx.dataset), out=str(ctx.runs / f"msrnet_{n}"), scenes="simple",

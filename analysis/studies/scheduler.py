@@ -22,7 +22,7 @@ from workbench.collect.backends import check_backend
 from workbench.errors import WorkbenchError, first_line
 
 if TYPE_CHECKING:                  # the trainer (torch) is imported by the workers alone
-    from workbench.train.trainer import TrainConfig
+    from workbench.train.config import TrainConfig
 
 LOG = "train.log"
 

@@ -54,7 +54,7 @@ class TasksStudy:
         return [Plan(ctx.runs, settings, [ctx.runs / r for r in RUNS] + [ctx.runs / FLOOR, ctx.runs / EXPERT])]
 
     def jobs(self) -> list[Job]:
-        from workbench.train.trainer import TrainConfig
+        from workbench.train.config import TrainConfig
 
         ctx = self.ctx
         return [Job(name, TrainConfig(dataset=str(ctx.dataset), out=str(ctx.runs / name), variant=variant, tasks=tasks,

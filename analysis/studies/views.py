@@ -112,7 +112,7 @@ class ViewsStudy:
         return [Plan(runs, settings, owned + [runs / "floor"], grows=("models",))]
 
     def jobs(self) -> list[Job]:
-        from workbench.train.trainer import TrainConfig
+        from workbench.train.config import TrainConfig
 
         ctx = self.ctx
         return [Job(self.folders[m.name, k].name,

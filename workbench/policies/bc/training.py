@@ -25,13 +25,13 @@ from workbench.policies.bc.model import BCNet
 from workbench.tasks import TASKS
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
+from workbench.train.config import TrainConfig
 from workbench.train.precision import autocast
 from workbench.train.profiles import Recipe, get_profile
 from workbench.train.trainer import (
     Algorithm,
     NonFinite,
     Session,
-    TrainConfig,
     choose_demos,
     claim_out,
     dataset_path,

@@ -25,6 +25,7 @@ from workbench.policies.goal.predict import predict
 from workbench.tasks import PAPER_RADII_CM, PAPER_RADIUS_KEYS
 from workbench.train import distributed
 from workbench.train.augment import epoch_generator, paste_clutter
+from workbench.train.config import TrainConfig
 from workbench.train.data import CMDataset, Sample
 from workbench.train.loss import LossConfig, combined_loss, denormalise
 from workbench.train.precision import as_fp32, autocast
@@ -33,7 +34,6 @@ from workbench.train.trainer import (
     Algorithm,
     NonFinite,
     Session,
-    TrainConfig,
     choose_demos,
     claim_out,
     dataset_path,

@@ -17,8 +17,9 @@ from workbench.policies.msrnet.config import ModelConfig, one_task
 from workbench.policies.msrnet.model import MSRnet
 from workbench.tasks import TASKS
 from workbench.train.checkpoint import SEEN, load_checkpoint
+from workbench.train.config import TrainConfig
 from workbench.train.profiles import Recipe, get_profile
-from workbench.train.trainer import Session, TrainConfig, claim_out
+from workbench.train.trainer import Session, claim_out
 
 
 def refuse_task_option(cfg: TrainConfig) -> None:

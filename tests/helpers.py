@@ -142,3 +142,22 @@ INTEGRITY_JOB = ["--simple", "3", "--complex", "0", "--seed", "5", "--workers", 
 def collect_job(out: Path, *extra: str, check: bool = False) -> subprocess.CompletedProcess:
     """`collect` of the integrity tests' job into `out` (with `extra` options, e.g. a shard)."""
     return run_cli("collect", *INTEGRITY_JOB, *extra, "--out", str(out), check=check)
+
+
+def with_path(*dirs: Path) -> dict[str, str]:
+    """This environment with `dirs` first on PYTHONPATH: what installing a package there does for the finder."""
+    import os
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([*map(str, dirs), *filter(None, [env.get("PYTHONPATH")])])
+    return env
+
+
+def installed_plugin(folder: Path, name: str, group: str, entry: str) -> dict[str, str]:
+    """A distribution `name` whose one entry point of `group` is `entry` ("key = module:attr"), as an install leaves
+    its dist-info in `folder`; returns the environment that sees it."""
+    info = folder / f"{name.replace('-', '_')}-0.1.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(f"[{group}]\n{entry}\n")
+    return with_path(folder)

@@ -8,8 +8,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.helpers import ROOT, one_line_error, run_cli
-from tests.test_task_plugins import with_path
+from tests.helpers import ROOT, installed_plugin, one_line_error, run_cli, with_path
 from workbench.errors import WorkbenchError
 from workbench.policies import POLICIES, PolicySpec
 from workbench.policies.registry import PolicyRegistry
@@ -47,11 +46,8 @@ def test_registry_refuses_what_it_cannot_keep():
 
 
 def test_a_broken_policy_plugin_is_one_line(tmp_path):
-    info = tmp_path / "broken_policy-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-policy\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[workbench.policies]\nbroken = no_such_module:POLICY\n")
-    line = one_line_error(run_cli("train", "--dataset", str(tmp_path / "x.hdf5"), env=with_path(tmp_path)))
+    env = installed_plugin(tmp_path, "broken-policy", "workbench.policies", "broken = no_such_module:POLICY")
+    line = one_line_error(run_cli("train", "--dataset", str(tmp_path / "x.hdf5"), env=env))
     assert "policy plugin 'broken'" in line and "no_such_module" in line
 
 

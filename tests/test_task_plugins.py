@@ -3,28 +3,19 @@ and rolled out with no change to the workbench (tests/plugin_task: a module and 
 from __future__ import annotations
 
 import json
-import os
 import zlib
-from pathlib import Path
 
 import h5py
 import pytest
 import torch
 
-from tests.helpers import ROOT, one_line_error, run_cli
+from tests.helpers import ROOT, installed_plugin, one_line_error, run_cli, with_path
 from workbench.errors import WorkbenchError
 from workbench.tasks import PAPER_TASKS, TASKS
 from workbench.tasks.registry import PLUGIN_INDEX_BASE, TaskRegistry, env_name
 from workbench.tasks.stir import Stir
 
 PLUGIN = ROOT / "tests" / "plugin_task"
-
-
-def with_path(*dirs: Path) -> dict[str, str]:
-    """This environment with `dirs` first on PYTHONPATH: what installing a package there does for the finder."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([*map(str, dirs), *filter(None, [env.get("PYTHONPATH")])])
-    return env
 
 
 def test_builtin_tasks_are_registered_in_order():
@@ -67,11 +58,8 @@ def test_registry_refuses_what_it_cannot_keep():
 
 
 def test_a_broken_plugin_is_one_line(tmp_path):
-    info = tmp_path / "broken_task-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-task\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[workbench.tasks]\nbroken = no_such_module:Task\n")
-    line = one_line_error(run_cli("collect", "--out", str(tmp_path / "x.hdf5"), env=with_path(tmp_path)))
+    env = installed_plugin(tmp_path, "broken-task", "workbench.tasks", "broken = no_such_module:Task")
+    line = one_line_error(run_cli("collect", "--out", str(tmp_path / "x.hdf5"), env=env))
     assert "task plugin 'broken'" in line and "no_such_module" in line
 
 

@@ -21,13 +21,11 @@ from workbench.cli_args import (
     bounded,
     image_path,
     positive,
-    resolution,
-    seed,
     shard,
 )
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError, one_line
-from workbench.scenes.catalogue import PAPER_CAMERA, WATER_MODES
+from workbench.scenes.catalogue import PAPER_CAMERA
 
 COMMANDS: dict = {}
 # the machine refused a write (read-only folder, full disk, quota): the user's to fix, said in one line
@@ -64,7 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def add_collect_args(c: argparse.ArgumentParser) -> None:
+    from workbench.collect.config import CollectConfig
     from workbench.tasks import PAPER_TASKS, SCENE_CHOICES, TASKS
+
+    add_dataclass_flags(c, CollectConfig, overrides=False)
 
     c.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
     c.add_argument("--tasks", nargs="+", choices=[*TASKS, "all"], default=list(PAPER_TASKS), metavar="TASK",
@@ -72,23 +73,13 @@ def add_collect_args(c: argparse.ArgumentParser) -> None:
     c.add_argument("--demos-per-task", type=bounded(int, 0, MAX_DEMOS), help="demos per task in each chosen scene type")
     c.add_argument("--simple", type=bounded(int, 0, MAX_DEMOS), help="simple-scene demos per task (default 100)")
     c.add_argument("--complex", type=bounded(int, 0, MAX_DEMOS), help="complex-scene demos per task (default 40)")
-    c.add_argument("--seed", type=seed, default=0)
-    c.add_argument("--out", type=Path, default=Path("data/cm.hdf5"))
+    c.add_argument("--out", type=Path, default=Path("data/cm.hdf5"), help="the dataset file (default: data/cm.hdf5)")
     c.add_argument("--workers", type=positive(int),
                    help="worker processes, or CPUs of a local Ray (default: all cores)")
     c.add_argument("--backend", choices=BACKENDS, default="local",
                    help="local: a process pool; ray: each demo a Ray task (pip install 'msrnet-workbench[ray]')")
     c.add_argument("--address", metavar="ADDR",
                    help="the Ray cluster to run on (host:port, or auto); default: a local Ray of --workers CPUs")
-    c.add_argument("--resolution", type=resolution, default=(640, 480), metavar="WxH")
-    c.add_argument("--record-hz", type=bounded(float, 0.5, 240.0, " (physics runs at 240 Hz)"), default=10.0)
-    c.add_argument("--cameras", default=PAPER_CAMERA, metavar="NAMES",
-                   help=f"cameras to record, comma-separated, {PAPER_CAMERA} first (scenes/catalogue.toml: agentview, "
-                        "sideview, topview); each renders every recorded frame")
-    c.add_argument("--depth", action="store_true", help="also record depth of every camera (obs/<camera>_depth, metres)")
-    c.add_argument("--water", choices=WATER_MODES, default="particles",
-                   help="the pour's water: rigid particles, judged by where they land (the default), or none: "
-                        "cheaper, and pour outcomes are then not judged")
     c.add_argument("--perturb", nargs="+", metavar="FACTOR[=LEVEL]", default=[],
                    help="record a held-out test set under these factors (light, table, objects, camera, distractors, "
                         "background, sensor, or all; LEVEL 0-1, default 1): the same scenes as without, each factor "
@@ -162,17 +153,14 @@ def _counts(args) -> tuple[tuple[str, int], ...]:
 
 
 def cmd_collect(args) -> int:
-    from workbench.cameras import parse_cameras
+    from workbench.cli_args import config_kwargs
     from workbench.collect import CollectConfig, collect, default_workers
     from workbench.perturb import parse_factors
-    from workbench.scenes.catalogue import load_catalogue
     from workbench.tasks import TASKS
 
     cfg = CollectConfig(tasks=tuple(t for t in TASKS if t in args.tasks or "all" in args.tasks), counts=_counts(args),
-                        seed=args.seed, resolution=args.resolution, record_hz=args.record_hz, depth=args.depth,
-                        water=args.water, cameras=parse_cameras(args.cameras, load_catalogue()),
                         perturb=parse_factors(args.perturb, "--perturb"),
-                        randomise=parse_factors(args.randomise, "--randomise"))
+                        randomise=parse_factors(args.randomise, "--randomise"), **config_kwargs(CollectConfig, args))
     cfg.looks()                                      # a factor both perturbed and randomised: one line, now
     workers = args.workers or default_workers()
     summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet, backend=args.backend,

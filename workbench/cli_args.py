@@ -84,8 +84,8 @@ def camera_names(text: str) -> tuple[str, ...]:
 
     try:
         return parse_cameras(text, load_catalogue())
-    except WorkbenchError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    except WorkbenchError as exc:           # argparse names the flag itself
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--cameras: ")) from None
 
 
 def one_of(registry: Registry[Any]) -> Callable[[str], str]:
@@ -161,7 +161,8 @@ def add_dataclass_flags(group: Any, cls: type, overrides: bool = True) -> None:
             elif meta.get("rule"):
                 kw["type"] = NUMBER_RULES[meta["rule"], _number_kind(kind)]
             if not overrides and default not in (None, ()) and "help" in kw and not meta.get("nargs"):
-                shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+                sep = "x" if meta.get("metavar") == "WxH" else ","
+                shown = sep.join(map(str, default)) if isinstance(default, tuple) else default
                 kw["help"] += f" (default: {shown})"
         group.add_argument(*(meta.get("names") or (f"--{f.name.replace('_', '-')}",)), dest=f.name, **kw)
 

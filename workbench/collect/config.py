@@ -9,9 +9,12 @@ from dataclasses import dataclass, replace
 from workbench import __version__
 from workbench.arm import load_arm
 from workbench.cameras import DEFAULT_CAMERAS, camera_record
+from workbench.cli_args import bounded, camera_names, flag
+from workbench.cli_args import resolution as resolution_type
+from workbench.cli_args import seed as seed_type
 from workbench.recorders.hdf5 import SCHEMA_VERSION
 from workbench.recorders.meta import DatasetMeta
-from workbench.scenes.catalogue import PAPER_CAMERA, Catalogue
+from workbench.scenes.catalogue import PAPER_CAMERA, WATER_MODES, Catalogue
 from workbench.tasks import PAPER_TASKS
 from workbench.urdf import urdf_dir
 
@@ -20,15 +23,21 @@ PAPER_COUNTS = {"simple": 100, "complex": 40}   # per task: the CM dataset, 420 
 
 @dataclass(frozen=True)
 class CollectConfig:
-    """Everything that decides a dataset's content; two runs with equal configs write equal data."""
+    """Everything that decides a dataset's content; two runs with equal configs write equal data. The flag() fields
+    are `collect`'s flags as they are; tasks, counts and the factors are given in the shapes of their own flags."""
     tasks: tuple[str, ...] = PAPER_TASKS
     counts: tuple[tuple[str, int], ...] = tuple(PAPER_COUNTS.items())   # scene -> demos per task
-    seed: int = 0
-    resolution: tuple[int, int] = (640, 480)
-    record_hz: float = 10.0
-    depth: bool = False
-    cameras: tuple[str, ...] = DEFAULT_CAMERAS       # agentview (the paper's) first; each renders every frame
-    water: str = "particles"                         # the pour's water: rigid particles, or "none" (not judged)
+    seed: int = flag(0, "the collection's seed: every demo's scene and attempts derive from it and its index",
+                     parse=seed_type)
+    resolution: tuple[int, int] = flag((640, 480), "frame size", metavar="WxH", parse=resolution_type)
+    record_hz: float = flag(10.0, "frames recorded a second (physics runs at 240 Hz)",
+                            parse=bounded(float, 0.5, 240.0, " (physics runs at 240 Hz)"))
+    depth: bool = flag(False, "also record depth of every camera (obs/<camera>_depth, metres)")
+    cameras: tuple[str, ...] = flag(DEFAULT_CAMERAS, "cameras to record, comma-separated, agentview first "
+                                    "(scenes/catalogue.toml: agentview, sideview, topview); each renders every frame",
+                                    metavar="NAMES", parse=camera_names)
+    water: str = flag("particles", "the pour's water: rigid particles, judged by where they land, or none: cheaper, "
+                      "and pour outcomes are then not judged", choices=WATER_MODES)
     perturb: tuple[tuple[str, float], ...] = ()      # (factor, level) drawn from the held-out ranges (perturb.py)
     randomise: tuple[tuple[str, float], ...] = ()    # (factor, level) drawn from the training ranges
 

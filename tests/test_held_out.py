@@ -157,7 +157,7 @@ def test_a_bad_out_is_refused_before_any_prediction(ck, tmp_path, monkeypatch, w
     def no_work(*a, **k):
         raise AssertionError("the evaluation began before its output was checked")
 
-    monkeypatch.setattr("workbench.analysis.evaluate.predict", no_work)
+    monkeypatch.setattr("workbench.analysis.eval.evaluate.predict", no_work)
     with pytest.raises(WorkbenchError) as e:
         evaluate(ck, closed_loop=True, out=out)
     assert str(out) in str(e.value) and "\n" not in str(e.value)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Iterator
+from importlib import metadata
 from typing import Any, Generic, TypeVar
 
 from workbench.errors import WorkbenchError
@@ -48,3 +49,14 @@ def resolve(ref: str) -> Any:
     only when used (policies, studies)."""
     module, _, attr = ref.partition(":")
     return getattr(importlib.import_module(module), attr)
+
+
+def plugins(group: str, kind: str) -> Iterator[tuple[metadata.EntryPoint, Any]]:
+    """Each installed entry point of `group`, by name, with the object it names; one that cannot be loaded is a
+    one-line error naming it (a `kind` plugin): what the task and policy registries read."""
+    for ep in sorted(metadata.entry_points(group=group), key=lambda e: e.name):
+        try:
+            obj = ep.load()
+        except Exception as e:
+            raise WorkbenchError(f"{kind} plugin {ep.name!r} ({ep.value}) failed to load: {type(e).__name__}: {e}") from None
+        yield ep, obj

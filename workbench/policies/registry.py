@@ -17,11 +17,10 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from importlib import metadata
 from typing import Any
 
 from workbench.errors import WorkbenchError
-from workbench.registry import resolve
+from workbench.registry import plugins, resolve
 
 ENTRY_POINTS = "workbench.policies"
 BUILT_IN = ("expert", "replay", "msrnet", "bc")         # modules workbench.policies.<name>, each with a POLICY
@@ -111,11 +110,7 @@ class PolicyRegistry:
         self._loaded = True
         for name in BUILT_IN:
             self.register(resolve(f"workbench.policies.{name}:POLICY"))
-        for ep in sorted(metadata.entry_points(group=ENTRY_POINTS), key=lambda e: e.name):
-            try:
-                obj = ep.load()
-            except Exception as e:      # a broken plug-in is named, in one line
-                raise WorkbenchError(f"policy plugin {ep.name!r} ({ep.value}) failed to load: {type(e).__name__}: {e}") from None
+        for _, obj in plugins(ENTRY_POINTS, "policy"):
             self.register(obj)
 
     def get(self, name: str) -> PolicySpec:

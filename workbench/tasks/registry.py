@@ -18,10 +18,10 @@ import importlib
 import re
 import zlib
 from collections.abc import Iterator, Mapping
-from importlib import metadata
 
 from workbench.constants import PAPER_TASKS  # noqa: F401  (re-exported: the registry's default task set)
 from workbench.errors import WorkbenchError
+from workbench.registry import plugins
 from workbench.tasks.base import Task
 
 ENTRY_POINTS = "workbench.tasks"
@@ -74,11 +74,7 @@ class TaskRegistry(Mapping[str, Task]):
         self._loaded = True
         for name in BUILT_IN:
             importlib.import_module(f"workbench.tasks.{name}")
-        for ep in sorted(metadata.entry_points(group=ENTRY_POINTS), key=lambda e: e.name):
-            try:
-                obj = ep.load()
-            except Exception as e:       # a broken plugin is named, in one line
-                raise WorkbenchError(f"task plugin {ep.name!r} ({ep.value}) failed to load: {type(e).__name__}: {e}") from None
+        for ep, obj in plugins(ENTRY_POINTS, "task"):
             if isinstance(obj, type) and issubclass(obj, Task):
                 self.register(obj)
             if ep.name not in self._tasks:

@@ -26,12 +26,11 @@ VIDEO_FPS_CAP = 20
 def add_rollout_args(r: argparse.ArgumentParser) -> None:
     from workbench.cli_args import positive
     from workbench.envs.coffee import MAX_EPISODE_STEPS, env_ids
+    from workbench.policies import POLICIES
     from workbench.scenes.catalogue import WATER_MODES
     from workbench.tasks import SCENE_TYPES
 
     r.add_argument("--env", default="workbench/CoffeeMaker-v0", choices=list(env_ids()))
-    from workbench.policies import POLICIES
-
     r.add_argument("--policy", default="expert",
                    help=f"{' | '.join(POLICIES)} | module:factory (a factory returning an object with reset() and "
                         "act(obs) -> action; called with the environment if it takes an argument)")
@@ -126,20 +125,18 @@ def rollout(args) -> dict[str, Any]:
                    resolution=_resolution(args.resolution, res), depth=depth, scene=args.scene, water=args.water,
                    perturb=args.perturb)
     try:
-        return _run(env, args, demos, make_policy)
+        return _run(env, args, demos, make_policy, replay=needs == "dataset")
     finally:
         env.close()
 
 
-def _run(env, args, demos: list[dict] | None, make_policy) -> dict[str, Any]:
+def _run(env, args, demos: list[dict] | None, make_policy, replay: bool) -> dict[str, Any]:
+    """`replay`: the policy is made anew from each demo's actions (a policy whose spec needs a dataset)."""
     from tqdm import tqdm
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     n = len(demos) if demos is not None else args.episodes
-    from workbench.policies import POLICIES
-
-    replay = args.policy in POLICIES and POLICIES.get(args.policy).needs == "dataset"   # made anew from each demo
     policy: Any = None if replay else make_policy(args.policy, env, args.checkpoint, device=args.device)
     episodes, videos = [], []
     t0, act_s = time.perf_counter(), 0.0

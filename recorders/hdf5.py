@@ -22,6 +22,7 @@ from typing import Iterable, Iterator
 import h5py
 import numpy as np
 
+from workbench.atomic import atomic_path
 from workbench.cameras import DEFAULT_CAMERAS, frame_keys, image_key, recorded_views
 from workbench.errors import WorkbenchError
 from workbench.recorders.meta import CHECKSUM_ATTR, PLANNED_ATTR, DatasetMeta, demo_index, demo_order
@@ -73,17 +74,11 @@ def write_demo(group: h5py.Group, ep, attrs: dict, compression: dict) -> None:
 @contextmanager
 def _part_file(path: Path, header: dict) -> Iterator[h5py.Group]:
     """A part's /data group, under a temporary name renamed into place only when the file closed whole."""
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with h5py.File(tmp, "w") as f:
-            data = f.create_group("data")
-            for k, v in header.items():
-                data.attrs[k] = v
-            yield data
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    os.replace(tmp, path)
+    with atomic_path(path, fsync=False) as tmp, h5py.File(tmp, "w") as f:
+        data = f.create_group("data")
+        for k, v in header.items():
+            data.attrs[k] = v
+        yield data
 
 
 def write_part(path: Path, name: str, ep, attrs: dict, header: dict, compression: dict | None = None) -> None:
@@ -101,7 +96,6 @@ def copy_part(path: Path, demo: h5py.Group, header: dict) -> None:
 def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: dict, planned: list[str]) -> int:
     """Copy every demo of `sources` (in demo order) into a new file at `out`, with masks; atomic. Refuses unless
     the sources hold exactly the `planned` demos; records their count and keeps (or adds) each one's checksum."""
-    tmp = out.with_name(out.name + ".tmp")
     names: list[tuple[int, str, Path]] = []
     for src in sources:
         with open_dataset(src) as f:
@@ -111,22 +105,17 @@ def merge(sources: list[Path], out: Path, masks: dict[str, list[str]], header: d
     if dup:
         raise WorkbenchError(f"demo {dup[0]} appears in more than one source")
     _require_planned([n for _, n, _ in names], planned)
-    try:
-        with h5py.File(tmp, "w") as dst:
-            data = dst.create_group("data")
-            for k, v in header.items():
-                data.attrs[k] = v
-            _copy_demos(names, data)
-            data.attrs["total"] = int(sum(int(data[n].attrs["num_samples"]) for _, n, _ in names))
-            data.attrs[PLANNED_ATTR] = len(planned)
-            present = {n for _, n, _ in names}
-            for key, demos in masks.items():
-                kept = [d for d in demos if d in present]
-                dst.create_dataset(f"mask/{key}", data=np.array(kept, dtype="S"))
-    except BaseException:
-        tmp.unlink(missing_ok=True)           # a failed assembly leaves no half-written file beside `out`
-        raise
-    os.replace(tmp, out)
+    with atomic_path(out, fsync=False) as tmp, h5py.File(tmp, "w") as dst:    # a failed assembly leaves nothing
+        data = dst.create_group("data")
+        for k, v in header.items():
+            data.attrs[k] = v
+        _copy_demos(names, data)
+        data.attrs["total"] = int(sum(int(data[n].attrs["num_samples"]) for _, n, _ in names))
+        data.attrs[PLANNED_ATTR] = len(planned)
+        present = {n for _, n, _ in names}
+        for key, demos in masks.items():
+            kept = [d for d in demos if d in present]
+            dst.create_dataset(f"mask/{key}", data=np.array(kept, dtype="S"))
     return len(names)
 
 

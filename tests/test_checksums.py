@@ -13,6 +13,7 @@ import pytest
 from tests.helpers import INTEGRITY_JOB as JOB
 from tests.helpers import assert_same_contents, one_line_error, one_line_in_process, run_cli, zero, zero_images
 from tests.helpers import collect_job as collect
+from workbench.atomic import leftovers
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import (
     CHECKSUM_ATTR,
@@ -146,7 +147,7 @@ def test_merge_names_the_damaged_demo_and_its_shard_and_writes_nothing(shards, t
     line = one_line_in_process(capsys, "merge", str(shards[0]), str(bad), "--out", str(out))
     assert f"{bad}: damaged" in line and f"{demo} {why}" in line and "nothing was merged" in line, line
     assert "--shard 1/2" in line, line                            # how to make that shard again
-    assert not out.exists() and not out.with_name(out.name + ".tmp").exists()
+    assert not out.exists() and not leftovers(out.parent)
     assert bad.read_bytes() == before
 
 

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from tests.helpers import one_line_error, one_line_in_process, run_cli
+from workbench.atomic import leftovers
 from workbench.errors import WorkbenchError
 from workbench.models.inception import Inception3
 from workbench.policies.msrnet.config import ModelConfig
@@ -57,7 +58,7 @@ def test_checkpoint_round_trip(train_dataset, tmp_path):
     model = MSRnet(mcfg)                                     # the default layout loads it as it is
     model.load_state_dict(ck["model"], strict=True)
     assert same_weights(model.state_dict(), ck["model"])
-    assert not (tmp_path / "run" / "best.pt.tmp").exists()
+    assert not leftovers(tmp_path / "run")
 
 
 def test_resume_gives_the_same_weights_and_same_seed_same_weights(train_dataset, tmp_path):

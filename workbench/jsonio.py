@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from workbench.atomic import write_bytes, write_text
+
+__all__ = ["write_json", "write_bytes"]
+
 
 def write_json(path: Path, obj, indent: int | None = 1) -> Path:
-    """`obj` to `path` under a temporary name, then renamed; ValueError on a non-finite number."""
-    path = Path(path)
+    """`obj` to `path` (atomic.write_text); ValueError on a non-finite number, before anything is written."""
     text = json.dumps(obj, indent=indent, allow_nan=False) + "\n"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-    return path
+    return write_text(Path(path), text)

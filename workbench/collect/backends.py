@@ -9,7 +9,6 @@ The Ray connection (`RayCluster`, `check_backend`, `task_error`) serves the repr
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
 import socket
 import tempfile
 from itertools import islice
@@ -17,6 +16,7 @@ from pathlib import Path
 from typing import Callable
 
 import workbench.collect.worker as worker
+from workbench.atomic import write_bytes
 from workbench.collect.config import CollectConfig
 from workbench.collect.plan import Slot
 from workbench.device import available_cores
@@ -176,9 +176,7 @@ def make_demos(cfg: CollectConfig, head: dict, todo: list[Slot], parts: Path, ti
                     error = error or task_error(ray, exc)     # launch no more; keep what the others finish
                     continue
                 name = demo_name(result["index"])
-                tmp = parts / f"{name}.hdf5.tmp"
-                tmp.write_bytes(data)
-                os.replace(tmp, parts / f"{name}.hdf5")
+                write_bytes(parts / f"{name}.hdf5", data)
                 tick(result)
                 if error is None:
                     pending += [task.remote(cfg, head, s) for s in islice(slots, 1)]

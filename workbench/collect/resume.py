@@ -6,6 +6,7 @@ import json
 import os
 from pathlib import Path
 
+from workbench.atomic import leftovers
 from workbench.collect.hints import REMAKE
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import READ_ERRORS, check_dataset, copy_part
@@ -57,8 +58,8 @@ def check_parts(parts: Path, head: dict) -> set[int]:
             done.add(demo_index(p.stem))
         except (WorkbenchError, ValueError):
             p.unlink()                       # a part is renamed into place only when whole; be safe
-    for p in parts.glob("*.tmp"):
-        p.unlink()
+    for p in [*parts.glob("*.tmp"), *leftovers(parts)]:
+        p.unlink(missing_ok=True)
     return done
 
 

@@ -5,11 +5,11 @@
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import torch
 
+from workbench.atomic import atomic_path
 from workbench.errors import WorkbenchError
 
 FORMAT = "workbench-checkpoint"
@@ -38,12 +38,8 @@ def _seen_fault(seen) -> str | None:
 
 def save_checkpoint(path: Path, payload: dict) -> None:
     """Write under a temporary name, fsync, rename: a kill never leaves half a checkpoint."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save({"format": FORMAT, "version": VERSION, **payload}, tmp)
-    with open(tmp, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    with atomic_path(Path(path)) as tmp:
+        torch.save({"format": FORMAT, "version": VERSION, **payload}, tmp)
 
 
 def load_checkpoint(path: Path) -> dict:

@@ -23,6 +23,7 @@ import torch
 from torch import nn
 from torch.utils.data import DataLoader, Dataset
 
+from workbench.atomic import atomic_path, leftovers, write_text
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 from workbench.lock import hold_folder
@@ -48,7 +49,7 @@ from workbench.train.profiles import Recipe, get_profile
 # what a run leaves in its --out that a new run would lose (metrics.jsonl once it holds a line; done.json is
 # reproduce's record of a finished run); config.json and an empty log alone are a run killed in its first epoch
 RESULTS = ("last.pt", "best.pt", "metrics.jsonl", "done.json")
-REPLACED = RESULTS + ("config.json", "last.pt.tmp", "best.pt.tmp", "config.json.tmp", "metrics.jsonl.tmp")
+REPLACED = RESULTS + ("config.json",)           # and what a killed write left (atomic.leftovers)
 
 
 def run_files(out: Path) -> list[str]:
@@ -73,7 +74,7 @@ def claim_out(out: Path, resume: bool, overwrite: bool, remove: bool = False) ->
         raise WorkbenchError(f"{out}: holds a training run already ({', '.join(found)}); {fix} to replace it, or pick "
                              "another --out")
     if overwrite and remove:
-        for n in REPLACED:
+        for n in [*REPLACED, *(p.name for p in leftovers(out))]:
             try:
                 (out / n).unlink(missing_ok=True)
             except OSError as exc:                   # a folder of that name, a read-only file system
@@ -309,11 +310,8 @@ def mend_after_kill(out: Path, ck: dict) -> None:
     """A kill between last.pt and the rest of its epoch's writes: best.pt of the epoch that improved, and the log
     holding epochs 1..last.pt's exactly once (its line may be missing, or a later epoch's line be there)."""
     if ck.get("improved"):
-        tmp = out / "best.pt.tmp"
-        shutil.copyfile(out / "last.pt", tmp)          # the same payload save() writes to both
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, out / "best.pt")
+        with atomic_path(out / "best.pt") as tmp:
+            shutil.copyfile(out / "last.pt", tmp)      # the same payload save() writes to both
     reconcile_log(out / "metrics.jsonl", int(ck["epoch"]), ck.get("record"))
 
 
@@ -334,9 +332,7 @@ def reconcile_log(path: Path, epoch: int, record: dict | None) -> None:
     kept = [by_epoch[e] for e in sorted(by_epoch)]
     if kept == lines:
         return
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(x + "\n" for x in kept))
-    os.replace(tmp, path)
+    write_text(path, "".join(x + "\n" for x in kept))
 
 
 def weights_finite_state(state: dict[str, torch.Tensor]) -> bool:

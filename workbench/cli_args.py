@@ -11,15 +11,36 @@ from dataclasses import MISSING, field, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from workbench.constants import FRAME_SIDES
 from workbench.errors import WorkbenchError
 from workbench.registry import Registry
 
 
+def parse_resolution(value: Any, what: str = "resolution") -> tuple[int, int]:
+    """A frame size given as "WxH" or a (W, H) pair of integers, each side within FRAME_SIDES: parsed, never indexed
+    (so "64x48" is not a 6x4 image), ValueError naming `what` otherwise."""
+    lo, hi = FRAME_SIDES
+    if isinstance(value, str):
+        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", value)
+        pair: Any = (int(m[1]), int(m[2])) if m else None
+    else:
+        try:
+            pair = tuple(value)
+        except TypeError:
+            pair = None
+    if (pair is None or len(pair) != 2 or any(isinstance(v, bool) or not isinstance(v, (int, np.integer)) for v in pair)
+            or not all(lo <= v <= hi for v in pair)):
+        raise ValueError(f"{what}: expected WxH (or a pair of integers) with each side in [{lo}, {hi}], got {value!r}")
+    return int(pair[0]), int(pair[1])
+
+
 def resolution(text: str) -> tuple[int, int]:
-    m = re.fullmatch(r"(\d+)x(\d+)", text)
-    if not m or not (16 <= int(m[1]) <= 4096 and 16 <= int(m[2]) <= 4096):
-        raise argparse.ArgumentTypeError(f"expected WxH between 16 and 4096, got {text!r}")
-    return int(m[1]), int(m[2])
+    try:
+        return parse_resolution(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).split(": ", 1)[1]) from None
 
 
 def shard(text: str) -> tuple[int, int]:

@@ -12,6 +12,7 @@ from workbench.cameras import DEFAULT_CAMERAS, camera_record
 from workbench.cli_args import bounded, camera_names, flag
 from workbench.cli_args import resolution as resolution_type
 from workbench.cli_args import seed as seed_type
+from workbench.constants import CONTROL_HZ
 from workbench.recorders.hdf5 import SCHEMA_VERSION
 from workbench.recorders.meta import DatasetMeta
 from workbench.scenes.catalogue import PAPER_CAMERA, WATER_MODES, Catalogue
@@ -31,7 +32,7 @@ class CollectConfig:
                      parse=seed_type)
     resolution: tuple[int, int] = flag((640, 480), "frame size", metavar="WxH", parse=resolution_type)
     record_hz: float = flag(10.0, "frames recorded a second (physics runs at 240 Hz)",
-                            parse=bounded(float, 0.5, 240.0, " (physics runs at 240 Hz)"))
+                            parse=bounded(float, *CONTROL_HZ, " (physics runs at 240 Hz)"))
     depth: bool = flag(False, "also record depth of every camera (obs/<camera>_depth, metres)")
     cameras: tuple[str, ...] = flag(DEFAULT_CAMERAS, "cameras to record, comma-separated, agentview first "
                                     "(scenes/catalogue.toml: agentview, sideview, topview); each renders every frame",

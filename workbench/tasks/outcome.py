@@ -65,6 +65,11 @@ class Judge(ABC):
     def outcome(self) -> Outcome:
         """The verdict now (the final one once `decided`)."""
 
+    def progress(self) -> float:
+        """How far along its own stages the task is now, in [0, 1], from the figures behind the verdict: the dense
+        reward's task term (envs/rewards.py). Here 1 once judged a success; a task whose figures say more says so."""
+        return 1.0 if self.outcome().success else 0.0
+
 
 def seconds(steps: int) -> float:
     return steps / PHYSICS_HZ

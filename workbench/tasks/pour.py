@@ -150,6 +150,12 @@ class PourJudge(Judge):
         s = self.shares()
         return s["poured"] >= self.o.pour_share or s["poured"] + s["held"] < self.o.pour_share
 
+    def progress(self) -> float:
+        """The share poured, against the share that makes a success (0 without particles: nothing to judge)."""
+        if self.cat.particles.mode != "particles" or not self.world.particles:
+            return 0.0
+        return min(1.0, self.shares()["poured"] / self.o.pour_share)
+
     def outcome(self) -> Outcome:
         if self.cat.particles.mode != "particles":
             return Outcome(None, {})

@@ -93,6 +93,13 @@ class RestJudge(Judge):
     def placed(self) -> tuple[bool, dict[str, float]]:
         """Whether the object is where the task wants it now, and the figures that say so."""
 
+    def progress(self) -> float:
+        """1 once the object, let go of, lies where the task wants it (letting go elsewhere is no progress), half
+        that while it has not come to rest there."""
+        if not self.released or not self.placed()[0]:
+            return 0.0
+        return 1.0 if self.decided() else 0.5
+
     def outcome(self) -> Outcome:
         ok, figures = self.placed()
         return Outcome(bool(self.decided() and ok), {"released": float(self.released), **figures})

@@ -7,6 +7,7 @@ import numpy as np
 
 from workbench.arm import PlanarIK
 from workbench.bullet import link_frame
+from workbench.constants import PHYSICS_HZ
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
 from workbench.tasks.base import (
@@ -138,6 +139,14 @@ class StirJudge(Judge):
 
     def decided(self) -> bool:
         return self._over()
+
+    def progress(self) -> float:
+        """The looks with the tip inside the cup so far, against the share of the stirring time that succeeds; 0
+        once the cup has tipped or been pushed away (a failure)."""
+        if self.tilt >= self.o.max_tilt_deg or self.shift >= self.o.max_shift:
+            return 0.0
+        needed = self.o.stir_share * self.o.stir_s * PHYSICS_HZ / self.EVERY
+        return min(1.0, self.ins / needed)
 
     def outcome(self) -> Outcome:
         share = self.ins / self.looks if self.looks else 0.0

@@ -146,3 +146,8 @@ class TakeSpoonJudge(Judge):
 
     def outcome(self) -> Outcome:
         return Outcome(self.decided(), {"lift": self.lift, "held_s": seconds(self.best)})
+
+    def progress(self) -> float:
+        """Half for the height the held spoon reached, half for how long it has been held up there."""
+        lift = min(1.0, max(0.0, self.lift) / self.o.lift) if self.lift else 0.0
+        return 0.5 * lift + 0.5 * min(1.0, seconds(self.best) / self.o.hold_s)

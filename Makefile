@@ -68,6 +68,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/train_roofline.py --dataset data/cm.hdf5 --profiles cpu
 	$(BIN)/python benchmarks/fk_throughput.py
 	$(BIN)/python benchmarks/views_cost.py
+	$(BIN)/python benchmarks/rollout_workers.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -156,14 +156,16 @@ def test_a_told_bc_policy_rolls_out_on_a_held_out_sets_scenes_into_eval_info(dem
     out = tmp_path / "roll"
     run_cli("rollout", "--policy", "bc", "--checkpoint", str(ck), "--dataset", str(demos), "--episodes", "2",
             "--resolution", "64x48", "--max-episode-steps", "6", "--videos", "1", "--out", str(out), "--quiet",
-            check=True)
+            "--allow-seen", check=True)                   # its own training demos: the wiring, not a rate
     info = json.loads((out / "eval_info.json").read_text())
     assert info["policy"] == "bc" and info["overall"]["n_episodes"] == 2 and info["overall"]["policy_steps_per_s"] > 0
-    assert all(1 <= e["steps"] <= 6 for e in info["per_episode"]) and (out / "videos" / "eval_episode_0.gif").exists()
+    assert all(1 <= e["steps"] <= 6 for e in info["per_episode"]) and (out / "videos" / "eval_episode_0.mp4").exists()
     with h5py.File(demos) as f:                                      # the episodes are the file's first demos
         first = sorted(f["data"], key=lambda n: int(n.split("_")[1]))[:2]
         seeds = [int(f["data"][n].attrs["seed"]) for n in first]
     assert [e["demo"] for e in info["per_episode"]] == first and [e["seed"] for e in info["per_episode"]] == seeds
+    assert all(isinstance(e["seen"], bool) for e in info["per_episode"])          # each demo checked against the record
+    assert info.get("seen_in_training", 0) == sum(e["seen"] for e in info["per_episode"])
 
 
 def test_temporal_ensembling_weights_the_oldest_chunk_most():

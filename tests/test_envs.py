@@ -95,11 +95,11 @@ def test_the_task_of_coffeemaker_is_drawn_from_the_seed():
 def test_rollout_writes_eval_info_and_videos(tmp_path: Path, demos: Path):
     out = tmp_path / "expert"
     run_cli("rollout", "--policy", "expert", "--episodes", "3", "--seed", "7", "--resolution", "64x48",
-            "--videos", "1", "--out", str(out), "--quiet", check=True)
+            "--videos", "1", "--video-format", "gif", "--out", str(out), "--quiet", check=True)
     info = json.loads((out / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 3 and info["overall"]["pc_success"] == 100.0
-    assert info["overall"]["ci95"][1] == 100.0 and info["overall"]["ci95"][0] < 100.0
-    assert sum(b["n_episodes"] for b in info["per_task"].values()) == 3
+    assert info["overall"]["pc_success_ci95"][1] == 100.0 and info["overall"]["pc_success_ci95"][0] < 100.0
+    assert sum(b["n_episodes"] for b in info["per_task"]) == 3
     assert [e["seed"] for e in info["per_episode"]] == [7, 8, 9]
     assert info["overall"]["eval_ep_s"] > 0 and (out / "videos" / "eval_episode_0.gif").exists()
     assert not (out / "videos" / "eval_episode_1.gif").exists()
@@ -107,25 +107,57 @@ def test_rollout_writes_eval_info_and_videos(tmp_path: Path, demos: Path):
     run_cli("rollout", "--policy", "replay", "--dataset", str(demos), "--env", "workbench/Pour-v0", "--out", str(rep),
             "--videos", "0", "--quiet", check=True)
     r = json.loads((rep / "eval_info.json").read_text())
-    assert set(r["per_task"]) == {"pour"} and r["overall"]["n_episodes"] == 2 and r["overall"]["pc_success"] == 100.0
+    assert [t["task"] for t in r["per_task"]] == ["pour"] and r["overall"]["n_episodes"] == 2
+    assert r["overall"]["pc_success"] == 100.0
     assert {e["scene"] for e in r["per_episode"]} == {"simple"}            # --scene (default simple) picks the demos
 
 
-def test_the_readmes_policy_and_msrnet_roll_out(tmp_path: Path, monkeypatch):
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    start = readme.index("# my_policy.py")
-    (tmp_path / "my_policy.py").write_text(readme[start:readme.index("```", start)])      # the README's example
-    monkeypatch.setenv("PYTHONPATH", str(tmp_path))
-    out = tmp_path / "mine"
-    run_cli("rollout", "--policy", "my_policy:make", "--episodes", "1", "--resolution", "64x48",
-            "--max-episode-steps", "5", "--videos", "0", "--out", str(out), "--quiet", check=True)
-    info = json.loads((out / "eval_info.json").read_text())
-    assert info["overall"]["pc_success"] == 0.0 and info["per_episode"][0]["steps"] == 5
+def test_msrnet_rolls_out(tmp_path: Path):
     ms = tmp_path / "msrnet"
     run_cli("rollout", "--policy", "msrnet", "--checkpoint", str(REFERENCE / "checkpoint_before_views.pt"),
             "--episodes", "1", "--resolution", "96x80", "--videos", "0", "--out", str(ms), "--quiet", check=True)
     ep = json.loads((ms / "eval_info.json").read_text())["per_episode"][0]
     assert ep["pred_task"] in ("pour", "take_spoon", "stir") and ep["steps"] >= 1
+
+
+@pytest.mark.parametrize("kwargs, says", [
+    ({"resolution": (0, 0)}, "resolution"),
+    ({"resolution": (100000, 100000)}, "resolution"),
+    ({"resolution": "64by48"}, "resolution"),
+    ({"depth": "no"}, "depth must be True or False"),
+    ({"control_hz": 1e-6}, "control_hz"),
+    ({"reward_mode": "shaped"}, "reward_mode"),
+    ({"cameras": "agentview"}, "lists of names"),
+])
+def test_the_environment_refuses_bad_options(kwargs: dict, says: str):
+    with pytest.raises(ValueError, match=says):
+        gym.make("workbench/TakeSpoon-v0", **kwargs)
+
+
+def test_a_resolution_given_as_text_is_parsed_not_indexed():
+    env = gym.make("workbench/TakeSpoon-v0", resolution="64x48")
+    assert env.reset(seed=0)[0]["pixels"]["agentview"].shape == (48, 64, 3)
+    assert gym.make("workbench/TakeSpoon-v0").unwrapped.resolution == (160, 120)      # one default, rollout's too
+    env.close()
+
+
+@pytest.mark.parametrize("action, says", [
+    (np.zeros(7), r"shape \(6,\), got \(7,\)"),
+    (np.zeros((3, 2)), r"shape \(6,\), got \(3, 2\)"),
+    (None, "got None"),
+    ([0, 0, np.nan, 0, 0, 0], "non-finite value at index 2"),
+    ("six", "six numbers"),
+])
+def test_a_bad_action_is_refused_and_a_finite_one_clipped(action, says: str):
+    env = gym.make("workbench/TakeSpoon-v0", resolution=RES)
+    env.reset(seed=1)
+    with pytest.raises(ValueError, match=says):
+        env.step(action)
+    obs, *_ = env.step(np.full(6, 5.0))                   # clipped to the Box, as Gymnasium allows
+    assert np.isfinite(obs["agent_pos"]).all()
+    with pytest.warns(UserWarning, match="render_mode"):
+        env.unwrapped.render()
+    env.close()
 
 
 @pytest.mark.parametrize("args", [

@@ -93,7 +93,7 @@ def test_a_task_from_outside_runs_end_to_end(tmp_path):
     run_cli("rollout", "--env", "workbench/TapCup-v0", "--policy", "expert", "--episodes", "2", "--videos", "0",
             "--resolution", "64x48", "--out", str(tmp_path / "roll"), "--quiet", check=True, env=env)
     info = json.loads((tmp_path / "roll" / "eval_info.json").read_text())
-    assert list(info["per_task"]) == ["tap_cup"]
+    assert [t["task"] for t in info["per_task"]] == ["tap_cup"]
     assert info["overall"]["pc_success"] == 100.0
 
     # without the plug-in installed its data and its model are refused in one line, naming the task

@@ -108,9 +108,11 @@ class BCStudy:
         return jobs
 
     def evaluations(self) -> list[RolloutEvaluation]:
-        ctx = self.ctx
-        common = ["--dataset", str(ctx.test_dataset), "--episodes", str(10**6), "--videos", "0", "--quiet",
-                  "--max-episode-steps", str(self.steps())]
+        from workbench.envs.rollout import MAX_EPISODES
+
+        ctx = self.ctx        # every held-out demo of the scene; a study killed mid-rollout goes on where it was
+        common = ["--dataset", str(ctx.test_dataset), "--episodes", str(MAX_EPISODES), "--videos", "0", "--quiet",
+                  "--max-episode-steps", str(self.steps()), "--resume"]
         out = [RolloutEvaluation(ctx.runs / f"{CEILING}-{s}", ["--policy", CEILING, "--scene", s, *common,
                                                                 "--out", str(ctx.runs / f"{CEILING}-{s}")],
                                  f"[bc] rolling out the expert on the held-out {s} scenes") for s in self.scenes]

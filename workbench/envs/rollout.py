@@ -1,68 +1,98 @@
 """`workbench rollout`: any policy scored in the Gymnasium environments by the tasks' physical outcomes.
 
-Writes `eval_info.json` in the shape LeRobot's evaluation writes (per episode; per task: successes, pc_success,
-n_episodes; overall, with eval_s and eval_ep_s), with Wilson 95% intervals added, the policy's own steps per second
-(the time inside `act`, apart from physics and rendering), and a GIF of the first episodes. Episode i is reset with
-seed SEED + i; with --dataset (a replay always) episode i is instead the dataset's i-th demo of --scene, reset with
-its seed, task and scene: a held-out set's scenes, the same for every policy, so two rollouts pair demo for demo.
+Episode i is reset with seed SEED + i; with --dataset (a replay always) episode i is instead the dataset's i-th demo
+of --scene, reset with its seed, task and scene: a held-out set's scenes, the same for every policy, so two rollouts
+pair demo for demo. Episodes run in --workers processes (or as Ray tasks), each finished one appended to
+episodes.jsonl; eval_info.json, in lerobot-eval's shape, is written from them at the end (envs/eval_info.py). A run
+killed half way is finished by the same command with --resume.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from workbench.envs.episodes import EpisodeSpec, PolicyFault, RolloutSetup, Runner, play_all
+from workbench.envs.eval_info import (
+    EVAL_INFO,
+    SETTINGS,
+    VIDEOS,
+    EpisodeLog,
+    check_out,
+    clear,
+    compare_settings,
+    format_summary,
+    read_episodes,
+    state,
+    summarise,
+    write_eval_info,
+)
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
-from workbench.rates import wilson
 
-VIDEO_FPS_CAP = 20
+STEP_TIMEOUT_S = 60.0            # a policy step slower than this ends the run (a hung policy, not a slow one)
+MAX_EPISODES = 100_000
 
 
 def add_rollout_args(r: argparse.ArgumentParser) -> None:
-    from workbench.cli_args import positive
-    from workbench.envs.coffee import MAX_EPISODE_STEPS, env_ids
+    from workbench import cli_args
+    from workbench.collect.backends import BACKENDS
+    from workbench.envs.coffee import DEFAULT_RESOLUTION, MAX_EPISODE_STEPS, env_ids
+    from workbench.envs.rewards import REWARD_MODES
+    from workbench.envs.video import VIDEO_FORMATS
     from workbench.policies import POLICIES
     from workbench.scenes.catalogue import WATER_MODES
     from workbench.tasks import SCENE_TYPES
 
+    w, h = DEFAULT_RESOLUTION
     r.add_argument("--env", default="workbench/CoffeeMaker-v0", choices=list(env_ids()))
     r.add_argument("--policy", default="expert",
-                   help=f"{' | '.join(POLICIES)} | module:factory (a factory returning an object with reset() and "
-                        "act(obs) -> action; called with the environment if it takes an argument)")
+                   help=f"{' | '.join(POLICIES)} | module:factory | path/to/file.py:factory (a factory returning an "
+                        "object with reset() and act(obs) -> action; called with the environment if it takes an "
+                        "argument; a module is found from the current folder too)")
     r.add_argument("--checkpoint", type=Path, help="msrnet, bc: the workbench checkpoint (best.pt)")
-    r.add_argument("--dataset", type=Path, help="replay: the collection whose demos are replayed; any other policy: "
-                                                "play the scenes of its demos (a held-out set), not seeds SEED + i")
-    r.add_argument("--episodes", type=positive(int), default=10)
-    r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--scene", choices=SCENE_TYPES, default="simple", help="of every episode (a replay: of its demos)")
-    r.add_argument("--resolution", help="WxH (default: the checkpoint's data resolution, the dataset's, or 160x120)")
+    r.add_argument("--dataset", type=Path, help="replay: the collection whose demos are replayed (at its record rate); "
+                                                "any other policy: play the scenes of its demos (a held-out set), not "
+                                                "seeds SEED + i")
+    r.add_argument("--allow-seen", action="store_true",
+                   help="with --checkpoint and --dataset: play demos the model was trained on too (refused by "
+                        "default), each marked seen in eval_info.json")
+    r.add_argument("--episodes", type=cli_args.bounded(int, 1, MAX_EPISODES), default=10,
+                   help="episodes to play (with --dataset: at most its demos of --scene; default 10)")
+    r.add_argument("--seed", type=cli_args.seed, default=0, help="episode i is reset with seed SEED + i (default 0)")
+    r.add_argument("--scene", choices=SCENE_TYPES, default="simple",
+                   help="of every episode (a replay: of its demos; default simple)")
+    r.add_argument("--resolution", type=cli_args.resolution,
+                   help=f"WxH (default: the checkpoint's data resolution, the dataset's, or {w}x{h})")
     r.add_argument("--cameras", help="comma-separated (default: the model's, else agentview)")
     r.add_argument("--depth", action="store_true")
-    r.add_argument("--water", choices=WATER_MODES, default="particles")
+    r.add_argument("--water", choices=WATER_MODES, default="particles",
+                   help="the pour's water (default particles); with none a pour is not judged and is left out of "
+                        "the rates (n_not_judged)")
     r.add_argument("--perturb", nargs="+", default=[], metavar="FACTOR[=LEVEL]",
                    help="draw these perturbation factors per episode from its seed, as `collect --perturb` does")
-    r.add_argument("--max-episode-steps", type=positive(int), default=MAX_EPISODE_STEPS)
-    r.add_argument("--videos", type=int, default=2, metavar="K", help="GIFs of the first K episodes (0: none)")
+    r.add_argument("--reward-mode", choices=REWARD_MODES, default="sparse",
+                   help="the environment's reward (default sparse; ManiSkill's modes: docs/outcomes.md)")
+    r.add_argument("--max-episode-steps", type=cli_args.bounded(int, 1, 10_000), default=MAX_EPISODE_STEPS,
+                   help=f"default {MAX_EPISODE_STEPS}")
+    r.add_argument("--videos", type=cli_args.bounded(int, 0, MAX_EPISODES), default=2, metavar="K",
+                   help="videos of the first K episodes (0: none; default 2)")
+    r.add_argument("--video-format", choices=VIDEO_FORMATS, default="mp4", help="mp4 (H.264; default) or gif")
+    r.add_argument("--workers", type=cli_args.bounded(int, 1, 256), default=1,
+                   help="processes that play episodes (default 1), or CPUs of a local Ray; results do not depend on it")
+    r.add_argument("--backend", choices=BACKENDS, default="local",
+                   help="local: a process pool; ray: each episode a Ray task (pip install 'msrnet-workbench[ray]')")
+    r.add_argument("--address", metavar="ADDR", help="the Ray cluster (host:port, or auto); default: a local Ray")
+    r.add_argument("--step-timeout", type=cli_args.positive(float), default=STEP_TIMEOUT_S, metavar="S",
+                   help=f"a policy's step taking longer ends the run in one line (default {STEP_TIMEOUT_S:g} s)")
     r.add_argument("--device", default="cpu")
     r.add_argument("--out", type=Path, required=True)
+    r.add_argument("--resume", action="store_true", help="finish the interrupted run in --out (the same command)")
+    r.add_argument("--overwrite", action="store_true", help="replace the run in --out")
     r.add_argument("--quiet", action="store_true")
-
-
-def _resolution(text: str | None, default: tuple[int, int]) -> tuple[int, int]:
-    if text is None:
-        return default
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise WorkbenchError(f"--resolution {text!r}: give WxH, e.g. 160x120") from None
-    if not (16 <= w <= 4096 and 16 <= h <= 4096):
-        raise WorkbenchError(f"--resolution {text}: each side must be 16..4096 pixels")
-    return w, h
 
 
 def _checkpoint_views(path: Path) -> tuple[tuple[str, ...], bool, tuple[int, int] | None]:
@@ -74,163 +104,178 @@ def _checkpoint_views(path: Path) -> tuple[tuple[str, ...], bool, tuple[int, int
     return tuple(model.get("cameras") or ("agentview",)), bool(model.get("depth")), tuple(res) if res else None
 
 
-def dataset_demos(path: Path, episodes: int, env_task: str | None, scene: str) -> list[dict]:
-    """The first `episodes` demos of `scene` (and of the env's task, if it has one): seed, task, scene, target,
-    actions."""
+def dataset_demos(path: Path, episodes: int, env_task: str | None, scene: str,
+                  seen: bool) -> list[tuple[EpisodeSpec, tuple[str, str] | None]]:
+    """The first `episodes` demos of `scene` (and of the env's task, if it has one), as episodes; `seen`: with each
+    demo's (digest, key) identity, which a checkpoint's record of its training demos is checked against."""
     from workbench.recorders.meta import demo_order
     from workbench.recorders.reading import open_dataset
 
-    out = []
+    out: list[tuple[EpisodeSpec, tuple[str, str] | None]] = []
     with open_dataset(path) as f:
         for name in sorted(f["data"], key=demo_order):
             g = f["data"][name]
             meta = json.loads(g.attrs["ep_meta"])
             if (env_task is not None and meta["task"] != env_task) or meta["scene"] != scene:
                 continue
-            out.append({"demo": name, "seed": int(g.attrs["seed"]), "task": meta["task"], "scene": meta["scene"],
-                        "target_xyz": [float(v) for v in meta["target_xyz"]], "actions": g["actions"][()],
-                        "outcome": meta.get("outcome")})
+            ident = None
+            if seen:
+                from workbench.train.data import seen_identity
+
+                ident = seen_identity(g)
+            out.append((EpisodeSpec(len(out), int(g.attrs["seed"]), meta["scene"], meta["task"], name,
+                                    tuple(float(v) for v in meta["target_xyz"]), g["actions"][()]), ident))
             if len(out) == episodes:
                 break
     if not out:
-        raise WorkbenchError(f"{path}: no {scene} demos to replay" + (f" of {env_task}" if env_task else ""))
+        raise WorkbenchError(f"{path}: no {scene} demos to play" + (f" of {env_task}" if env_task else ""))
     return out
 
 
-def rollout(args) -> dict[str, Any]:
-    import gymnasium as gym
+def _mark_seen(demos: list, checkpoint: Path, dataset: Path, allow: bool) -> list[EpisodeSpec]:
+    """A checkpoint's policy given its own training scenes would report a rate it has not earned: refused, as
+    `evaluate` refuses them, unless --allow-seen (then each is marked)."""
+    from dataclasses import replace
 
+    from workbench.train.checkpoint import SEEN, load_checkpoint
+
+    record = load_checkpoint(checkpoint).get(SEEN)
+    if record is None:
+        return [d for d, _ in demos]
+    digests, keys = {d for d in record["digests"] if d}, {k for k in record["keys"] if k}
+    flags = [bool(i and ((i[0] and i[0] in digests) or (i[1] and i[1] in keys))) for _, i in demos]
+    if any(flags) and not allow:
+        raise WorkbenchError(f"{dataset}: {sum(flags)} of {len(flags)} demos to play were seen in training by "
+                             f"{checkpoint}; play a held-out file collected with another --seed (--allow-seen plays "
+                             "them anyway, marked seen)")
+    return [replace(d, seen=f) for (d, _), f in zip(demos, flags)]
+
+
+def plan(args) -> tuple[RolloutSetup, list[EpisodeSpec], dict[str, Any]]:
+    """What the run is: the workers' setup, every episode, and the settings a resume must match. Every check that
+    needs no episode is made here, before any runs."""
     import workbench.envs  # noqa: F401  (registers the environments)
-    from workbench.envs.coffee import env_ids
-    from workbench.policies import POLICIES, make_policy
+    from workbench.envs.coffee import DEFAULT_RESOLUTION, RECORD_HZ, env_ids
+    from workbench.policies import POLICIES
+    from workbench.policies.user import load_factory
 
     needs = POLICIES.get(args.policy).needs if args.policy in POLICIES else None
+    if args.policy not in POLICIES:
+        load_factory(args.policy)                  # a user's policy that does not load: one line, before any episode
     if needs == "dataset" and args.dataset is None:
         raise WorkbenchError(f"--policy {args.policy} needs --dataset")
     cameras: tuple[str, ...] = ("agentview",)
-    depth, res = args.depth, (160, 120)
+    depth, res, hz = args.depth, DEFAULT_RESOLUTION, RECORD_HZ
     if needs == "checkpoint":
         if args.checkpoint is None:
             raise WorkbenchError(f"--policy {args.policy} needs --checkpoint")
         cameras, ck_depth, ck_res = _checkpoint_views(args.checkpoint)
         depth, res = depth or ck_depth, ck_res or res
-    demos = dataset_demos(args.dataset, args.episodes, env_ids()[args.env], args.scene) if args.dataset else None
-    if needs == "dataset":
-        from workbench.recorders.meta import data_resolution
+    if args.dataset is not None:
+        from workbench.recorders.meta import DatasetMeta
 
-        res = tuple(data_resolution(args.dataset) or res)  # type: ignore[assignment]
+        demos = dataset_demos(args.dataset, args.episodes, env_ids()[args.env], args.scene, seen=needs == "checkpoint")
+        specs = _mark_seen(demos, args.checkpoint, args.dataset, args.allow_seen) if needs == "checkpoint" \
+            else [d for d, _ in demos]
+        if needs == "dataset":                     # a replay: the demos' own frame size and record rate
+            meta = DatasetMeta.read(args.dataset)
+            res = tuple(meta.resolution or res)  # type: ignore[assignment]
+            hz = float(meta.env_kwargs.get("record_hz", RECORD_HZ))
+    else:
+        specs = [EpisodeSpec(i, args.seed + i, args.scene) for i in range(args.episodes)]
     if args.cameras:
         cameras = tuple(c.strip() for c in args.cameras.split(",") if c.strip())
-    env = gym.make(args.env, max_episode_steps=args.max_episode_steps, render_mode="rgb_array", cameras=cameras,
-                   resolution=_resolution(args.resolution, res), depth=depth, scene=args.scene, water=args.water,
-                   perturb=args.perturb)
-    try:
-        return _run(env, args, demos, make_policy, replay=needs == "dataset")
-    finally:
-        env.close()
+    env_kwargs = {"max_episode_steps": args.max_episode_steps, "render_mode": "rgb_array", "cameras": list(cameras),
+                  "resolution": list(args.resolution or res), "depth": bool(depth), "scene": args.scene,
+                  "water": args.water, "perturb": list(args.perturb), "control_hz": hz,
+                  "reward_mode": args.reward_mode}
+    setup = RolloutSetup(args.env, env_kwargs, args.policy, str(args.checkpoint) if args.checkpoint else None,
+                         args.device, needs == "dataset", float(args.step_timeout), int(args.videos),
+                         args.video_format, os.getcwd())
+    settings = {"env": args.env, "env_kwargs": env_kwargs, "policy": args.policy,
+                "checkpoint": setup.checkpoint, "dataset": str(args.dataset) if args.dataset else None,
+                "seed": args.seed, "episodes": len(specs), "scene": args.scene, "allow_seen": bool(args.allow_seen),
+                "videos": args.videos, "video_format": args.video_format}
+    return setup, specs, settings
 
 
-def _run(env, args, demos: list[dict] | None, make_policy, replay: bool) -> dict[str, Any]:
-    """`replay`: the policy is made anew from each demo's actions (a policy whose spec needs a dataset)."""
+def rollout(args) -> dict[str, Any]:
+    """Play every episode not yet in --out's episodes.jsonl, then write eval_info.json from them."""
     from tqdm import tqdm
 
+    from workbench import __version__
+    from workbench.collect.backends import check_backend
+    from workbench.envs.coffee import env_ids
+    from workbench.lock import hold_folder
+    from workbench.tasks import TASKS
+
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    n = len(demos) if demos is not None else args.episodes
-    policy: Any = None if replay else make_policy(args.policy, env, args.checkpoint, device=args.device)
-    episodes, videos = [], []
-    t0, act_s = time.perf_counter(), 0.0
-    bar = tqdm(range(n), desc=f"rollout {args.policy}", unit="ep", disable=args.quiet)
-    for i in bar:
-        if demos is not None:
-            d = demos[i]
-            if replay:
-                policy = make_policy(args.policy, env, actions=d["actions"])
-            obs, info = env.reset(seed=d["seed"], options={"scene": d["scene"]} | (
-                {"task": d["task"]} if env.unwrapped.task is None else {}))
-        else:
-            obs, info = env.reset(seed=args.seed + i)
-        policy.reset()
-        frames = [env.render()] if i < args.videos else None
-        rewards, steps = [], 0
-        while True:
-            a0 = time.perf_counter()
-            action = policy.act(obs)
-            act_s += time.perf_counter() - a0
-            obs, reward, terminated, truncated, info = env.step(action)
-            rewards.append(float(reward))
-            steps += 1
-            if frames is not None:
-                frames.append(env.render())
-            if terminated or truncated:
-                break
-        ep = {"episode_ix": i, "seed": info["seed"], "task": info["task"], "scene": info["scene"],
-              "success": bool(info["is_success"]), "sum_reward": float(sum(rewards)),
-              "max_reward": float(max(rewards)), "steps": steps, "terminated": bool(terminated),
-              "outcome": info["outcome"]}
-        if getattr(policy, "pred_task", None) is not None:
-            ep["pred_task"] = policy.pred_task
-        if demos is not None:
-            ep["demo"], ep["target_xyz"] = demos[i]["demo"], demos[i]["target_xyz"]
-        episodes.append(ep)
-        if frames is not None:
-            videos.append(_write_gif(out / "videos" / f"eval_episode_{i}.gif", frames, env.unwrapped.control_hz))
-        bar.set_postfix(success=f"{100 * np.mean([e['success'] for e in episodes]):.0f}%")
-    eval_s = time.perf_counter() - t0
-    info = summarise(episodes, eval_s)
-    steps_all = sum(e["steps"] for e in episodes)
-    info["overall"]["policy_steps_per_s"] = steps_all / act_s if act_s > 0 else None
-    info = info | {"env": args.env, "policy": args.policy,
-                                          "checkpoint": str(args.checkpoint) if args.checkpoint else None,
-                                          "dataset": str(args.dataset) if args.dataset else None,
-                                          "scene": args.scene, "seed": args.seed,
-                                          "control_hz": env.unwrapped.control_hz,
-                                          "max_episode_steps": args.max_episode_steps,
-                                          "perturb": list(args.perturb)}
-    info["overall"]["video_paths"] = [str(v) for v in videos]
-    write_json(out / "eval_info.json", info)
+    check_out(out)
+    if args.resume and args.overwrite:
+        raise WorkbenchError("--resume and --overwrite: give one (finish the run in --out, or replace it)")
+    check_backend(args.backend, args.address)
+    setup, specs, settings = plan(args)
+    with hold_folder(out, f"--out {out}"):
+        now = state(out)
+        if now != "empty" and not (args.resume or args.overwrite):
+            raise WorkbenchError(f"--out {out}: holds a {now} rollout; --resume finishes it, --overwrite replaces it")
+        if args.overwrite:
+            clear(out)
+        elif now != "empty":
+            compare_settings(out, settings)
+        (out / EVAL_INFO).unlink(missing_ok=True)             # only a finished run has one
+        write_json(out / SETTINGS, settings)
+        done = {e["episode_ix"]: e for e in read_episodes(out)}
+        todo = [sp for sp in specs if sp.index not in done]
+        runner = Runner(setup)          # the environment's options and the policy checked before any episode
+        log = EpisodeLog(out)
+        t0 = time.perf_counter()
+        bar = tqdm(total=len(specs), initial=len(done), desc=f"rollout {args.policy}", unit="ep", disable=args.quiet)
+        try:
+            for ep, video in play_all(setup, todo, args.workers, args.backend, args.address, runner):
+                if video is not None:
+                    _write_video(out, ep["episode_ix"], video, args.video_format)
+                done[ep["episode_ix"]] = log.append(ep)
+                bar.update(1)
+                judged = [e for e in done.values() if e.get("judged", True)]
+                if judged:
+                    bar.set_postfix(success=f"{100 * sum(e['success'] for e in judged) / len(judged):.0f}%")
+        except KeyboardInterrupt:
+            raise WorkbenchError(f"interrupted: {len(done)} of {len(specs)} episodes kept in {out}; the same "
+                                 "command with --resume finishes the run") from None
+        except PolicyFault as exc:
+            raise PolicyFault(f"{exc} ({len(done)} of {len(specs)} episodes kept in {out}: --resume goes on "
+                              "once the policy is fixed)") from None
+        finally:
+            bar.close()
+            log.close()
+            runner.close()
+        eval_s = time.perf_counter() - t0
+        videos = {i: str(out / VIDEOS / f"eval_episode_{i}.{args.video_format}") for i in sorted(done)
+                  if (out / VIDEOS / f"eval_episode_{i}.{args.video_format}").exists()}
+        env_task = env_ids()[args.env]
+        tasks = (env_task,) if env_task else tuple(TASKS.ordered(sorted({e["task"] for e in done.values()})))
+        info = summarise(list(done.values()), eval_s, tasks, args.env, videos)
+        info |= {"env": args.env, "policy": args.policy, "workbench": __version__, "settings": settings,
+                 "checkpoint": settings["checkpoint"], "dataset": settings["dataset"], "scene": args.scene,
+                 "seed": args.seed, "control_hz": setup.env_kwargs["control_hz"],
+                 "max_episode_steps": args.max_episode_steps, "perturb": list(args.perturb),
+                 "reward_mode": args.reward_mode, "workers": args.workers, "backend": args.backend}
+        if any(e.get("seen") for e in done.values()):
+            info["seen_in_training"] = sum(bool(e.get("seen")) for e in done.values())
+        write_eval_info(out, info)
     return info
 
 
-def summarise(episodes: list[dict], eval_s: float) -> dict[str, Any]:
-    """LeRobot's eval_info shape (per_episode, per_task, overall) with Wilson intervals."""
-    def block(eps: list[dict]) -> dict[str, Any]:
-        k, n = sum(e["success"] for e in eps), len(eps)
-        lo, hi = wilson(k, n)
-        return {"successes": [e["success"] for e in eps], "pc_success": 100.0 * k / n if n else float("nan"),
-                "n_episodes": n, "ci95": [100.0 * lo, 100.0 * hi],
-                "avg_sum_reward": float(np.mean([e["sum_reward"] for e in eps])) if eps else float("nan"),
-                "avg_max_reward": float(np.mean([e["max_reward"] for e in eps])) if eps else float("nan")}
-    tasks = sorted({e["task"] for e in episodes})
-    overall = block(episodes) | {"eval_s": eval_s, "eval_ep_s": eval_s / max(1, len(episodes))}
-    return {"per_episode": episodes, "per_task": {t: block([e for e in episodes if e["task"] == t]) for t in tasks},
-            "overall": overall}
+def _write_video(out: Path, index: int, data: bytes, fmt: str) -> None:
+    from workbench.jsonio import write_bytes
 
-
-def _write_gif(path: Path, frames: list, hz: float) -> Path:
-    from PIL import Image
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    step = max(1, round(hz / VIDEO_FPS_CAP))
-    images = [Image.fromarray(np.asarray(f)) for f in frames[::step] if f is not None]
-    images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 * step / hz), loop=0)
-    return path
-
-
-def format_summary(info: dict) -> str:
-    lines = [f"{info['policy']} in {info['env']}: {info['overall']['n_episodes']} episodes, "
-             f"{info['overall']['eval_ep_s']:.2f} s an episode"]
-    for t, b in info["per_task"].items():
-        lines.append(f"  {t:11s} task done {b['pc_success']:5.1f}%  [{b['ci95'][0]:.1f}, {b['ci95'][1]:.1f}]  "
-                     f"n={b['n_episodes']}")
-    o = info["overall"]
-    lines.append(f"  {'overall':11s} task done {o['pc_success']:5.1f}%  [{o['ci95'][0]:.1f}, {o['ci95'][1]:.1f}]  "
-                 f"n={o['n_episodes']}")
-    return "\n".join(lines)
+    (out / VIDEOS).mkdir(exist_ok=True)
+    write_bytes(out / VIDEOS / f"eval_episode_{index}.{fmt}", data)
 
 
 def cmd_rollout(args) -> int:
     info = rollout(args)
     print(format_summary(info))
-    print(f"wrote {Path(args.out) / 'eval_info.json'}")
+    print(f"wrote {Path(args.out) / EVAL_INFO}")
     return 0

@@ -25,7 +25,8 @@ import numpy as np
 from workbench.atomic import atomic_path
 from workbench.cameras import DEFAULT_CAMERAS, frame_keys, image_key, recorded_views
 from workbench.errors import WorkbenchError
-from workbench.recorders.meta import CHECKSUM_ATTR, PLANNED_ATTR, DatasetMeta, demo_index, demo_order
+from workbench.recorders.labels import label_problem, place_problem
+from workbench.recorders.meta import CHECKSUM_ATTR, LABELS_ATTR, PLANNED_ATTR, DatasetMeta, demo_index, demo_order, labels_digest
 from workbench.recorders.reading import READ_ERRORS, mask_names, open_dataset, reason
 
 SCHEMA_VERSION = 1
@@ -69,6 +70,7 @@ def write_demo(group: h5py.Group, ep, attrs: dict, compression: dict) -> None:
     for k, v in attrs.items():
         group.attrs[k] = json.dumps(v) if isinstance(v, (dict, list)) else v
     group.attrs[CHECKSUM_ATTR] = digest((k, a.dtype, a.shape, [a]) for k, a in arrays.items())
+    group.attrs[LABELS_ATTR] = labels_digest(group.attrs)
 
 
 @contextmanager
@@ -206,6 +208,7 @@ class Integrity:
     checksums: bool                  # every demo's data were read back and hashed
     legacy: bool                     # made before checksums existed: structure only
     frames: int = 0
+    unlabelled: int = 0              # demos whose labels no digest covers (written before label checksums)
     bad: dict[str, str] = field(default_factory=dict)        # demo -> "missing", "unreadable (...)", ...
     problems: list[str] = field(default_factory=list)        # file-level: masks, totals, demos off the plan
 
@@ -218,6 +221,9 @@ class Integrity:
         if self.ok:
             how = ("checksums match" if self.checksums else
                    "made before checksums existed, structure checked only" if self.legacy else "structure checked")
+            if self.unlabelled:
+                how += (f"; the labels of {self.unlabelled} demos are not covered (written before label checksums: "
+                        "a weaker check)")
             return f"{path}: OK, {self.planned} demos, {self.frames} frames; {how}"
         items = [f"{d} {why}" for d, why in sorted(self.bad.items(), key=lambda kv: demo_order(kv[0]))] + self.problems
         named = "; ".join(items[:MAX_NAMED]) + (f"; and {len(items) - MAX_NAMED} more" if len(items) > MAX_NAMED else "")
@@ -244,8 +250,14 @@ def check_dataset(f: h5py.File, checksums: bool = True) -> Integrity:
         raise WorkbenchError(f"{f.filename}: damaged: its header or demo index is unreadable ({reason(exc)})") from None
     expected = sorted(present if planned is None else planned, key=demo_order)
     rep = Integrity(len(expected), head, checksums=checksums and not legacy, legacy=legacy)
+    try:
+        places = meta.planned_slots()
+    except (KeyError, TypeError, ValueError):
+        places = {}
     for name in expected:
         why, frames = _demo_problem(data, name, views, rep.checksums) if name in present else ("missing", 0)
+        why = why or (place_problem(data[name].attrs, places[name]) if name in places and name in present else None)
+        rep.unlabelled += name in present and not why and not _has(data, name, LABELS_ATTR)
         rep.frames += frames
         if why:
             rep.bad[name] = why
@@ -262,8 +274,12 @@ def check_dataset(f: h5py.File, checksums: bool = True) -> Integrity:
 def has_digest(data: h5py.Group, name: str) -> bool:
     """Whether demo `name` carries its checksum; a demo whose header does not read counts as not (it is named
     as unreadable by its own check)."""
+    return _has(data, name, CHECKSUM_ATTR)
+
+
+def _has(data: h5py.Group, name: str, attr: str) -> bool:
     try:
-        return CHECKSUM_ATTR in data[name].attrs
+        return attr in data[name].attrs
     except READ_ERRORS:
         return False
 
@@ -280,6 +296,8 @@ def _demo_problem(data: h5py.Group, name: str, views: tuple[str, ...], checksums
         wrong = [k for k in per_frame if g[k].shape[:1] != (n,)]
         if wrong:
             return f"{wrong[0]} does not hold num_samples = {n} frames", 0
+        if (labels := label_problem(g.attrs)) is not None:      # attributes only: checked without --checksums too
+            return labels, n
         if checksums:
             want = g.attrs.get(CHECKSUM_ATTR)
             if want is None:

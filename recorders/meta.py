@@ -9,9 +9,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import h5py
+import numpy as np
 
 from workbench.cameras import DEFAULT_CAMERAS, recorded_views
 from workbench.errors import WorkbenchError
@@ -19,6 +22,7 @@ from workbench.recorders.reading import READ_ERRORS, mask_names, open_dataset, r
 
 DEMO_PREFIX = "demo_"
 CHECKSUM_ATTR = "sha256"                 # per demo: over its datasets' paths, dtypes, shapes and bytes
+LABELS_ATTR = "labels_sha256"            # per demo: over its other attributes (ep_meta, task_name, scene, seed, ...)
 PLANNED_ATTR = "num_demos"               # in /data: how many demos the job's plan puts in this file
 FILE_ATTRS = ("total", PLANNED_ATTR)     # written at assembly: not part of the header runs and shards compare
 
@@ -154,6 +158,19 @@ class DatasetMeta:
         shard = self.shard
         return [demo_name(i) for i in range(total) if not shard or i % int(shard[1]) == int(shard[0])]
 
+    def planned_slots(self) -> dict[str, tuple[str, str, int]]:
+        """demo name -> (task, scene, slot) as the job's plan places them (`collect.plan_slots`' order); {} for a
+        file without a job."""
+        if "job" not in self.head:
+            return {}
+        out, k = {}, 0
+        for task in self.job["tasks"]:
+            for scene, n in self.job["counts"]:
+                for i in range(int(n)):
+                    out[demo_name(k)] = (str(task), str(scene), i)
+                    k += 1
+        return out
+
     def check_views(self, path: str | os.PathLike, cameras: tuple[str, ...], depth: bool,
                     who: str = "the model sees") -> None:
         """Refuse, in one line, a reader (a model, `show`) that needs a camera or depth the file did not record."""
@@ -175,13 +192,33 @@ class DatasetMeta:
         return bool(recorded) and recorded in (self.fingerprint, self.previous_fingerprint)
 
 
+def _plain(v: Any) -> Any:
+    if isinstance(v, bytes):
+        return v.decode(errors="replace")
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    return v
+
+
+def labels_digest(attrs: Mapping[str, Any]) -> str:
+    """sha256 over every attribute but the two digests, as canonical JSON (types kept: 3 and "3" differ)."""
+    plain = {k: _plain(v) for k, v in attrs.items() if k not in (CHECKSUM_ATTR, LABELS_ATTR)}
+    text = json.dumps({k: [type(v).__name__, v] for k, v in sorted(plain.items())}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def demo_identity(group: h5py.Group) -> str:
     """What identifies a demo's content without reading its data: its stored digest, or for a demo from before
     checksums a hash of its attributes (seed, slot, task, scene, ...) and its datasets' paths, dtypes and shapes.
     For fingerprints and for telling whether two files hold the same demos."""
     want = group.attrs.get(CHECKSUM_ATTR)
     if want is not None:
-        return want.decode() if isinstance(want, bytes) else str(want)
+        text = want.decode() if isinstance(want, bytes) else str(want)
+        if LABELS_ATTR not in group.attrs:            # a file from before label digests: its old form, as recorded
+            return text
+        return f"{text}+{labels_digest(group.attrs)}"  # the labels as they are now, not their stored digest
     found: list[str] = []
     if isinstance(group, h5py.Group):
         group.visititems(lambda k, obj: found.append(f"{k}\0{obj.dtype.str}\0{obj.shape}")
@@ -192,9 +229,10 @@ def demo_identity(group: h5py.Group) -> str:
 
 
 def _fingerprint(f: h5py.File, head: dict, path: str | os.PathLike) -> str:
-    """Changes when the data change: the header, every mask's demo list and every demo's content, known by its
-    stored digest (`demo_identity`: attributes only, no data read, so it stays cheap on a 420-demo file). Labels
-    edited and digests recomputed give another fingerprint, and `--resume` refuses the changed file."""
+    """Changes when the data or the labels change: the header, every mask's demo list and every demo's content,
+    known by its stored digests of data and labels (`demo_identity`: attributes only, no data read, so it stays
+    cheap on a 420-demo file). Labels edited, with or without their digest recomputed, give another fingerprint,
+    and `--resume` refuses the changed file."""
     h = hashlib.sha256(json.dumps(head, sort_keys=True, default=str).encode())
     name = "its masks"
     try:

@@ -108,6 +108,7 @@ def dataset_demos(path: Path, episodes: int, env_task: str | None, scene: str,
                   seen: bool) -> list[tuple[EpisodeSpec, tuple[str, str] | None]]:
     """The first `episodes` demos of `scene` (and of the env's task, if it has one), as episodes; `seen`: with each
     demo's (digest, key) identity, which a checkpoint's record of its training demos is checked against."""
+    from workbench.recorders.labels import label_problem
     from workbench.recorders.meta import demo_order
     from workbench.recorders.reading import open_dataset
 
@@ -115,6 +116,8 @@ def dataset_demos(path: Path, episodes: int, env_task: str | None, scene: str,
     with open_dataset(path) as f:
         for name in sorted(f["data"], key=demo_order):
             g = f["data"][name]
+            if (problem := label_problem(g.attrs)) is not None:
+                raise WorkbenchError(f"{path}: {name}: {problem}; run `workbench verify {path}`")
             meta = json.loads(g.attrs["ep_meta"])
             if (env_task is not None and meta["task"] != env_task) or meta["scene"] != scene:
                 continue

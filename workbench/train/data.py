@@ -22,6 +22,7 @@ from workbench.arm import load_arm
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key
 from workbench.errors import WorkbenchError
 from workbench.recorders.hdf5 import IMAGE_KEY, split_leaks
+from workbench.recorders.labels import label_problem, place_problem
 from workbench.recorders.meta import CHECKSUM_ATTR, DatasetMeta, demo_order
 from workbench.recorders.reading import READ_ERRORS, mask_names, open_dataset, unreadable
 from workbench.tasks import TASKS
@@ -85,15 +86,29 @@ def select_demos(path: Path, split: str, scenes: str = "all", task: str | None =
             more = f" and {len(absent) - 1} more" if len(absent) > 1 else ""
             raise WorkbenchError(f"{path}: mask/{split} names {absent[0]}{more}, which the file lacks (damaged or "
                                  f"incomplete); run `workbench verify {path}`")
+        places = _places(f)
         out = []
         for n in names:
             try:
+                attrs = f["data"][n].attrs
+                problem = label_problem(attrs) or (place_problem(attrs, places[n]) if n in places else None)
+                if problem is not None:
+                    raise WorkbenchError(f"{path}: {n}: {problem}; run `workbench verify {path}`")
                 sample = _sample(f["data"][n], n, path, task)
             except READ_ERRORS as exc:
                 raise unreadable(path, n, exc) from None
             if sample is not None:
                 out.append(sample)
     return out
+
+
+def _places(f: h5py.File) -> dict[str, tuple[str, str, int]]:
+    """Where the job's plan puts each demo ({} for a file whose header names no job, or one that does not parse:
+    verify names that)."""
+    try:
+        return DatasetMeta.of(f).planned_slots()
+    except (KeyError, TypeError, ValueError, *READ_ERRORS):
+        return {}
 
 
 def _demo_names(f: h5py.File, path: Path) -> set[str]:
@@ -116,6 +131,8 @@ def _sample(g: h5py.Group, name: str, path: Path, task: str | None) -> Sample | 
     missing = [k for k in REQUIRED if k not in g] + [a for a in ("task_name", "scene", "ep_meta") if a not in g.attrs]
     if missing:
         raise WorkbenchError(f"{path}: {name} lacks {', '.join(missing)}; not a workbench CM dataset")
+    if (problem := label_problem(g.attrs)) is not None:
+        raise WorkbenchError(f"{path}: {name}: {problem}; run `workbench verify {path}`")
     if task is not None and g.attrs["task_name"] != task:
         return None
     target, height = _goal(g, name, path)

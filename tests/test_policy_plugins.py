@@ -3,6 +3,7 @@ and the dist-info an install leaves) trained, evaluated and rolled out with no c
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -45,10 +46,16 @@ def test_registry_refuses_what_it_cannot_keep():
         reg.register("a")                            # type: ignore[arg-type]
 
 
-def test_a_broken_policy_plugin_is_one_line(tmp_path):
-    env = installed_plugin(tmp_path, "broken-policy", "workbench.policies", "broken = no_such_module:POLICY")
-    line = one_line_error(run_cli("train", "--dataset", str(tmp_path / "x.hdf5"), env=env))
-    assert "policy plugin 'broken'" in line and "no_such_module" in line
+def test_a_broken_policy_or_command_plugin_breaks_only_itself(tmp_path):
+    env = installed_plugin(tmp_path / "p", "broken-policy", "workbench.policies", "broken = no_such_module:POLICY")
+    cmd = installed_plugin(tmp_path / "c", "broken-command", "workbench.commands", "broken = no_such_module:register")
+    env["PYTHONPATH"] = os.pathsep.join([env["PYTHONPATH"].split(os.pathsep)[0], cmd["PYTHONPATH"]])
+    helped = run_cli("--help", env=env)
+    assert helped.returncode == 0 and "evaluate" in helped.stdout                 # the analysis commands still there
+    warned = [ln for ln in helped.stderr.splitlines() if "PluginWarning" in ln]
+    assert any("command plugin 'broken'" in w and "broken-command" in w for w in warned), helped.stderr
+    proc = run_cli("rollout", "--policy", "broken", "--out", str(tmp_path / "o"), env=env)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
 
 @pytest.mark.slow

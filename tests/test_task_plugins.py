@@ -3,6 +3,9 @@ and rolled out with no change to the workbench (tests/plugin_task: a module and 
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 import zlib
 
 import h5py
@@ -57,10 +60,36 @@ def test_registry_refuses_what_it_cannot_keep():
         reg.ordered({"nope"})
 
 
-def test_a_broken_plugin_is_one_line(tmp_path):
-    env = installed_plugin(tmp_path, "broken-task", "workbench.tasks", "broken = no_such_module:Task")
-    line = one_line_error(run_cli("collect", "--out", str(tmp_path / "x.hdf5"), env=env))
-    assert "task plugin 'broken'" in line and "no_such_module" in line
+BROKEN_TASKS = {
+    "missing": "broken = no_such_module:Task",
+    "not a task": "broken = workbench.constants:PAPER_TASKS",
+    "raises": "broken = workbench.registry:no_such_attribute",
+    "repeats a name": "broken = workbench.tasks.stir:Stir",
+}
+
+
+@pytest.mark.parametrize("kind", list(BROKEN_TASKS))
+def test_a_broken_task_plugin_breaks_only_itself(tmp_path, kind: str):
+    """Left out with one warning naming its distribution; every other command works; a command that needs it
+    fails in one line naming it."""
+    env = installed_plugin(tmp_path, "broken-task", "workbench.tasks", BROKEN_TASKS[kind])
+    helped = run_cli("--help", env=env)
+    assert helped.returncode == 0 and "rollout" in helped.stdout
+    warned = [ln for ln in helped.stderr.splitlines() if "PluginWarning" in ln]
+    assert len(warned) == 1 and "task plugin 'broken'" in warned[0] and "broken-task" in warned[0], helped.stderr
+    proc = run_cli("collect", "--tasks", "broken", "--out", str(tmp_path / "x.hdf5"), env=env)
+    assert proc.returncode == 2 and "broken" in proc.stderr.splitlines()[-1] and "Traceback" not in proc.stderr
+
+
+def test_a_good_plugin_survives_a_broken_one_read_before_it(tmp_path):
+    """Two plug-ins: "aaa" is broken and sorts first; the good one's task and environment are there all the same."""
+    env = installed_plugin(tmp_path / "bad", "aaa-task", "workbench.tasks", "aaa = no_such_module:Task")
+    env["PYTHONPATH"] = os.pathsep.join([str(PLUGIN), env["PYTHONPATH"]])
+    code = ("import warnings; warnings.simplefilter('ignore'); import gymnasium as gym, workbench.envs; "
+            "from workbench.tasks import TASKS; print('tap_cup' in TASKS, 'tap_cup' in TASKS, "
+            "'workbench/TapCup-v0' in gym.registry)")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["True", "True", "True"], out.stderr
 
 
 @pytest.mark.slow

@@ -13,7 +13,6 @@ import os
 import shlex
 import sys
 import time
-from importlib.metadata import entry_points
 from pathlib import Path
 
 from workbench.cli_args import (
@@ -24,7 +23,8 @@ from workbench.cli_args import (
     shard,
 )
 from workbench.collect.backends import BACKENDS
-from workbench.errors import WorkbenchError, one_line
+from workbench.errors import WorkbenchError, first_line, one_line
+from workbench.registry import broken, plugins
 from workbench.scenes.catalogue import PAPER_CAMERA
 
 COMMANDS: dict = {}
@@ -56,8 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
                                                     "Gymnasium environments by physical outcome; eval_info.json"))
     COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info,
                      "verify": cmd_verify, "show": cmd_show, "rollout": cmd_rollout})
-    for ep in sorted(entry_points(group="workbench.commands"), key=lambda e: e.name):
-        COMMANDS.update(ep.load()(sub))                      # the analysis commands, and any plug-in's
+    for ep, register in plugins("workbench.commands", "command"):    # the analysis commands, and any plug-in's
+        try:
+            COMMANDS.update(register(sub))
+        except Exception as e:                                  # a plug-in's fault: it alone is left out
+            broken("workbench.commands", ep, "command", f"failed to register: {type(e).__name__}: {first_line(e)}")
     return top
 
 

@@ -3,11 +3,12 @@ they were registered; the command line's choices and every "unknown ... (choose 
 from __future__ import annotations
 
 import importlib
+import warnings
 from collections.abc import Iterator
 from importlib import metadata
 from typing import Any, Generic, TypeVar
 
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, first_line
 
 T = TypeVar("T")
 
@@ -51,12 +52,37 @@ def resolve(ref: str) -> Any:
     return getattr(importlib.import_module(module), attr)
 
 
+class PluginWarning(UserWarning):
+    """A broken plug-in, left out: everything else works (filter it like any warning)."""
+
+
+BROKEN: dict[tuple[str, str], str] = {}      # (group, entry point name) -> why it was left out, said once
+
+
+def broken(group: str, ep: metadata.EntryPoint, kind: str, why: str) -> None:
+    """Leave a plug-in out: one warning naming its distribution and entry point, the first time only; a command
+    that needs it asks `plugin_fault` and says why in its one line."""
+    key = (group, ep.name)
+    if key in BROKEN:
+        return
+    dist = getattr(getattr(ep, "dist", None), "name", None) or "an installed package"
+    BROKEN[key] = f"{kind} plugin {ep.name!r} ({ep.value}, from {dist}) {why}"
+    warnings.warn_explicit(f"{BROKEN[key]}; left out", PluginWarning, filename="workbench", lineno=0)
+
+
+def plugin_fault(group: str, name: str) -> str | None:
+    """Why the plug-in `name` of `group` was left out; None when none by that name was."""
+    return BROKEN.get((group, name))
+
+
 def plugins(group: str, kind: str) -> Iterator[tuple[metadata.EntryPoint, Any]]:
-    """Each installed entry point of `group`, by name, with the object it names; one that cannot be loaded is a
-    one-line error naming it (a `kind` plugin): what the task and policy registries read."""
+    """Each installed entry point of `group`, by name, with the object it names; one that cannot be loaded is
+    left out with a warning (`broken`), so that one bad package breaks only itself: what the task and policy
+    registries and the CLI's commands read."""
     for ep in sorted(metadata.entry_points(group=group), key=lambda e: e.name):
         try:
             obj = ep.load()
         except Exception as e:
-            raise WorkbenchError(f"{kind} plugin {ep.name!r} ({ep.value}) failed to load: {type(e).__name__}: {e}") from None
+            broken(group, ep, kind, f"failed to load: {type(e).__name__}: {first_line(e)}")
+            continue
         yield ep, obj

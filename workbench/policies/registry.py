@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from workbench.errors import WorkbenchError
-from workbench.registry import plugins, resolve
+from workbench.registry import broken, plugin_fault, plugins, resolve
 
 ENTRY_POINTS = "workbench.policies"
 BUILT_IN = ("expert", "replay", "msrnet", "bc")         # modules workbench.policies.<name>, each with a POLICY
@@ -110,13 +110,18 @@ class PolicyRegistry:
         self._loaded = True
         for name in BUILT_IN:
             self.register(resolve(f"workbench.policies.{name}:POLICY"))
-        for _, obj in plugins(ENTRY_POINTS, "policy"):
-            self.register(obj)
+        for ep, obj in plugins(ENTRY_POINTS, "policy"):
+            try:
+                self.register(obj)
+            except WorkbenchError as e:
+                broken(ENTRY_POINTS, ep, "policy", str(e))
 
     def get(self, name: str) -> PolicySpec:
         self.load()
         if name not in self._specs:
-            raise WorkbenchError(f"unknown policy {name!r} (choose from {', '.join(self._specs)})")
+            fault = plugin_fault(ENTRY_POINTS, name)
+            raise WorkbenchError(f"policy {name!r} is not available: {fault}" if fault else
+                                 f"unknown policy {name!r} (choose from {', '.join(self._specs)})")
         return self._specs[name]
 
     def __contains__(self, name: object) -> bool:

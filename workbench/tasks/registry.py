@@ -21,7 +21,7 @@ from collections.abc import Iterator, Mapping
 
 from workbench.constants import PAPER_TASKS  # noqa: F401  (re-exported: the registry's default task set)
 from workbench.errors import WorkbenchError
-from workbench.registry import plugins
+from workbench.registry import broken, plugin_fault, plugins
 from workbench.tasks.base import Task
 
 ENTRY_POINTS = "workbench.tasks"
@@ -68,17 +68,26 @@ class TaskRegistry(Mapping[str, Task]):
         return cls
 
     def load(self) -> None:
-        """Read the installed packages' `workbench.tasks` entry points (once)."""
+        """Read the installed packages' `workbench.tasks` entry points (once, all of them): one that does not load,
+        is not a Task, cannot be made or repeats a name is left out with a warning, the others kept whatever order
+        they are read in."""
         if self._loaded:
             return
         self._loaded = True
         for name in BUILT_IN:
             importlib.import_module(f"workbench.tasks.{name}")
         for ep, obj in plugins(ENTRY_POINTS, "task"):
-            if isinstance(obj, type) and issubclass(obj, Task):
+            if ep.name in self._tasks and (type(self._tasks[ep.name]) is obj or not isinstance(obj, type)
+                                           or _same_class(type(self._tasks[ep.name]), obj)):
+                continue                                  # a built-in's declaration, or a module that registered it
+            try:
+                if not (isinstance(obj, type) and issubclass(obj, Task)):
+                    raise WorkbenchError(f"names {obj!r}, not a Task subclass")
                 self.register(obj)
-            if ep.name not in self._tasks:
-                raise WorkbenchError(f"task plugin {ep.name!r} ({ep.value}) registered no task of that name")
+                if ep.name not in self._tasks:
+                    raise WorkbenchError(f"registered no task of that name (its class is named {obj.name!r})")
+            except WorkbenchError as e:
+                broken(ENTRY_POINTS, ep, "task", str(e))
 
     def __getitem__(self, name: str) -> Task:
         self.load()
@@ -103,8 +112,15 @@ class TaskRegistry(Mapping[str, Task]):
         names = set(names)
         unknown = sorted(n for n in names if n not in self)
         if unknown:
-            raise WorkbenchError(f"unknown task {unknown[0]!r}: registered are {', '.join(self)}")
+            raise WorkbenchError(unknown_task(unknown[0]))
         return tuple(n for n in self if n in names)
+
+
+def unknown_task(name: str) -> str:
+    fault = plugin_fault(ENTRY_POINTS, name)
+    if fault is not None:
+        return f"task {name!r} is not available: {fault}"
+    return f"unknown task {name!r}: registered are {', '.join(TASKS)}"
 
 
 def _where(cls: type) -> str:
@@ -121,7 +137,8 @@ register_task = TASKS.register
 
 
 def get_task(name: str) -> Task:
-    """The registered task `name`; an unknown one is a one-line error naming those there are."""
+    """The registered task `name`; an unknown one is a one-line error naming those there are (or, for a plug-in
+    that was left out, why)."""
     if name not in TASKS:
-        raise WorkbenchError(f"unknown task {name!r}: registered are {', '.join(TASKS)}")
+        raise WorkbenchError(unknown_task(name))
     return TASKS[name]

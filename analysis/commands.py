@@ -12,6 +12,7 @@ from pathlib import Path
 from workbench.cli_args import add_precision_arg, bounded, image_path, listing, nonneg_float, positive, seed
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError
+from workbench.paths import require_folder
 
 
 def register(sub) -> dict:
@@ -195,6 +196,7 @@ def cmd_reproduce(args) -> int:
     resources = Resources(args.backend, parallel, args.cpus_per_run, args.gpus_per_run, args.address)
     options = study_options(spec, args)
     runs = args.runs or spec.default_runs(args.profile)
+    require_folder(Path(runs), "--runs")
     index = spec.run(runs=runs, profile=args.profile, dataset=args.dataset, test_dataset=args.test_dataset, seed=args.seed,
                      epochs=args.epochs, workers=args.workers or default_workers(), progress=not args.quiet,
                      force=args.force, resources=resources, **options)
@@ -210,6 +212,7 @@ def cmd_scaling(args) -> int:
     for p in (args.dataset, args.test_dataset):
         if not p.exists():
             raise WorkbenchError(f"{p}: no such file")
+    require_folder(Path(args.runs), "--runs")
     index = run_scaling(args.runs, args.dataset, args.test_dataset, args.counts, args.profile, args.seed,
                         args.epochs, progress=not args.quiet, force=args.force)
     from workbench.analysis.studies.scaling import format_scaling

@@ -17,7 +17,7 @@ import h5py
 import numpy as np
 
 from workbench.cameras import DEFAULT_CAMERAS, recorded_views
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, first_line
 from workbench.recorders.reading import READ_ERRORS, mask_names, open_dataset, reason, unreadable
 
 DEMO_PREFIX = "demo_"
@@ -54,9 +54,14 @@ def read_header(f: h5py.File) -> dict:
         if "data" not in f:
             raise WorkbenchError(f"{f.filename}: not a workbench dataset (no /data group)")
         a = f["data"].attrs
-        return {k: (a[k].decode() if isinstance(a[k], bytes) else a[k]) for k in a if k not in FILE_ATTRS}
+        head = {k: (a[k].decode() if isinstance(a[k], bytes) else a[k]) for k in a if k not in FILE_ATTRS}
     except READ_ERRORS as exc:
         raise WorkbenchError(f"{f.filename}: damaged: its header is unreadable ({reason(exc)})") from None
+    try:
+        DatasetMeta(head).env_kwargs            # settings of the wrong type: a damaged header for every reader
+    except ValueError as exc:
+        raise WorkbenchError(f"{f.filename}: damaged: {first_line(exc)}") from None
+    return head
 
 
 @dataclass(frozen=True)
@@ -88,7 +93,13 @@ class DatasetMeta:
         """The collection's settings (cameras, resolution, record_hz, depth, ...); {} for a header without them (a
         file no `collect` made). env_args that are not JSON raise ValueError: `verify` calls such a header damaged
         rather than read it as the defaults."""
-        return json.loads(self.head.get("env_args", "{}")).get("env_kwargs", {})
+        raw = self.head.get("env_args", "{}")
+        if not isinstance(raw, str):
+            raise ValueError(f"its header's env_args is not JSON text: a {type(raw).__name__}")
+        loaded = json.loads(raw)
+        if not isinstance(loaded, dict) or not isinstance(loaded.get("env_kwargs", {}), dict):
+            raise ValueError("its header's env_args is not a JSON object with env_kwargs")
+        return loaded.get("env_kwargs", {})
 
     @property
     def _recorded(self) -> dict:

@@ -27,6 +27,20 @@ def world(train_dataset, small_dataset, smoke_run, tmp_path_factory) -> dict[str
     (root / "edited.json").write_text(json.dumps(res))
     (root / "runs").mkdir()
     (root / "runs" / "reproduce.json").write_text(json.dumps({"tables": {"table_1": {}}}))
+    (root / "version_true.json").write_text(json.dumps(res | {"version": True}))
+    counted = json.loads((root / "ev" / "results.json").read_text())
+    counted["overall"]["n"] += 5
+    (root / "n_off.json").write_text(json.dumps(counted))
+    (root / "afile").write_text("not a folder")
+    for name, attr, value in (("meta_int", "ep_meta", 7), ("meta_text", "ep_meta", "{not json"),
+                              ("env_args_int", None, 7)):
+        path = root / f"{name}.hdf5"
+        path.write_bytes(small_dataset.read_bytes())
+        with h5py.File(path, "r+") as f:
+            if attr is None:
+                f["data"].attrs["env_args"] = value
+            else:
+                f["data"][sorted(f["data"])[0]].attrs[attr] = value
     return {"data": train_dataset, "small": small_dataset, "run": run, "ck": run / "best.pt", "ev": root / "ev",
             "results": root / "ev" / "results.json", "root": root}
 
@@ -94,6 +108,21 @@ CASES = [
     ("train --dataset {data} --profile smoke --precision fp16 --device cpu --out {root}/p", "needs a GPU"),
     ("evaluate --checkpoint {ck} --precision bf8 --out {root}/pe", "--precision"),
     ("evaluate --checkpoint {ck} --precision fp16 --device cpu --out {root}/pe", "needs a GPU"),
+    # -- the third round: attributes of the wrong type, files for folders, hand-edited results --
+    ("info {root}/meta_int.hdf5", "ep_meta is not JSON text"),
+    ("info {root}/meta_text.hdf5", "ep_meta is not valid JSON"),
+    ("rollout --policy expert --dataset {root}/meta_text.hdf5 --out {root}/ro", "ep_meta is not valid JSON"),
+    ("verify {root}/env_args_int.hdf5", "env_args is not JSON text"),
+    ("info {root}/env_args_int.hdf5", "env_args is not JSON text"),
+    ("train --dataset {root}/env_args_int.hdf5 --profile smoke --out {root}/ea", "env_args is not JSON text"),
+    ("evaluate --checkpoint {ck} --dataset {root}/env_args_int.hdf5 --split all --out {root}/ea",
+     "env_args is not JSON text"),
+    ("reproduce --profile smoke --runs {root}/afile", "is a file, not a folder"),
+    ("scaling --dataset {data} --test-dataset {small} --runs {root}/afile/x", "is a file, not a folder"),
+    ("heatmap --results {root}/version_true.json --out {root}/h.png", "version True"),
+    ("proxy --results {root}/n_off.json", "overall.n"),
+    ("collect --perturb light= --simple 1 --complex 0 --out {root}/pl.hdf5", "give a level after '='"),
+    ("collect --tasks all --demos-per-task 100000 --out {root}/big.hdf5", "more than the"),
 ]
 
 
@@ -118,7 +147,7 @@ def test_every_bad_input_is_one_line_and_exit_2_and_touches_no_good_file(world, 
             failures.append(f"{argv}: {str(exc)[:300]}")
     assert not failures, "\n".join(failures)
     assert _digest(good) == before
-    assert len(CASES) >= 30
+    assert len(CASES) >= 43
 
 
 # every writer with an output where even root may not write (sysfs refuses new files)

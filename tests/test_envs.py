@@ -177,3 +177,19 @@ def test_a_checkpoint_of_the_wrong_kind_is_one_line(tmp_path: Path, capsys):
     bad = tmp_path / "bad.pt"
     bad.write_text("not a checkpoint")
     one_line_in_process(capsys, "rollout", "--policy", "msrnet", "--checkpoint", str(bad), "--out", str(tmp_path / "o"))
+
+
+def test_table_textures_leave_no_folder_behind_an_environment_never_closed(tmp_path: Path):
+    """Each world writes its generated table patterns to a temporary folder: removed at close, or at exit."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import gymnasium as gym, workbench.envs, glob, os\n"
+            "envs = [gym.make('workbench/TakeSpoon-v0', resolution=(32, 32), perturb=['table']) for _ in range(4)]\n"
+            "[e.reset(seed=s) for s, e in enumerate(envs)]\n"
+            "print(len(glob.glob(os.path.join(os.environ['TMPDIR'], 'workbench-textures-*'))))\n")
+    env = os.environ | {"TMPDIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert int(out.stdout) >= 1                                  # they were made ...
+    assert not list(tmp_path.glob("workbench-textures-*"))       # ... and are gone after the process ends

@@ -92,6 +92,8 @@ def add_collect_args(c: argparse.ArgumentParser) -> None:
     c.add_argument("--shard", type=shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
     c.add_argument("--repair", action="store_true",
                    help="mend a damaged --out of this job: keep its good demos, move it to OUT.damaged, make the rest")
+    c.add_argument("--force", action="store_true",
+                   help="start a plan that its estimate says will not fit the free disk or takes over a day")
     c.add_argument("--quiet", action="store_true")
 
 
@@ -158,6 +160,7 @@ def _counts(args) -> tuple[tuple[str, int], ...]:
 def cmd_collect(args) -> int:
     from workbench.cli_args import config_kwargs
     from workbench.collect import CollectConfig, collect, default_workers
+    from workbench.collect.estimate import check_fits
     from workbench.perturb import parse_factors
     from workbench.tasks import TASKS
 
@@ -166,6 +169,10 @@ def cmd_collect(args) -> int:
                         randomise=parse_factors(args.randomise, "--randomise"), **config_kwargs(CollectConfig, args))
     cfg.looks()                                      # a factor both perturbed and randomised: one line, now
     workers = args.workers or default_workers()
+    demos = len(cfg.tasks) * sum(n for _, n in cfg.counts) // (args.shard[1] if args.shard else 1)
+    line = check_fits(demos, cfg.resolution, len(cfg.cameras), cfg.depth, cfg.record_hz, workers, args.out, args.force)
+    if not args.quiet:
+        print(line, flush=True)
     summary = collect(cfg, args.out, workers, args.shard, progress=not args.quiet, backend=args.backend,
                       address=args.address, repair=args.repair)
     if summary["status"] != "written":

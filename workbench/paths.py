@@ -28,3 +28,12 @@ def require_writable(folder: Path, named: Path) -> None:
     why = write_refusal(folder)
     if why is not None:
         raise WorkbenchError(f"{named}: cannot write there ({why})")
+
+
+def require_folder(path: Path, flag: str) -> None:
+    """`path` (an output folder a command makes) must not be a file, nor lie under one: one line naming both."""
+    for p in [path, *path.parents]:
+        if p.exists():
+            if not p.is_dir():
+                raise WorkbenchError(f"{flag} {path}: {p} is a file, not a folder")
+            return

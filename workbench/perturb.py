@@ -33,8 +33,10 @@ def parse_factors(items: Iterable[str], what: str = "--perturb") -> tuple[tuple[
     """['light=0.5', 'camera'] -> (('light', 0.5), ('camera', 1.0)); 'all' is every factor. One-line errors."""
     out: dict[str, float] = {}
     for item in items:
-        name, _, level_text = item.partition("=")
+        name, eq, level_text = item.partition("=")
         name = name.strip()
+        if eq and not level_text.strip():
+            raise WorkbenchError(f"{what} {item}: give a level after '=' (a number in [0, 1]), or no '=' for 1")
         try:
             level = float(level_text) if level_text else 1.0
         except ValueError:

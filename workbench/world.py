@@ -135,7 +135,12 @@ class World:
             n, k = 256, texture["period"]
             cells = ((np.arange(n)[:, None] // k + np.arange(n)[None, :] // k) % 2).astype(bool)
             img = np.where(cells[..., None], np.asarray(texture["second"][:3]), np.asarray(rgba[:3]))
-            self._texture_dir = self._texture_dir or tempfile.mkdtemp(prefix="workbench-textures-")
+            if not self._texture_dir:                      # removed by close(), or at exit for a world never closed
+                import shutil
+                import weakref
+
+                self._texture_dir = tempfile.mkdtemp(prefix="workbench-textures-")
+                weakref.finalize(self, shutil.rmtree, self._texture_dir, ignore_errors=True)
             path = f"{self._texture_dir}/table_{len(self._textures)}.png"
             matplotlib.image.imsave(path, (np.clip(img, 0, 1) * 255).astype(np.uint8))
             self._textures[key] = path

@@ -64,7 +64,9 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
         check_out(Path(out), provenance(checkpoint, dataset, split, scenes, radii), overwrite)
     own_task = model.cfg.own_task
     require_views(dataset, model.cfg.cameras, model.cfg.depth)
-    samples = [s for s in select_demos(dataset, split, scenes, own_task) if s.task in model.cfg.tasks]
+    offered = select_demos(dataset, split, scenes, own_task)
+    samples = [s for s in offered if s.task in model.cfg.tasks]
+    left_out = {t: sum(s.task == t for s in offered) for t in sorted({s.task for s in offered} - set(model.cfg.tasks))}
     if not samples:
         raise WorkbenchError(f"{dataset}: no {split} demos for scenes={scenes} of the model's tasks "
                              f"({', '.join([own_task] if own_task else model.cfg.tasks)})")
@@ -95,6 +97,10 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
             "precision": precision, "trained_precision": trained_precision(ck)}
     result = assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
     notes = label_seen(result, seen) + ([precision_note] if precision_note else [])
+    if left_out:                          # a file with tasks the model has no class for: scored without them, said
+        result["left_out_tasks"] = left_out
+        notes.append(f"{sum(left_out.values())} demos of tasks the model was not trained on left out "
+                     f"({', '.join(f'{t}: {n}' for t, n in left_out.items())}); rates are over its own tasks")
     trained_at, tested_at = ck["config"].get("train", {}).get("data_resolution"), data_resolution(dataset)
     if trained_at and tested_at and list(trained_at) != list(tested_at):
         notes.append(f"trained on frames of {trained_at[0]}x{trained_at[1]}, tested on {tested_at[0]}x"

@@ -101,7 +101,7 @@ def load_results(path: Path) -> dict:
         raise WorkbenchError(f"{path}: not JSON (corrupt?)") from None
     if not isinstance(d, dict) or d.get("format") != RESULTS_FORMAT:
         raise WorkbenchError(f"{path}: not workbench results (format {d.get('format') if isinstance(d, dict) else None!r})")
-    if d.get("version") != RESULTS_VERSION:
+    if isinstance(d.get("version"), bool) or d.get("version") != RESULTS_VERSION:     # True == 1 in Python
         raise WorkbenchError(f"{path}: workbench results of version {d.get('version')!r}, and this workbench reads "
                              f"version {RESULTS_VERSION} only (written by another release?)")
     missing = _missing_keys(d)
@@ -110,6 +110,9 @@ def load_results(path: Path) -> dict:
     bad = _bad_value(d)
     if bad:
         raise WorkbenchError(f"{path}: {bad} (hand-edited?)")
+    n = d["overall"]["n"]
+    if isinstance(n, bool) or n != len(d["samples"]):
+        raise WorkbenchError(f"{path}: overall.n is {n!r} but it holds {len(d['samples'])} samples (hand-edited?)")
     return d
 
 

@@ -51,15 +51,6 @@ def state(out: Path) -> str:
     return "partial" if (out / SETTINGS).exists() or (out / EPISODES).exists() else "empty"
 
 
-def check_out(out: Path) -> None:
-    """--out must be a folder that can be made: not a file, nor under one."""
-    for p in [out, *out.parents]:
-        if p.exists() and not p.is_dir():
-            raise WorkbenchError(f"--out {out}: {p} is a file, not a folder")
-        if p.exists():
-            break
-
-
 def clear(out: Path) -> None:
     """Remove a run's own files (--overwrite), nothing else of the folder."""
     import shutil

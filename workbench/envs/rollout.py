@@ -21,7 +21,6 @@ from workbench.envs.eval_info import (
     SETTINGS,
     VIDEOS,
     EpisodeLog,
-    check_out,
     clear,
     compare_settings,
     format_summary,
@@ -32,6 +31,7 @@ from workbench.envs.eval_info import (
 )
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
+from workbench.paths import require_folder
 
 STEP_TIMEOUT_S = 60.0            # a policy step slower than this ends the run (a hung policy, not a slow one)
 MAX_EPISODES = 100_000
@@ -213,7 +213,7 @@ def rollout(args) -> dict[str, Any]:
     from workbench.tasks import TASKS
 
     out = Path(args.out)
-    check_out(out)
+    require_folder(out, "--out")
     if args.resume and args.overwrite:
         raise WorkbenchError("--resume and --overwrite: give one (finish the run in --out, or replace it)")
     check_backend(args.backend, args.address)

@@ -179,4 +179,4 @@ def spawn(nproc: int, fn, *args):
         result = Path(folder) / "result.pt"
         if not result.exists():
             raise WorkbenchError("a training rank died without a word (killed? out of memory?)")
-        return torch.load(result, weights_only=False)
+        return torch.load(result, weights_only=True)         # plain data only, as every load in the workbench

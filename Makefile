@@ -24,10 +24,12 @@ $(STAMP): pyproject.toml setup.py
 # weights' moving average kept and scored: short runs end on the steep part of their curve, where the last weights
 # swing; docs/training.md), scored on a held-out test set beside the per-task-mean floor, and its heatmap. No water
 # in the pours (--water none): the quickstart scores the paper's criterion through FK, which needs no particles,
-# and the collection takes half the time. fp32 pinned: the same arithmetic, so the same number, on every CPU
+# and the collection takes half the time. No synthetic clutter (--clutter 0): it trains for unseen distractors, and the
+# quickstart's scenes are simple; without it the 30-epoch run converges on every seed (docs/results.md, "The
+# quickstart's recipe"). fp32 pinned: the same arithmetic, so the same number, on every CPU
 QS := out/quickstart
 QS_DATA := --scenes simple --resolution 160x120 --water none --quiet
-QS_TRAIN := --scenes simple --profile cpu --epochs 30 --ema 0.98 --precision fp32
+QS_TRAIN := --scenes simple --profile cpu --epochs 30 --ema 0.98 --clutter 0 --precision fp32
 quickstart: $(STAMP)
 	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 300 --out $(QS)/cm.hdf5
 	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 50 --seed 1000 --out $(QS)/test.hdf5

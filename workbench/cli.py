@@ -52,10 +52,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_show_args(sub.add_parser("show", help="contact sheet PNG of initial frames (and a GIF of one demo)"))
     from workbench.envs.rollout import add_rollout_args, cmd_rollout
 
+    add_export_args(sub.add_parser("export", help="write a dataset in another tool's format (LeRobot v3.0)"))
+
     add_rollout_args(sub.add_parser("rollout", help="score a policy (expert, replay, msrnet, bc, or your own) in the "
                                                     "Gymnasium environments by physical outcome; eval_info.json"))
     COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info,
-                     "verify": cmd_verify, "show": cmd_show, "rollout": cmd_rollout})
+                     "verify": cmd_verify, "show": cmd_show, "rollout": cmd_rollout, "export": cmd_export})
     for ep, register in plugins("workbench.commands", "command"):    # the analysis commands, and any plug-in's
         try:
             COMMANDS.update(register(sub))
@@ -95,6 +97,37 @@ def add_collect_args(c: argparse.ArgumentParser) -> None:
     c.add_argument("--force", action="store_true",
                    help="start a plan that its estimate says will not fit the free disk or takes over a day")
     c.add_argument("--quiet", action="store_true")
+
+
+def add_export_args(e: argparse.ArgumentParser) -> None:
+    from workbench.export import FORMATS
+
+    e.add_argument("dataset", type=Path)
+    e.add_argument("--format", choices=FORMATS, default="lerobot",
+                   help="lerobot: a LeRobotDataset v3.0 (parquet, MP4 in AV1 where PyAV has it, else H.264; "
+                        "docs/formats.md)")
+    e.add_argument("--out", type=Path, required=True, help="the folder to make (it must not exist)")
+    e.add_argument("--cameras", type=lambda t: tuple(c.strip() for c in t.split(",") if c.strip()),
+                   help="comma-separated (default: every camera the file recorded)")
+    e.add_argument("--split", choices=("all", "train", "valid", "test"), default="all",
+                   help="the demos of one of the file's splits (default all: every demo, train then valid then test)")
+    e.add_argument("--episodes", type=positive(int), help="only the first N (in that order)")
+    e.add_argument("--only-successful", action="store_true",
+                   help="leave out demos whose physical outcome failed (counted in the summary)")
+    e.add_argument("--robot-type", default="msrnet_6dof_arm")
+    e.add_argument("--quiet", action="store_true")
+
+
+def cmd_export(args) -> int:
+    from workbench.export.lerobot import export_lerobot
+
+    s = export_lerobot(args.dataset, args.out, args.cameras, args.split, args.episodes, args.only_successful,
+                       args.robot_type, progress=not args.quiet)
+    left = f", {s['left_out_failed']} failed demos left out" if args.only_successful else ""
+    print(f"wrote {s['out']}: LeRobot v3.0, {s['episodes']} episodes, {s['frames']} frames at {s['fps']} fps, "
+          f"{s['tasks']} tasks, {s['codec']} video{left}; {s['bytes'] / 2**20:.1f} MiB (the HDF5 file "
+          f"{s['hdf5_bytes'] / 2**20:.1f} MiB), {s['seconds']:.1f} s, {s['frames'] / s['seconds']:.0f} frames/s")
+    return 0
 
 
 def add_train_args(t: argparse.ArgumentParser) -> None:

@@ -27,6 +27,7 @@ APPROACH = 0.06
 @register_task
 class AddSugar(SetDown):
     name = "add_sugar"
+    instruction = "drop the sugar cube into the cup of coffee"
     index = 4
     tcp_above = True                # over the rim
     home_tcp = (0.12, 0.0, 0.20)

@@ -150,6 +150,7 @@ class Task(ABC):
 
     name: str
     index: int                  # 1..3 as in the paper
+    instruction: str = ""       # what a person would ask, in words (LeRobot's task string: `export`); "" -> from the name
     tcp_above: bool             # the height rule: TCP above the reference (a rim) or not above it (the spoon)
     home_tcp: tuple[float, float, float]
     home_pitch: float
@@ -159,6 +160,10 @@ class Task(ABC):
     grasp_below: float = 0.0           # ... once the gripper command is under this (its jaws are closing)
     release_above: float | None = None  # a held object is let go once the gripper command is over this (None: never)
     free_roles: tuple[str, ...] = ()   # the table objects physics may move (the rest stand still); a held one always
+
+    def describe(self) -> str:
+        """The task's instruction, or one made from its name ("tap cup") for a task that gives none."""
+        return self.instruction or self.name.replace("_", " ")
 
     def height_ok(self, tcp_z, height_ref) -> np.ndarray:
         return np.asarray(tcp_z) > height_ref if self.tcp_above else np.asarray(tcp_z) <= height_ref

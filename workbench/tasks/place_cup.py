@@ -49,6 +49,7 @@ def tcp_for(ik: PlanarIK, bottom, offset) -> tuple[np.ndarray, np.ndarray] | Non
 @register_task
 class PlaceCup(SetDown):
     name = "place_cup"
+    instruction = "set the cup of water down on the saucer"
     index = 6
     tcp_above = True                # the held cup's bottom not pushed into the saucer (height_ref)
     home_tcp = (0.20, 0.0, 0.26)

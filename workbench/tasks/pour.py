@@ -35,6 +35,7 @@ REST = 0.05              # m/s: particles slower than this are at rest
 @register_task
 class Pour(Task):
     name = "pour"
+    instruction = "pour the water into the cup of coffee powder"
     index = 1
     tcp_above = True                # over the rim
     home_tcp = (0.20, 0.0, 0.26)

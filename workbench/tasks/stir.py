@@ -39,6 +39,7 @@ TURNS = 2
 @register_task
 class Stir(Task):
     name = "stir"
+    instruction = "stir the coffee in the cup with the spoon"
     index = 3
     tcp_above = True                # over the rim
     home_tcp = (0.12, 0.0, 0.20)

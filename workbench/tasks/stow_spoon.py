@@ -28,6 +28,7 @@ APPROACH = 0.08
 @register_task
 class StowSpoon(SetDown):
     name = "stow_spoon"
+    instruction = "put the spoon away in the empty cup"
     index = 5
     tcp_above = True                # over the rim
     home_tcp = (0.12, 0.0, 0.20)

@@ -46,6 +46,7 @@ def roll_across(ik: PlanarIK, q: np.ndarray, yaw: float) -> float:
 @register_task
 class TakeSpoon(Task):
     name = "take_spoon"
+    instruction = "pick up the spoon from the table"
     index = 2
     tcp_above = False               # not higher than the spoon's top
     home_tcp = (0.15, 0.0, 0.16)

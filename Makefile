@@ -26,15 +26,17 @@ $(STAMP): pyproject.toml setup.py
 # in the pours (--water none): the quickstart scores the paper's criterion through FK, which needs no particles,
 # and the collection takes half the time. No synthetic clutter (--clutter 0): it trains for unseen distractors, and the
 # quickstart's scenes are simple; without it the 30-epoch run converges on every seed (docs/results.md, "The
-# quickstart's recipe"). fp32 pinned: the same arithmetic, so the same number, on every CPU
+# quickstart's recipe"). fp32 and two threads pinned: the same arithmetic, so the same number, on every CPU (the
+# thread count changes the order of a convolution's sums: seed 0 scored 82.7% on one thread and 92.0% on two)
 QS := out/quickstart
 QS_DATA := --scenes simple --resolution 160x120 --water none --quiet
 QS_TRAIN := --scenes simple --profile cpu --epochs 30 --ema 0.98 --clutter 0 --precision fp32
+QS_THREADS := OMP_NUM_THREADS=2
 quickstart: $(STAMP)
 	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 300 --out $(QS)/cm.hdf5
 	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 50 --seed 1000 --out $(QS)/test.hdf5
-	$(BIN)/workbench train --dataset $(QS)/cm.hdf5 $(QS_TRAIN) --out $(QS)/msrnet --quiet
-	$(BIN)/workbench evaluate --checkpoint $(QS)/msrnet/best.pt --dataset $(QS)/test.hdf5 --split all --floor --out $(QS)/msrnet/eval_heldout
+	$(QS_THREADS) $(BIN)/workbench train --dataset $(QS)/cm.hdf5 $(QS_TRAIN) --out $(QS)/msrnet --quiet
+	$(QS_THREADS) $(BIN)/workbench evaluate --checkpoint $(QS)/msrnet/best.pt --dataset $(QS)/test.hdf5 --split all --floor --out $(QS)/msrnet/eval_heldout
 	$(BIN)/workbench heatmap --results $(QS)/msrnet/eval_heldout/results.json --out $(QS)/heatmap_msrnet.png
 	$(BIN)/workbench show $(QS)/cm.hdf5 --out $(QS)/contact_sheet.png --gif $(QS)/demo.gif
 	@echo "quickstart wrote everything under $(QS)/: the MSRnet run (msrnet/, its held-out results in eval_heldout/),"
@@ -71,6 +73,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/fk_throughput.py
 	$(BIN)/python benchmarks/views_cost.py
 	$(BIN)/python benchmarks/rollout_workers.py
+	$(BIN)/python benchmarks/export_lerobot.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -30,8 +30,8 @@ from tests.helpers import SMALL, SMOKE_GRID, collect_job, run_cli
 # reads it), so no worker waits on the other for it.
 LONGEST_FIRST = ("test_perturb.py", "test_views.py", "test_evaluate.py", "test_scheduler.py", "test_ray.py",
                  "test_dataset.py", "test_ddp.py", "test_task_plugins.py", "test_precision.py", "test_wheel.py",
-                 "test_scaling.py", "test_training.py", "test_damaged_files.py", "test_held_out.py",
-                 "test_cli_fuzz.py", "test_train_refusals.py")
+                 "test_rollout.py", "test_export.py", "test_rewards.py", "test_scaling.py", "test_training.py",
+                 "test_damaged_files.py", "test_held_out.py", "test_cli_fuzz.py", "test_train_refusals.py")
 
 
 def pytest_collection_modifyitems(items: list) -> None:

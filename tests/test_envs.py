@@ -134,6 +134,15 @@ def test_the_environment_refuses_bad_options(kwargs: dict, says: str):
         gym.make("workbench/TakeSpoon-v0", **kwargs)
 
 
+def test_an_unknown_option_is_refused():
+    with pytest.raises(TypeError, match="colour"):
+        gym.make("workbench/TakeSpoon-v0", colour="red")
+    env = gym.make("workbench/TakeSpoon-v0", resolution=RES)
+    with pytest.raises(ValueError, match="unknown reset option"):
+        env.reset(seed=0, options={"light": 0.5})
+    env.close()
+
+
 def test_a_resolution_given_as_text_is_parsed_not_indexed():
     env = gym.make("workbench/TakeSpoon-v0", resolution="64x48")
     assert env.reset(seed=0)[0]["pixels"]["agentview"].shape == (48, 64, 3)

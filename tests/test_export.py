@@ -165,3 +165,23 @@ def test_an_existing_out_or_a_damaged_file_is_refused_and_nothing_half_written(s
         g["actions"][0] = g["actions"][0] + 1.0
     assert "fails its checksum" in one_line_here("export", str(bad), "--out", str(tmp_path / "x"))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.hdf5", "o"]
+
+
+def test_only_successful_leaves_out_failed_demos_and_counts_them(source: Path, tmp_path: Path):
+    """A demo whose physical outcome failed (written here into a copy, its label digest made anew as collect
+    would have made it) is left out and counted; one not judged (no water) is kept."""
+    from workbench.recorders.meta import LABELS_ATTR, labels_digest
+
+    copy = tmp_path / "one_failed.hdf5"
+    copy.write_bytes(source.read_bytes())
+    with h5py.File(copy, "r+") as f:
+        g = f["data"][demos_in_order(source)[0][0]]
+        meta = json.loads(g.attrs["ep_meta"])
+        meta["outcome"] = {"success": False}
+        g.attrs["ep_meta"] = json.dumps(meta)
+        g.attrs[LABELS_ATTR] = labels_digest(g.attrs)
+    proc = run_cli("export", str(copy), "--out", str(tmp_path / "ok"), "--only-successful", "--cameras", "agentview",
+                   "--quiet", check=True)
+    assert "1 failed demos left out" in proc.stdout
+    info = json.loads((tmp_path / "ok" / "meta" / "info.json").read_text())
+    assert info["total_episodes"] == len(demos_in_order(source)) - 1

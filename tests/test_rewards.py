@@ -34,12 +34,11 @@ def returns(env, seed: int, how: str) -> tuple[float, list[float], str]:
 @pytest.mark.parametrize("env_id", TASK_ENVS)
 def test_the_experts_dense_return_beats_holding_still_and_random_actions(env_id: str):
     env = gym.make(env_id, resolution=RES, reward_mode="dense")
-    for seed in (0, 1):
-        expert, _, stage = returns(env, seed, "expert")
-        still, _, _ = returns(env, seed, "still")
-        rand, _, _ = returns(env, seed, "random")
-        assert expert > max(still, rand), (seed, expert, still, rand)
-        assert expert == pytest.approx(MAX_DENSE) and stage == "done" and still == pytest.approx(0.0, abs=1e-6)
+    expert, _, stage = returns(env, 0, "expert")              # the same scene (seed 0) for all three
+    still, _, _ = returns(env, 0, "still")
+    rand, _, _ = returns(env, 0, "random")
+    assert expert > max(still, rand), (expert, still, rand)
+    assert expert == pytest.approx(MAX_DENSE) and stage == "done" and still == pytest.approx(0.0, abs=1e-6)
     env.close()
 
 

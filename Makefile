@@ -26,12 +26,13 @@ $(STAMP): pyproject.toml setup.py
 # in the pours (--water none): the quickstart scores the paper's criterion through FK, which needs no particles,
 # and the collection takes half the time. No synthetic clutter (--clutter 0): it trains for unseen distractors, and the
 # quickstart's scenes are simple; without it the 30-epoch run converges on every seed (docs/results.md, "The
-# quickstart's recipe"). fp32 and two threads pinned: the same arithmetic, so the same number, on every CPU (the
-# thread count changes the order of a convolution's sums: seed 0 scored 82.7% on one thread and 92.0% on two)
+# quickstart's recipe"). fp32 and one thread pinned: the same arithmetic whatever the machine's core count (the
+# thread count changes the order of a convolution's sums: seed 0 scored 82.7% on one thread, 92.0% on two; four
+# seeds on one thread 80.0-86.7%, three on two 73.3-92.0%)
 QS := out/quickstart
 QS_DATA := --scenes simple --resolution 160x120 --water none --quiet
 QS_TRAIN := --scenes simple --profile cpu --epochs 30 --ema 0.98 --clutter 0 --precision fp32
-QS_THREADS := OMP_NUM_THREADS=2
+QS_THREADS := OMP_NUM_THREADS=1
 quickstart: $(STAMP)
 	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 300 --out $(QS)/cm.hdf5
 	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 50 --seed 1000 --out $(QS)/test.hdf5

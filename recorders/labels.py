@@ -20,6 +20,8 @@ TWICE = (("task_name", "task"), ("scene", "scene"), ("seed", "seed"))    # attri
 def label_problem(attrs: Mapping[str, Any]) -> str | None:
     """What is wrong with one demo's labels, naming the field; None when they agree with their digest and each
     other (a demo from before label digests: with each other only)."""
+    if "ep_meta" not in attrs:
+        return "lacks ep_meta"
     raw = _plain(attrs.get("ep_meta"))
     if not isinstance(raw, str):
         return f"ep_meta is not JSON text (a {type(raw).__name__})"

@@ -24,7 +24,7 @@ from workbench.recorders.hdf5 import (
     verify_dataset,
 )
 from workbench.recorders.info import dataset_info
-from workbench.recorders.meta import dataset_fingerprint, demo_identity
+from workbench.recorders.meta import dataset_fingerprint, demo_identity, labels_digest
 from workbench.train.config import TrainConfig
 from workbench.train.trainer import train
 
@@ -206,7 +206,7 @@ def test_the_fingerprint_reads_attributes_not_data(copy, monkeypatch):
 def test_demo_identity_is_the_digest_or_else_names_the_attributes(copy):
     with h5py.File(copy, "a") as f:
         g = f["data/demo_0"]
-        assert demo_identity(g) == g.attrs[CHECKSUM_ATTR]
+        assert demo_identity(g) == f"{g.attrs[CHECKSUM_ATTR]}+{labels_digest(g.attrs)}"     # data and labels
         del g.attrs[CHECKSUM_ATTR]
         legacy = demo_identity(g)
         assert legacy.startswith("attrs:") and legacy == demo_identity(g)

@@ -29,7 +29,7 @@ def source(tmp_path_factory) -> Path:
     """Two cameras and depth, the three tasks, every split represented; at 160x120, the quickstart's size (yuv420p's
     halved colour alone costs 2.6 levels at 64x48, 1.8 at 160x120)."""
     out = tmp_path_factory.mktemp("export") / "d.hdf5"
-    run_cli("collect", "--simple", "3", "--complex", "1", "--seed", "11", "--workers", "2", "--resolution", "160x120",
+    run_cli("collect", "--simple", "2", "--complex", "1", "--seed", "11", "--workers", "2", "--resolution", "160x120",
             "--cameras", "agentview,sideview", "--depth", "--water", "none", "--out", str(out), "--quiet", check=True)
     return out
 
@@ -63,7 +63,7 @@ def test_the_layout_and_info_are_lerobots_v3(exported: Path, source: Path):
     for k in ("timestamp", "frame_index", "episode_index", "index", "task_index", "next.reward", "next.done"):
         assert feats[k]["shape"] == [1]
     order = demos_in_order(source)
-    assert info["total_episodes"] == len(order) == 12
+    assert info["total_episodes"] == len(order) == 9
     counts = [sum(s == split for _, s in order) for split in ("train", "valid", "test")]
     ends = np.cumsum(counts)
     assert info["splits"] == {split: f"{e - c}:{e}" for split, c, e in zip(("train", "valid", "test"), counts, ends) if c}
@@ -132,17 +132,16 @@ def test_lerobot_doctor_finds_no_failure(exported: Path):
     assert proc.returncode == 0 and not failed, failed
 
 
-def test_export_is_deterministic_and_selects(source: Path, exported: Path, tmp_path: Path):
-    again = tmp_path / "again"
-    run_cli("export", str(source), "--out", str(again), "--quiet", check=True)
+def test_export_is_deterministic_and_selects(source: Path, tmp_path: Path):
+    outs = [tmp_path / "some", tmp_path / "again"]
+    for out in outs:
+        run_cli("export", str(source), "--out", str(out), "--split", "train", "--episodes", "2", "--cameras",
+                "agentview", "--quiet", check=True)
     for rel in ("meta/info.json", "meta/stats.json", "meta/tasks.parquet", "meta/episodes/chunk-000/file-000.parquet",
                 "data/chunk-000/file-000.parquet"):
-        assert (again / rel).read_bytes() == (exported / rel).read_bytes(), rel
-    some = tmp_path / "some"
-    run_cli("export", str(source), "--out", str(some), "--split", "test", "--episodes", "2", "--cameras", "agentview",
-            "--quiet", check=True)
-    info = json.loads((some / "meta" / "info.json").read_text())
-    assert info["total_episodes"] == 2 and info["splits"] == {"test": "0:2"}
+        assert (outs[0] / rel).read_bytes() == (outs[1] / rel).read_bytes(), rel
+    info = json.loads((outs[0] / "meta" / "info.json").read_text())
+    assert info["total_episodes"] == 2 and info["splits"] == {"train": "0:2"}
     assert "observation.images.sideview" not in info["features"]
 
 

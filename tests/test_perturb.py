@@ -43,7 +43,7 @@ def test_a_perturbed_set_holds_its_clean_twins_scenes_and_changes_only_pixels(tw
     differ = {k for k in clean if not np.array_equal(np.asarray(clean[k]), np.asarray(other[k]))}
     # the frames differ (and so each demo's checksum), the records of what was drawn, and the job that says so;
     # states, actions, rewards, labels, outcomes and masks do not
-    allowed = lambda k: k.endswith(IMAGE) or k.endswith(("@ep_meta", "@sha256")) or k == "data@job"
+    allowed = lambda k: k.endswith(IMAGE) or k.endswith(("@ep_meta", "@sha256", "@labels_sha256")) or k == "data@job"
     assert all(allowed(k) for k in differ), sorted(k for k in differ if not allowed(k))[:5]
     assert any(k.endswith("/actions") for k in clean) and any(k.endswith("/states") for k in clean)
     firsts = [k for k in clean if k.endswith(IMAGE)]

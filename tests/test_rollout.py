@@ -140,8 +140,8 @@ def test_resume_refuses_another_command_and_a_second_run_waits(serial: Path, tmp
 def test_a_broken_policy_stops_in_one_line_naming_episode_and_step(tmp_path: Path, body: str, says: str):
     pol = policy_file(tmp_path, f"if self.ep < 1:\n    return np.zeros(6)\n{body}\n")
     out = tmp_path / "o"
-    line = one_line_error(run_cli("rollout", "--policy", f"{pol}:make", "--episodes", "3", "--max-episode-steps", "3",
-                                  "--videos", "0", "--step-timeout", "0.5", "--out", str(out), *FAST))
+    line = one_line_here("rollout", "--policy", f"{pol}:make", "--episodes", "3", "--max-episode-steps", "3",
+                         "--videos", "0", "--step-timeout", "0.5", "--out", str(out), *FAST)
     assert says in line and "episode 1, step" in line, line
     assert len((out / "episodes.jsonl").read_text().splitlines()) == 1 and not (out / "eval_info.json").exists()
 

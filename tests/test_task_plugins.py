@@ -77,8 +77,9 @@ def test_a_broken_task_plugin_breaks_only_itself(tmp_path, kind: str):
     assert helped.returncode == 0 and "rollout" in helped.stdout
     warned = [ln for ln in helped.stderr.splitlines() if "PluginWarning" in ln]
     assert len(warned) == 1 and "task plugin 'broken'" in warned[0] and "broken-task" in warned[0], helped.stderr
-    proc = run_cli("collect", "--tasks", "broken", "--out", str(tmp_path / "x.hdf5"), env=env)
-    assert proc.returncode == 2 and "broken" in proc.stderr.splitlines()[-1] and "Traceback" not in proc.stderr
+    if kind == "missing":                                # a command that needs it: one line (once is enough)
+        proc = run_cli("collect", "--tasks", "broken", "--out", str(tmp_path / "x.hdf5"), env=env)
+        assert proc.returncode == 2 and "broken" in proc.stderr.splitlines()[-1] and "Traceback" not in proc.stderr
 
 
 def test_a_good_plugin_survives_a_broken_one_read_before_it(tmp_path):

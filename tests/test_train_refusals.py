@@ -233,8 +233,8 @@ BAD_DEMOS = [
     ("short_label", _set_label("train", [0, 0, 0]), "goal_joints of shape (3,), not (6,)"),
     ("nan_valid_label", _set_label("valid", [0, float("nan"), 0, 0, 0, 0]), "non-finite goal_joints"),
     ("unknown_task", _set_task, "task_name 'juggle'"),
-    ("broken_ep_meta", _set_meta("{"), "ep_meta without a readable target_xyz"),
-    ("nan_target", _set_meta('{"target_xyz": [0.1, NaN, 0.1], "height_ref": 0.08}'), "three finite coordinates"),
+    ("broken_ep_meta", _set_meta("{"), "ep_meta is not valid JSON"),          # the labels' own checks, first
+    ("nan_target", _set_meta('{"target_xyz": [0.1, NaN, 0.1], "height_ref": 0.08}'), "fail their checksum"),
     ("float_images", _set_image(lambda x: x.astype(np.float32)), "dtype float32, not uint8"),
     ("gray_images", _set_image(lambda x: x[..., :1]), "1 channel, not 3"),
     ("small_images", _set_image(lambda x: np.ascontiguousarray(x[:, ::2, ::2])), "frames of 48x36, not the header's "

@@ -111,7 +111,7 @@ def load_results(path: Path) -> dict:
     if bad:
         raise WorkbenchError(f"{path}: {bad} (hand-edited?)")
     n = d["overall"]["n"]
-    if isinstance(n, bool) or n != len(d["samples"]):
+    if d["samples"] and (isinstance(n, bool) or n != len(d["samples"])):    # none at all: its readers say so
         raise WorkbenchError(f"{path}: overall.n is {n!r} but it holds {len(d['samples'])} samples (hand-edited?)")
     return d
 

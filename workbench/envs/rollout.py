@@ -117,7 +117,7 @@ def dataset_demos(path: Path, episodes: int, env_task: str | None, scene: str,
         for name in sorted(f["data"], key=demo_order):
             g = f["data"][name]
             if (problem := label_problem(g.attrs)) is not None:
-                raise WorkbenchError(f"{path}: {name}: {problem}; run `workbench verify {path}`")
+                raise WorkbenchError(f"{path}: {name} {problem}; run `workbench verify {path}`")
             meta = json.loads(g.attrs["ep_meta"])
             if (env_task is not None and meta["task"] != env_task) or meta["scene"] != scene:
                 continue

@@ -93,7 +93,7 @@ def select_demos(path: Path, split: str, scenes: str = "all", task: str | None =
                 attrs = f["data"][n].attrs
                 problem = label_problem(attrs) or (place_problem(attrs, places[n]) if n in places else None)
                 if problem is not None:
-                    raise WorkbenchError(f"{path}: {n}: {problem}; run `workbench verify {path}`")
+                    raise WorkbenchError(f"{path}: {n} {problem}; run `workbench verify {path}`")
                 sample = _sample(f["data"][n], n, path, task)
             except READ_ERRORS as exc:
                 raise unreadable(path, n, exc) from None
@@ -132,7 +132,7 @@ def _sample(g: h5py.Group, name: str, path: Path, task: str | None) -> Sample | 
     if missing:
         raise WorkbenchError(f"{path}: {name} lacks {', '.join(missing)}; not a workbench CM dataset")
     if (problem := label_problem(g.attrs)) is not None:
-        raise WorkbenchError(f"{path}: {name}: {problem}; run `workbench verify {path}`")
+        raise WorkbenchError(f"{path}: {name} {problem}; run `workbench verify {path}`")
     if task is not None and g.attrs["task_name"] != task:
         return None
     target, height = _goal(g, name, path)

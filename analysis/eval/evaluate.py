@@ -24,7 +24,7 @@ from workbench.policies.checks import trained_precision
 from workbench.policies.goal.predict import predict
 from workbench.policies.loading import load_policy_model, policy_of
 from workbench.recorders.meta import collection_seed, data_resolution, dataset_fingerprint
-from workbench.train.checkpoint import SEEN, load_checkpoint
+from workbench.train.checkpoint import SEEN, load_checkpoint, seen_flags_of
 from workbench.train.data import CMDataset, Sample, require_views, select_demos
 from workbench.train.loss import denormalise
 from workbench.train.precision import resolve_precision
@@ -117,8 +117,7 @@ def seen_flags(ck: dict, samples: list[Sample]) -> list[bool] | None:
     seen = ck.get(SEEN)
     if seen is None:
         return None
-    digests, keys = {d for d in seen["digests"] if d}, {k for k in seen["keys"] if k}
-    return [bool(s.digest and s.digest in digests) or bool(s.key and s.key in keys) for s in samples]
+    return seen_flags_of(seen, [(s.digest, s.key) for s in samples])
 
 
 def refuse_seen(flags: list[bool] | None, ck: dict, checkpoint: Path, dataset: Path) -> None:

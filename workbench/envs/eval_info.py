@@ -145,15 +145,15 @@ def summarise(episodes: list[dict], eval_s: float, env_tasks: tuple[str, ...], e
                                      "successes": [e["success"] if e.get("judged", True) else None for e in mine],
                                      "video_paths": [video_paths[e["episode_ix"]] for e in mine
                                                      if e["episode_ix"] in video_paths]}} | _rate(mine))
-    overall = _rate(eps) | {"avg_sum_reward": _mean([e["sum_reward"] for e in eps]),
-                            "avg_max_reward": _mean([e["max_reward"] for e in eps]),
-                            "eval_s": eval_s, "eval_ep_s": eval_s / max(1, len(eps)),
+    rewards = {"avg_sum_reward": _mean([e["sum_reward"] for e in eps]),
+               "avg_max_reward": _mean([e["max_reward"] for e in eps])}
+    group_rate = _rate(eps) | rewards                   # one group (the environment): the overall's counts
+    overall = group_rate | {"eval_s": eval_s, "eval_ep_s": eval_s / max(1, len(eps)),
                             "video_paths": [video_paths[i] for i in sorted(video_paths)]}
     act_s, steps = sum(e.get("act_s") or 0.0 for e in eps), sum(e["steps"] for e in eps)
     overall["policy_steps_per_s"] = steps / act_s if act_s > 0 else None
     return {"per_episode": [{k: v for k, v in e.items() if k != "act_s"} for e in eps], "per_task": per_task,
-            "per_group": {group: _rate(eps) | {"avg_sum_reward": overall["avg_sum_reward"],
-                                               "avg_max_reward": overall["avg_max_reward"]}},
+            "per_group": {group: group_rate},
             "overall": overall}
 
 

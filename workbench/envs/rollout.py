@@ -95,10 +95,7 @@ def add_rollout_args(r: argparse.ArgumentParser) -> None:
     r.add_argument("--quiet", action="store_true")
 
 
-def _checkpoint_views(path: Path) -> tuple[tuple[str, ...], bool, tuple[int, int] | None]:
-    from workbench.train.checkpoint import load_checkpoint
-
-    ck = load_checkpoint(path)
+def _checkpoint_views(ck: dict) -> tuple[tuple[str, ...], bool, tuple[int, int] | None]:
     model, train = ck["config"].get("model", {}), ck["config"].get("train", {})
     res = train.get("data_resolution")
     return tuple(model.get("cameras") or ("agentview",)), bool(model.get("depth")), tuple(res) if res else None
@@ -135,18 +132,17 @@ def dataset_demos(path: Path, episodes: int, env_task: str | None, scene: str,
     return out
 
 
-def _mark_seen(demos: list, checkpoint: Path, dataset: Path, allow: bool) -> list[EpisodeSpec]:
+def _mark_seen(demos: list, ck: dict, checkpoint: Path, dataset: Path, allow: bool) -> list[EpisodeSpec]:
     """A checkpoint's policy given its own training scenes would report a rate it has not earned: refused, as
     `evaluate` refuses them, unless --allow-seen (then each is marked)."""
     from dataclasses import replace
 
-    from workbench.train.checkpoint import SEEN, load_checkpoint
+    from workbench.train.checkpoint import SEEN, seen_flags_of
 
-    record = load_checkpoint(checkpoint).get(SEEN)
+    record = ck.get(SEEN)
     if record is None:
         return [d for d, _ in demos]
-    digests, keys = {d for d in record["digests"] if d}, {k for k in record["keys"] if k}
-    flags = [bool(i and ((i[0] and i[0] in digests) or (i[1] and i[1] in keys))) for _, i in demos]
+    flags = seen_flags_of(record, [i or ("", "") for _, i in demos])
     if any(flags) and not allow:
         raise WorkbenchError(f"{dataset}: {sum(flags)} of {len(flags)} demos to play were seen in training by "
                              f"{checkpoint}; play a held-out file collected with another --seed (--allow-seen plays "
@@ -169,16 +165,20 @@ def plan(args) -> tuple[RolloutSetup, list[EpisodeSpec], dict[str, Any]]:
         raise WorkbenchError(f"--policy {args.policy} needs --dataset")
     cameras: tuple[str, ...] = ("agentview",)
     depth, res, hz = args.depth, DEFAULT_RESOLUTION, RECORD_HZ
+    ck: dict = {}
     if needs == "checkpoint":
+        from workbench.train.checkpoint import load_checkpoint
+
         if args.checkpoint is None:
             raise WorkbenchError(f"--policy {args.policy} needs --checkpoint")
-        cameras, ck_depth, ck_res = _checkpoint_views(args.checkpoint)
+        ck = load_checkpoint(args.checkpoint)          # read once: its views here, its seen record below
+        cameras, ck_depth, ck_res = _checkpoint_views(ck)
         depth, res = depth or ck_depth, ck_res or res
     if args.dataset is not None:
         from workbench.recorders.meta import DatasetMeta
 
         demos = dataset_demos(args.dataset, args.episodes, env_ids()[args.env], args.scene, seen=needs == "checkpoint")
-        specs = _mark_seen(demos, args.checkpoint, args.dataset, args.allow_seen) if needs == "checkpoint" \
+        specs = _mark_seen(demos, ck, args.checkpoint, args.dataset, args.allow_seen) if needs == "checkpoint" \
             else [d for d, _ in demos]
         if needs == "dataset":                     # a replay: the demos' own frame size and record rate
             meta = DatasetMeta.read(args.dataset)

@@ -24,6 +24,13 @@ def seen_record(fingerprint: str, seed: int | None, demos: list[tuple[str, str]]
             "digests": [str(d) for d, _ in demos], "keys": [str(k) for _, k in demos]}
 
 
+def seen_flags_of(seen: dict, identities: list[tuple[str, str]]) -> list[bool]:
+    """Per demo ((digest, key), as `seen_record` takes them), whether the record holds it: the same bytes (its
+    digest) or the same scene at any resolution (its key). What `evaluate` and `rollout --dataset` refuse."""
+    digests, keys = {d for d in seen["digests"] if d}, {k for k in seen["keys"] if k}
+    return [bool(d and d in digests) or bool(k and k in keys) for d, k in identities]
+
+
 def _seen_fault(seen) -> str | None:
     """Why a checkpoint's `seen` record cannot be used (hand-edited, or foreign), else None."""
     if not isinstance(seen, dict) or set(seen) != {"fingerprint", "seed", "digests", "keys"}:

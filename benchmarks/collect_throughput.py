@@ -1,7 +1,7 @@
 """Collection throughput against the render bound, for 1 and 2 workers, measured in one run.
 
 The render bound is a bare `getCameraImage` loop over the same kind of scene at the same resolution:
-nothing can record frames faster than that. Targets (issue 2): collection >= 0.8x the render bound
+nothing can record frames faster than that. Targets: collection >= 0.8x the render bound
 per worker, and 2 workers >= 1.8x one worker. Prints a small table and writes JSON with --json.
 
     python benchmarks/collect_throughput.py [--demos 9] [--frames 60] [--resolution 640x480] [--cameras a,b]

@@ -2,7 +2,7 @@
 
 Both train the same cpu-profile MSRnet on the same demos for the same epochs, alternating which goes first;
 images/s is training demos x epochs over the run's training time (its validations included). Also prints the
-first-epoch training loss of each (issue 10: equal to a tolerance; on CPU each rank's BatchNorm sees its share).
+first-epoch training loss of each (equal to a tolerance; on CPU each rank's BatchNorm sees its share).
 
     python benchmarks/ddp_train.py --dataset data/cm-cpu.hdf5 [--demos-per-task 100] [--epochs 2]
 """

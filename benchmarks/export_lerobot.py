@@ -1,5 +1,5 @@
 """`workbench export --format lerobot`: frames/s and the exported size against the HDF5 file's, at 160x120 and
-640x480, on one machine in one run (issue 41's figures). Collects its own small files unless given them.
+640x480, on one machine in one run (docs/throughput.md's figures). Collects its own small files unless given them.
 
     python benchmarks/export_lerobot.py [--demos-per-task 10] [--resolutions 160x120 640x480]
 """

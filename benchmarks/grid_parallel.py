@@ -1,4 +1,4 @@
-"""The reproduce grid's trainings side by side against one after another, same data, measured in one run (issue 10).
+"""The reproduce grid's trainings side by side against one after another, same data, measured in one run.
 
 Three timings of the same 8 trainings (Tables I-III) at the given profile and epochs:
   sequential   one after another, torch's own threads (all cores): what `reproduce` does by default

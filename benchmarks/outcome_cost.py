@@ -3,7 +3,7 @@ Gymnasium environment's steps/s and rollout episodes/s, with and without the pou
 
 The release before outcomes is checked out at `--baseline` into a git worktree and run by the same Python, so
 every rate comes from one run on one machine; the collections are interleaved over `--rounds` (medians).
-Target (issue 24): the default collection >= 0.7x the baseline's demos/s.
+Target: the default collection >= 0.7x the baseline's demos/s.
 
     python benchmarks/outcome_cost.py [--baseline 0cf2edc] [--demos 6] [--rounds 2] [--resolution 640x480]
 """

@@ -1,7 +1,7 @@
 """What a perturbation factor costs collection: demos/s of a perturbed collection against its clean twin (the same
 demos), each factor alone and all together, interleaved with the clean one over `--rounds` (medians), one run.
 
-Target (issue 25): a perturbed set at the clean one's throughput, within 10%.
+Target: a perturbed set at the clean one's throughput, within 10%.
 
     python benchmarks/perturb_throughput.py [--demos 20] [--rounds 2] [--resolution 160x120] [--factors ...]
 """

@@ -1,4 +1,4 @@
-"""Collection through Ray against the local process pool, same job, measured in one run (issue 10).
+"""Collection through Ray against the local process pool, same job, measured in one run.
 
 Both collect the same job with the same number of CPUs (a local Ray of --workers CPUs, and a pool of --workers
 processes), in alternating order, and the files are checked identical in content. Target: Ray >= 0.9x the

@@ -1,6 +1,6 @@
 """Rollout's episodes/s by where the episodes run: one process, a pool of N, and a local Ray of N CPUs, on one
 machine in one run (interleaved over --rounds, medians), with the check that all give the same per_episode.
-Targets (issue 39): --workers 2 >= 1.7x --workers 1 on 2 cores; Ray >= 0.9x --workers 2.
+Targets: --workers 2 >= 1.7x --workers 1 on 2 cores; Ray >= 0.9x --workers 2.
 
     python benchmarks/rollout_workers.py [--episodes 30] [--rounds 1] [--resolution 160x120] [--no-ray]
 """

@@ -1,6 +1,6 @@
 """Training throughput (images/s) of MSRnet and of its bare backbone, and the data loader against it.
 
-Measured in one run, at the `cpu` and `paper` profiles' input sizes and widths. Target (issue 3): the
+Measured in one run, at the `cpu` and `paper` profiles' input sizes and widths. Target: the
 loader delivers batches at least 10x faster than training consumes them, so it never bounds training.
 
     python benchmarks/train_throughput.py --dataset data/cm.hdf5 [--steps 3] [--json out.json]

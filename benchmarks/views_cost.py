@@ -3,7 +3,7 @@
 Collection: the same demos (same seeds) collected with 2 workers for every camera set; a recorded frame
 renders once per camera. Training: optimiser steps of the cpu-profile MSRnet (batch 32, random input) with
 1, 2 and 3 views and with depth, and the multi-view ones again with attention fusion (its collection is the
-same data). Ratios are to agentview alone, measured in this one run (issue: views).
+same data). Ratios are to agentview alone, measured in this one run.
 
     python benchmarks/views_cost.py [--demos 4] [--steps 3] [--resolution 160x120] [--json out.json]
 """

@@ -1,6 +1,6 @@
 """Several cameras and depth: what a dataset says about its cameras reproduces what they rendered, multi-view
 and RGB-D models round-trip and evaluate, a checkpoint from before multi-view still loads and computes the
-same, and bad camera requests are one line (issue: multi-view and RGB-D input)."""
+same, and bad camera requests are one line."""
 from __future__ import annotations
 
 import json

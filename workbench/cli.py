@@ -22,6 +22,7 @@ from workbench.cli_args import (
     positive,
     shard,
 )
+from workbench.cli_help import DefaultsHelpFormatter
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError, first_line, one_line
 from workbench.registry import broken, plugins
@@ -31,10 +32,16 @@ COMMANDS: dict = {}
 # the machine refused a write (read-only folder, full disk, quota): the user's to fix, said in one line
 WRITE_ERRORS = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT}
 MAX_DEMOS = 100_000            # per task and scene type: a plan far past it would not fit on the disk anyway
+DATASET_OUT = Path("data/cm.hdf5")     # collect's --out
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports bad arguments in one line (exit 2) instead of usage plus error."""
+    """argparse that reports bad arguments in one line (exit 2) instead of usage plus error, and whose --help shows
+    each option's default (every subcommand's parser is one of these)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", DefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -67,31 +74,34 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def add_collect_args(c: argparse.ArgumentParser) -> None:
-    from workbench.collect.config import CollectConfig
+    from workbench.collect.config import PAPER_COUNTS, CollectConfig
     from workbench.tasks import PAPER_TASKS, SCENE_CHOICES, TASKS
 
     add_dataclass_flags(c, CollectConfig, overrides=False)
 
-    c.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
+    c.add_argument("--scenes", choices=SCENE_CHOICES, default="all", help="the scene types to collect")
     c.add_argument("--tasks", nargs="+", choices=[*TASKS, "all"], default=list(PAPER_TASKS), metavar="TASK",
-                   help=f"tasks to collect (default: the paper's three; all: every registered task): {', '.join(TASKS)}")
-    c.add_argument("--demos-per-task", type=bounded(int, 0, MAX_DEMOS), help="demos per task in each chosen scene type")
-    c.add_argument("--simple", type=bounded(int, 0, MAX_DEMOS), help="simple-scene demos per task (default 100)")
-    c.add_argument("--complex", type=bounded(int, 0, MAX_DEMOS), help="complex-scene demos per task (default 40)")
-    c.add_argument("--out", type=Path, default=Path("data/cm.hdf5"), help="the dataset file (default: data/cm.hdf5)")
+                   help=f"tasks to collect, or all (every registered task): {', '.join(TASKS)}")
+    c.add_argument("--demos-per-task", type=bounded(int, 0, MAX_DEMOS),
+                   help="demos per task in each chosen scene type (default: --simple's and --complex's)")
+    for scene in ("simple", "complex"):
+        c.add_argument(f"--{scene}", type=bounded(int, 0, MAX_DEMOS),
+                       help=f"{scene}-scene demos per task (default: {PAPER_COUNTS[scene]})")
+    c.add_argument("--out", type=Path, default=DATASET_OUT, help="the dataset file")
     c.add_argument("--workers", type=positive(int),
                    help="worker processes, or CPUs of a local Ray (default: all cores)")
     c.add_argument("--backend", choices=BACKENDS, default="local",
                    help="local: a process pool; ray: each demo a Ray task (pip install 'msrnet-workbench[ray]')")
     c.add_argument("--address", metavar="ADDR",
-                   help="the Ray cluster to run on (host:port, or auto); default: a local Ray of --workers CPUs")
+                   help="the Ray cluster to run on (host:port, or auto; default: a local Ray of --workers CPUs)")
     c.add_argument("--perturb", nargs="+", metavar="FACTOR[=LEVEL]", default=[],
                    help="record a held-out test set under these factors (light, table, objects, camera, distractors, "
-                        "background, sensor, or all; LEVEL 0-1, default 1): the same scenes as without, each factor "
+                        "background, sensor, or all; LEVEL 0-1, 1 if left out): the same scenes as without, each factor "
                         "drawn per demo from catalogue [perturb.*] (docs/robustness.md)")
     c.add_argument("--randomise", nargs="+", metavar="FACTOR[=LEVEL]", default=[],
                    help="domain randomisation: draw these factors per demo from their training ranges")
-    c.add_argument("--shard", type=shard, metavar="K/N", help="make only part K (0-based) of N; see `merge`")
+    c.add_argument("--shard", type=shard, metavar="K/N",
+                   help="make only part K (0-based) of N; see `merge` (default: the whole collection)")
     c.add_argument("--repair", action="store_true",
                    help="mend a damaged --out of this job: keep its good demos, move it to OUT.damaged, make the rest")
     c.add_argument("--force", action="store_true",
@@ -111,7 +121,7 @@ def add_export_args(e: argparse.ArgumentParser) -> None:
                    help="comma-separated (default: every camera the file recorded)")
     e.add_argument("--split", choices=("all", "train", "valid", "test"), default="all",
                    help="the demos of one of the file's splits (default all: every demo, train then valid then test)")
-    e.add_argument("--episodes", type=positive(int), help="only the first N (in that order)")
+    e.add_argument("--episodes", type=positive(int), help="only the first N (in that order; default: all)")
     e.add_argument("--only-successful", action="store_true",
                    help="leave out demos whose physical outcome failed (counted in the summary)")
     e.add_argument("--robot-type", default="msrnet_6dof_arm")
@@ -136,10 +146,10 @@ def add_train_args(t: argparse.ArgumentParser) -> None:
     from workbench.policies import POLICIES
     from workbench.train.config import TrainConfig
     from workbench.train.loss import LossConfig
-    from workbench.train.profiles import Recipe
+    from workbench.train.profiles import Recipe, recipe_default
 
     add_dataclass_flags(t, TrainConfig, overrides=False)
-    add_dataclass_flags(t.add_argument_group("recipe (default: the profile's)"), Recipe)
+    add_dataclass_flags(t.add_argument_group("recipe (default: the profile's)"), Recipe, said=recipe_default)
     add_dataclass_flags(t.add_argument_group("loss weights (paper eq. 3)"), LossConfig, overrides=False)
     for spec in POLICIES.specs():                     # a policy's own options: --variant of that policy only
         if (options := spec.options()) is not None:
@@ -167,7 +177,7 @@ def add_show_args(s: argparse.ArgumentParser) -> None:
     s.add_argument("file", type=Path)
     s.add_argument("--out", type=image_path(".png"), help="PNG path (default: next to the file)")
     s.add_argument("--per-group", type=positive(int), default=6, help="initial frames per (task, scene)")
-    s.add_argument("--gif", type=image_path(".gif"), help="also write this demo's frames as a GIF")
+    s.add_argument("--gif", type=image_path(".gif"), help="also write this demo's frames as a GIF (default: none)")
     s.add_argument("--demo", default=None, help="demo for --gif (default: the first)")
     s.add_argument("--camera", default=PAPER_CAMERA, help="whose frames (a camera the dataset recorded)")
 

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from workbench.cli_help import typed, with_default
 from workbench.constants import FRAME_SIDES
 from workbench.errors import WorkbenchError
 from workbench.registry import Registry
@@ -152,11 +153,13 @@ def _number_kind(kind: Any) -> type:
     return args[0]
 
 
-def add_dataclass_flags(group: Any, cls: type, overrides: bool = True) -> None:
+def add_dataclass_flags(group: Any, cls: type, overrides: bool = True,
+                        said: Callable[[str], str] | None = None) -> None:
     """One flag per flag() field of dataclass `cls`, from the field's metadata (help, metavar, choices, the number's
     rule or a parse function, spellings, nargs). `overrides`: every default None (the field's value comes from
-    elsewhere, a profile's recipe) and a bool an --x / --no-x pair; else the field's own default, shown in --help,
-    and a bool that defaults to False a plain switch."""
+    elsewhere, a profile's recipe) and a bool an --x / --no-x pair; else the field's own default, and a bool that
+    defaults to False a plain switch. --help shows the field's default (cli_help); for overrides, `said(name)` says
+    in words what stands in for a flag not given (else the field's own default does)."""
     kinds = typing.get_type_hints(cls)
     for f in fields(cls):
         meta, kind = f.metadata, kinds[f.name]
@@ -164,6 +167,9 @@ def add_dataclass_flags(group: Any, cls: type, overrides: bool = True) -> None:
             continue
         kw: dict[str, Any] = {k: meta[k] for k in ("help", "metavar", "nargs") if meta.get(k)}
         default = None if overrides else (f.default if f.default is not MISSING else None)
+        if overrides:            # None: what stands in for a flag not given is said in words
+            own = None if f.default in (MISSING, None) else typed(f.default, meta.get("nargs"), meta.get("metavar"))
+            kw["help"] = with_default(kw.get("help"), said(f.name) if said else own)
         if f.default is MISSING and f.default_factory is MISSING:      # a field the config cannot do without
             kw["required"] = True
         if kind is bool or kind == (bool | None):
@@ -181,10 +187,6 @@ def add_dataclass_flags(group: Any, cls: type, overrides: bool = True) -> None:
                 kw["type"] = meta["parse"]
             elif meta.get("rule"):
                 kw["type"] = NUMBER_RULES[meta["rule"], _number_kind(kind)]
-            if not overrides and default not in (None, ()) and "help" in kw and not meta.get("nargs"):
-                sep = "x" if meta.get("metavar") == "WxH" else ","
-                shown = sep.join(map(str, default)) if isinstance(default, tuple) else default
-                kw["help"] += f" (default: {shown})"
         group.add_argument(*(meta.get("names") or (f"--{f.name.replace('_', '-')}",)), dest=f.name, **kw)
 
 
@@ -214,5 +216,6 @@ def add_precision_arg(p: argparse.ArgumentParser, default: str) -> None:
     from workbench.train.precision import PRECISIONS
 
     p.add_argument("--precision", choices=PRECISIONS, default=None,
-                   help="arithmetic of the model's forward and backward: fp32, bf16 (autocast; weights, loss and FK "
-                        f"stay fp32), fp16 (GPUs), auto (bf16 where the device has it natively). Default: {default}")
+                   help=with_default("arithmetic of the model's forward and backward: fp32, bf16 (autocast; weights, "
+                                     "loss and FK stay fp32), fp16 (GPUs), auto (bf16 where the device has it natively)",
+                                     default))

@@ -68,9 +68,56 @@ def format_proxy(rep: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+TASK_COLOURS = ("#2c6fbb", "#d9730d", "#4a9d5b", "#8e44ad", "#c0392b", "#7f7f7f")
+
+
+def _kappa_curve(sweep: dict) -> tuple[np.ndarray, np.ndarray]:
+    """A task's sweep as radii (cm) and kappas (NaN where kappa is undefined: chance agreement total)."""
+    radii = np.array([float(k) for k in sweep])
+    kappa = np.array([np.nan if v["kappa"] is None else v["kappa"] for v in sweep.values()])
+    order = np.argsort(radii)
+    return radii[order], kappa[order]
+
+
+def plot_proxy_kappa(rep: dict, out: Path) -> Path:
+    """Cohen's kappa of the criterion against physics over the radius sweep, a line a task, its best radius starred
+    and the paper's radii as vertical lines: where the paper's criterion is a fair proxy, and where not."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.6, 4.4), layout="constrained")
+    lowest = 0.0
+    for (name, t), colour in zip(rep["per_task"].items(), TASK_COLOURS * 4):
+        radii, kappa = _kappa_curve(t["sweep"])
+        lowest = min(lowest, float(np.nanmin(kappa))) if np.isfinite(kappa).any() else lowest
+        n = t["best"]["n"]
+        ax.plot(radii, kappa, color=colour, lw=1.5, label=f"{name} (n = {n}; best {t['best_radius_cm']:g} cm)")
+        if t["best"]["kappa"] is not None:
+            ax.plot([t["best_radius_cm"]], [t["best"]["kappa"]], marker="*", ms=12, color=colour, ls="none")
+    for r in PAPER_RADII_CM:
+        ax.axvline(r, color="#999", ls="--", lw=0.9)
+        ax.annotate(f"paper: {r:g} cm", (r, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2),
+                    textcoords="offset points", ha="left", va="top", fontsize=7, color="#555")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xlabel("radius r of the criterion (cm)")
+    ax.set_ylabel("Cohen's kappa, criterion against physics")
+    ax.set_ylim(min(-0.1, lowest - 0.05), 1.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    model = "/".join(Path(str(rep.get("checkpoint") or "?")).parts[-3:])
+    ax.set_title(f"Does Pre-rate(r) say the task was done? Cohen's kappa by radius\n{model} on "
+                 f"{Path(str(rep['dataset'])).name} in closed loop (star: each task's best radius)", fontsize=9)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def add_proxy_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--results", type=Path, required=True, help="a results.json of evaluate --closed-loop")
-    p.add_argument("--out", type=Path, help="also write the report here (.md) and its data beside it (.json)")
+    p.add_argument("--out", type=Path, help="also write the report here (.md) and its data beside it (.json) (default: "
+                                           "print it only)")
 
 
 def cmd_proxy(args) -> int:
@@ -83,4 +130,5 @@ def cmd_proxy(args) -> int:
     if args.out:
         Path(args.out).write_text(text)
         write_json(Path(args.out).with_suffix(".json"), rep)
+        plot_proxy_kappa(rep, Path(args.out).with_suffix(".png"))
     return 0

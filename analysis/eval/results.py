@@ -10,6 +10,7 @@ from pathlib import Path
 
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
+from workbench.machine import machine_record
 from workbench.paths import require_writable
 from workbench.recorders.meta import dataset_fingerprint
 from workbench.tasks import radius_key
@@ -64,7 +65,9 @@ def check_overwrite(path: Path, result: dict, overwrite: bool) -> None:
 
 
 def write_results(result: dict, out: Path) -> tuple[Path, Path]:
-    """results.json (atomically) and a per-sample CSV beside it."""
+    """results.json (atomically) and a per-sample CSV beside it; the results record the machine (workbench/machine.py)
+    unless whoever made them already did."""
+    result.setdefault("machine", machine_record())
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.json"
     write_json(path, result)

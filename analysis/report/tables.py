@@ -11,6 +11,8 @@ import json
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
 from workbench.analysis.eval.results import load_results
 from workbench.analysis.report.markdown import md_table
 from workbench.analysis.stats.compare import format_comparisons
@@ -155,51 +157,106 @@ def format_report(runs: Path, fmt: str = "md") -> str:
     return text
 
 
+TEST_SET_COLOURS = ("#d9730d", "#2c6fbb", "#4a9d5b")
+
+
+def _is_reference(label: str) -> bool:
+    """A floor or ceiling row (its label starts with FLOOR or CEILING, with a scene type after it)."""
+    return label.startswith((FLOOR, CEILING))
+
+
+def reference_levels(t: dict, prefix: str, col: str) -> dict[str, float]:
+    """Test set (file split/scenes) -> the floor's or the ceiling's rate in % (`prefix`: FLOOR or CEILING) in one
+    block, so each model row is drawn against the reference of its own scenes."""
+    return {r["test_set"]: 100 * r["ours"][col]["rate"] for r in t["rows"]
+            if r["label"].startswith(prefix) and r["ours"].get(col) and r["ours"][col].get("rate") is not None}
+
+
+def _data_line(blocks: list[tuple[str, dict]]) -> str:
+    """Which data each block's bars are, a line a block: its test set, the files and splits its rows were scored
+    on, their n."""
+    parts = []
+    for _, t in blocks:
+        rows = [r for r in t["rows"] if not _is_reference(r["label"])]
+        files = ", ".join(dict.fromkeys(r["test_set"] for r in rows))
+        ns = sorted({r["n"] for r in rows})
+        n = f"n = {ns[0]}" if len(ns) == 1 else f"n = {ns[0]}-{ns[-1]} a row"
+        parts.append(f"ours, {t['test_set']}: {files}, {n}")
+    return "\n".join(parts)
+
+
+def _draw_levels(ax, x: np.ndarray, t: dict, labels: list[str], col: str, colour: str, legend: bool) -> bool:
+    """The floor (dotted, the block's colour) and the ceiling (dashed, black) over each model's group of bars, at
+    the level of that row's own test set; True if a ceiling was drawn."""
+    rows = {r["label"]: r for r in t["rows"]}
+    floors, ceilings = reference_levels(t, FLOOR, col), reference_levels(t, CEILING, col)
+    drawn: set[str] = set()
+    for i, lab in enumerate(labels):
+        where = rows[lab]["test_set"] if lab in rows else None
+        for kind, levels, style in (("floor", floors, dict(color=colour, ls=":", lw=1.4)),
+                                    ("ceiling", ceilings, dict(color="k", ls="--", lw=1.1))):
+            if where in levels:
+                name = f"floor (per-task mean): {t['test_set']}" if kind == "floor" else "ceiling (labels, closed loop)"
+                ax.hlines(levels[where], x[i] - 0.45, x[i] + 0.45, label=name if legend and kind not in drawn else None,
+                          **style)
+                drawn.add(kind)
+    return "ceiling" in drawn
+
+
+def _rate_bars(vals: list[dict | None]) -> tuple[np.ndarray, np.ndarray]:
+    """Rates in % (NaN where none) and their 95% interval's distances below and above."""
+    y = np.array([100 * v["rate"] if v and v["rate"] is not None else np.nan for v in vals])
+    err = np.array([[100 * (v["rate"] - v["ci95"][0]), 100 * (v["ci95"][1] - v["rate"])]
+                    if v and v["rate"] is not None else [0, 0] for v in vals]).T.reshape(2, len(vals))
+    return y, np.clip(err, 0, None)
+
+
+def _table_panel(ax, blocks: list[tuple[str, dict]], model_rows: list[dict], col: str, legend: bool) -> None:
+    """One radius of one table: the paper's bar and ours on each test set per row, floors and the ceiling."""
+    labels = [r["label"] for r in model_rows]
+    x = np.arange(len(labels), dtype=float)
+    width = 0.8 / (1 + len(blocks))
+    paper = [100 * r["paper"][col] if r["paper"][col] is not None else np.nan for r in model_rows]
+    ax.bar(x - 0.4 + width / 2, paper, width, label="paper (its 30 test demos)", color="#b0b0b0")
+    ceiling = False
+    for i, (_, t) in enumerate(blocks):
+        rows = {r["label"]: r for r in t["rows"]}
+        y, err = _rate_bars([rows[lab]["ours"][col] if lab in rows else None for lab in labels])
+        colour = TEST_SET_COLOURS[i % len(TEST_SET_COLOURS)]
+        ax.bar(x - 0.4 + width * (i + 1.5), y, width, yerr=err, capsize=2, color=colour, label=f"ours: {t['test_set']}")
+        ceiling |= _draw_levels(ax, x, t, labels, col, colour, legend)
+    if not ceiling:                  # no ceiling run in the index: the criterion's own ceiling, 100%
+        ax.axhline(100, color="k", ls="--", lw=1.1, label="ceiling (100%)" if legend else None)
+    ax.set_xticks(x, labels, rotation=25, ha="right", fontsize=8)
+    ax.set_ylim(0, 110)
+    ax.set_yticks(range(0, 101, 20))
+    ax.set_ylabel("% of test demos, 95% Wilson interval")
+    ax.set_title(COLUMNS[col][0])
+    ax.grid(axis="y", alpha=0.3)
+
+
 def plot_tables(tables: dict, out_dir: Path) -> list[Path]:
-    """One figure per table: the paper's bars beside ours on each test set, floor and ceiling as lines."""
+    """One figure per table: the paper's bars beside ours on each test set, each row's floor and ceiling as lines
+    over its bars, the legend below the panels (never on a bar), the title naming the table and its data."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     by_table: dict[str, list[tuple[str, dict]]] = {}
     for key, t in tables.items():
         by_table.setdefault(key.split("/")[0], []).append((key, t))
     paths = []
-    colours = ["#d9730d", "#2c6fbb", "#4a9d5b"]
     for table, blocks in by_table.items():
         first = blocks[0][1]
         cols = [c for c in first["columns"] if c != "rea_rate"]
-        model_rows = [r for r in first["rows"] if r["label"] not in (FLOOR, CEILING)
-                      and not r["label"].startswith((FLOOR, CEILING))]
-        labels = [r["label"] for r in model_rows]
-        fig, axes = plt.subplots(1, len(cols), figsize=(5.8 * len(cols), 4.0), squeeze=False)
-        width = 0.8 / (1 + len(blocks))
-        for ax, col in zip(axes[0], cols):
-            x = np.arange(len(labels))
-            paper = [100 * r["paper"][col] if r["paper"][col] is not None else np.nan for r in model_rows]
-            ax.bar(x - 0.4 + width / 2, paper, width, label="paper", color="#b0b0b0")
-            for i, (key, t) in enumerate(blocks):
-                rows = {r["label"]: r for r in t["rows"]}
-                vals = [rows[lab]["ours"][col] for lab in labels]
-                y = np.array([100 * v["rate"] if v and v["rate"] is not None else np.nan for v in vals])
-                err = np.array([[100 * (v["rate"] - v["ci95"][0]), 100 * (v["ci95"][1] - v["rate"])]
-                                if v and v["rate"] is not None else [0, 0] for v in vals]).T
-                ax.bar(x - 0.4 + width * (i + 1.5), y, width, yerr=np.clip(err, 0, None), capsize=2,
-                       color=colours[i % 3], label=f"ours: {t['test_set']}")
-                floor = [r for r in t["rows"] if r["label"].startswith(FLOOR)]
-                if len(floor) == 1 and floor[0]["ours"][col]:          # one scene type: one floor line
-                    ax.axhline(100 * floor[0]["ours"][col]["rate"], color=colours[i % 3], ls=":", lw=1,
-                               label=f"floor: {t['test_set']}" if col == cols[0] else None)
-            ax.set_xticks(x, labels, rotation=25, ha="right", fontsize=8)
-            ax.set_ylim(0, 105)
-            ax.set_ylabel("%")
-            ax.set_title(COLUMNS[col][0])
-            ax.grid(axis="y", alpha=0.3)
-        axes[0][0].legend(fontsize=6, loc="upper left")
-        fig.suptitle(f"{table.replace('_', ' ').title()}: {first['title']} (95% Wilson intervals)", fontsize=10)
-        fig.tight_layout()
+        model_rows = [r for r in first["rows"] if not _is_reference(r["label"])]
+        fig, axes = plt.subplots(1, len(cols), figsize=(5.8 * len(cols), 5.0), squeeze=False, layout="constrained")
+        for j, (ax, col) in enumerate(zip(axes[0], cols)):
+            _table_panel(ax, blocks, model_rows, col, legend=j == 0)
+        entries = dict(zip(*reversed(axes[0][0].get_legend_handles_labels())))     # label -> handle, each once
+        fig.legend(entries.values(), entries.keys(), loc="outside lower center", ncol=min(3, len(entries)), fontsize=7)
+        fig.suptitle(f"{table.replace('_', ' ').title()}: {first['title']}\n{_data_line(blocks)}", fontsize=9)
         path = out_dir / f"{table}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)

@@ -139,7 +139,10 @@ class BCStudy:
         index["wall_s_this_call"] = ctx.elapsed()
         write_json(ctx.runs / "bc.json", index)
         (ctx.runs / "bc.md").write_text(format_bc(index))
-        index["wrote"] = [str(plot_failures(rollouts, self.scenes, max(self.counts), ctx.runs / "bc_heatmaps.png"))]
+        data = f"the held-out scenes of {Path(ctx.test_dataset).name}"
+        index["wrote"] = [str(plot_failures(rollouts, self.scenes, max(self.counts), ctx.runs / "bc_heatmaps.png",
+                                            data=data)),
+                          str(plot_bc_vs_msrnet(index, ctx.runs / "bc_vs_msrnet.png", data=data))]
         return index
 
 
@@ -236,18 +239,23 @@ def format_bc(index: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_failures(rollouts: dict, scenes: tuple[str, ...], count: int, out: Path, cells: int = 5) -> Path:
+def plot_failures(rollouts: dict, scenes: tuple[str, ...], count: int, out: Path, cells: int = 5,
+                  data: str = "") -> Path:
     """Where each policy fails over the table: a panel per policy (columns) and scene type (rows), cells coloured by
-    physical success at the held-out demos' targets, red dots the episodes not done."""
+    physical success at the held-out demos' targets, red dots the episodes not done. The panels show no camera, so
+    each is zoomed to its grid (the cells fill it), with axis labels on the outer panels only."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
 
-    from workbench.analysis.report.heatmap import draw_panel
+    from workbench.analysis.report.heatmap import draw_panel, fit_counts
 
     cols = [CEILING, *POLICIES]
-    fig, axes = plt.subplots(len(scenes), len(cols), figsize=(4.6 * len(cols), 4.2 * len(scenes)), squeeze=False)
+    spaced = ConstrainedLayoutEngine(w_pad=0.08, h_pad=0.08, wspace=0.04, hspace=0.06)     # room between panels
+    fig, axes = plt.subplots(len(scenes), len(cols), figsize=(4.4 * len(cols), 2.4 * len(scenes) + 0.9), squeeze=False,
+                             layout=spaced)
     im = None
     for i, scene in enumerate(scenes):
         for j, policy in enumerate(cols):
@@ -255,11 +263,64 @@ def plot_failures(rollouts: dict, scenes: tuple[str, ...], count: int, out: Path
             samples = [{"target_xyz": e["target_xyz"], "success": {"done": e["success"]}} for e in info["per_episode"]]
             r = _success(info)
             title = f"{LABELS[policy]}, {scene}\ntask done {100 * r['rate']:.1f}% (n={r['n']})"
-            im = draw_panel(axes[i][j], samples, "done", cells, [], title, arrows=False)
+            im = draw_panel(axes[i][j], samples, "done", cells, [], title, arrows=False, zoom=True,
+                            labels=(i == len(scenes) - 1, j == 0))
     if im is not None:
-        fig.colorbar(im, ax=axes.ravel().tolist(), fraction=0.015, label="task done in the cell")
-    fig.suptitle(f"Where each policy fails in closed loop ({count} demos a task; red dots: tasks not done)", fontsize=12)
-    fig.savefig(out, dpi=90, bbox_inches="tight")
+        fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, aspect=30, label="task done in the cell")
+    on = f" on {data}" if data else " on the held-out scenes"
+    fig.suptitle(f"Where each policy fails in closed loop, {count} demos a task{on}\n"
+                 "k/n: tasks done of the cell's episodes; red dots: tasks not done", fontsize=11)
+    fit_counts(fig, cells)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+POLICY_COLOURS = {"msrnet": "#2c6fbb", "bc": "#d9730d", "bc-told": "#4a9d5b"}
+
+
+def _success_series(index: dict, policy: str, scene: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A policy's task-done % at each count of one scene type, and the 95% interval's distances below and above."""
+    rows = {r["demos_per_task"]: r["success"] for r in index["rows"] if r["policy"] == policy and r["scene"] == scene}
+    y = np.array([100 * rows[n]["rate"] if n in rows else np.nan for n in index["counts"]])
+    lo = np.array([100 * rows[n]["ci95"][0] if n in rows else np.nan for n in index["counts"]])
+    hi = np.array([100 * rows[n]["ci95"][1] if n in rows else np.nan for n in index["counts"]])
+    return y, np.clip(y - lo, 0, None), np.clip(hi - y, 0, None)
+
+
+def plot_bc_vs_msrnet(index: dict, out: Path, data: str = "") -> Path:
+    """Each policy's physical success against the demos a task it trained on, a panel per scene type, with 95%
+    Wilson intervals and the expert's ceiling: the numbers of bc.md as a figure (bc.json's `index`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes, counts = index["scenes"], index["counts"]
+    fig, axes = plt.subplots(1, len(scenes), figsize=(5.2 * len(scenes), 4.2), squeeze=False, layout="constrained",
+                             sharey=True)
+    x = np.arange(len(counts), dtype=float)
+    for ax, scene in zip(axes[0], scenes):
+        for k, policy in enumerate(POLICIES):
+            y, below, above = _success_series(index, policy, scene)
+            ax.errorbar(x + (k - 1) * 0.08, y, yerr=[below, above], marker="o", capsize=3, color=POLICY_COLOURS[policy],
+                        label=LABELS[policy])
+        ceiling = next((r["success"] for r in index["rows"] if r["policy"] == CEILING and r["scene"] == scene), None)
+        if ceiling and ceiling["rate"] is not None:
+            ax.axhline(100 * ceiling["rate"], color="k", ls="--", lw=1, label=LABELS[CEILING])
+        n = next((r["success"]["n"] for r in index["rows"] if r["scene"] == scene), 0)
+        ax.set_title(f"{scene} scenes (n = {n} episodes a policy)", fontsize=10)
+        ax.set_xticks(x, [str(c) for c in counts])
+        ax.set_xlim(-0.5, len(counts) - 0.5)
+        ax.set_ylim(0, 108)
+        ax.set_xlabel("demos a task in training")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][0].set_ylabel("task done (physics) %, 95% interval")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=8)
+    fig.suptitle(f"Behaviour cloning against MSRnet ({index['profile']} profile): task done in closed loop\n"
+                 f"on {data or 'the held-out scenes'}", fontsize=10)
+    fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
 
@@ -269,7 +330,7 @@ def run_bc(runs: Path, profile: str, dataset: Path | None = None, test_dataset: 
            resources: Resources | None = None, scenes: tuple[str, ...] = SCENE_TYPES,
            counts: tuple[int, ...] | None = None) -> dict:
     """Collect (resumably) the study's pair, train MSRnet, BC and BC-told at each count on each scene type, roll
-    every one out on the held-out scenes; writes bc.json, bc.md and bc_heatmaps.png."""
+    every one out on the held-out scenes; writes bc.json, bc.md, bc_heatmaps.png and bc_vs_msrnet.png."""
     from workbench.analysis.studies.profile_collections import COLLECT
 
     resources = resources or Resources()

@@ -8,8 +8,10 @@ from pathlib import Path
 
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
+from workbench.machine import machine_record
 
 PLAN = "plan.json"
+RECORDED = ("machine",)        # written with a plan, never compared: a study resumed on another machine goes on
 
 
 def _grown(new, old) -> bool:
@@ -23,7 +25,8 @@ def _grown(new, old) -> bool:
 def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path], grows: tuple[str, ...] = ()) -> None:
     """Refuse (or, with `force`, clear `owned`) a runs folder made with another plan, or with none recorded
     while it already holds runs (made before plans were recorded); then record this plan. A key in `grows`
-    may differ by models added at the end (or left off): the runs both plans share were made the same way."""
+    may differ by models added at the end (or left off): the runs both plans share were made the same way. The
+    plan is recorded with the machine of this call (RECORDED)."""
     path = runs / PLAN
     if path.exists():
         try:
@@ -36,8 +39,8 @@ def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path], grows: tu
             old["recipe"] = Recipe.completed(old["recipe"])
             if "precision" in plan:
                 old.setdefault("precision", "fp32")        # plans from before precisions were recorded ran at fp32
-        diff = [k for k in sorted(set(plan) | set(old))
-                if plan.get(k) != old.get(k) and not (k in grows and _grown(plan.get(k), old.get(k)))]
+        diff = [k for k in sorted(set(plan) | set(old)) if k not in RECORDED
+                and plan.get(k) != old.get(k) and not (k in grows and _grown(plan.get(k), old.get(k)))]
         reason = (f"was made with {diff[0]}={old.get(diff[0])!r}, this call asks {plan.get(diff[0])!r}"
                   if diff else None)
     else:
@@ -49,7 +52,7 @@ def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path], grows: tu
         for p in owned:
             shutil.rmtree(p, ignore_errors=True)
     runs.mkdir(parents=True, exist_ok=True)
-    write_json(path, plan)
+    write_json(path, {k: v for k, v in plan.items() if k not in RECORDED} | {"machine": machine_record()})
 
 
 DONE = "done.json"

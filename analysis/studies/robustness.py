@@ -167,7 +167,7 @@ def _rates(r: dict) -> dict:
 def summarise(results: dict[str, dict[str, dict]], floor: dict, profile: str, tests: dict[str, Path],
               randomised: Path, trained: dict[str, float] | None = None) -> dict:
     """Every model's rates on every test set, its drop from clean (paired, twin for twin), the randomised model
-    against the plain one on each set (paired: the same file), and the issue's targets read off them."""
+    against the plain one on each set (paired: the same file), and the study's targets read off them."""
     rows, drops = [], {}
     for m in MODELS:
         clean = results[m][CLEAN]
@@ -244,41 +244,110 @@ def format_robustness(index: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_drops(index: dict, out: Path) -> Path:
-    """Each model's Pre-rate(4.5) on every set beside the floor (a model at its floor drops nothing), and its drop
-    from clean, a bar per factor, with 95% intervals."""
+MODEL_COLOURS = ("#2c6fbb", "#d9730d", "#4a9d5b", "#8e44ad", "#7f7f7f")
+
+
+def model_label(index: dict, model: str) -> str:
+    """A model's name in the figure: what its training drew (the study's two models; a merged one keeps its own)."""
+    if model == "plain":
+        return "plain (trained clean)"
+    if model == "randomised":
+        drawn = tuple((n, float(lv)) for n, lv in index.get("randomise") or EVERY)
+        return f"randomised: {'every factor' if drawn == EVERY else describe(drawn)}"
+    return model
+
+
+def merge_studies(studies: dict[str, dict]) -> dict:
+    """Several robustness studies of the same test sets as one index for the figure: the first one's plain model
+    and floor, and each study's randomised model under its own label (the `studies` key)."""
+    first = next(iter(studies.values()))
+    rows = [r for r in first["rows"] if r["model"] == "plain"]
+    rows += [r | {"model": label} for label, index in studies.items() for r in index["rows"] if r["model"] == "randomised"]
+    return first | {"rows": rows}
+
+
+def _cell(rows: dict, key: str, radius: str, what: str) -> tuple[float, float, float]:
+    """(value, below, above) in %/points of one model's rate ("pre_rate") or drop ("drop") on one set; NaN where the
+    index has none (no bar), NaN errors where it has no interval (no error bar)."""
+    v = (rows.get(key) or {}).get(what, {}).get(radius)
+    mid = None if not v else (v["rate"] if what == "pre_rate" else v["diff"])
+    if mid is None:
+        return np.nan, np.nan, np.nan
+    ci = v.get("ci95")
+    if not ci:
+        return 100 * mid, np.nan, np.nan
+    return 100 * mid, max(0.0, 100 * (mid - ci[0])), max(0.0, 100 * (ci[1] - mid))
+
+
+def _bars(ax, keys: list[str], rows: dict, radius: str, what: str, offset: float, width: float, colour: str,
+          label: str) -> np.ndarray:
+    """One model's bars over `keys` (rates or drops) with their 95% intervals; its values, in %."""
+    vals = np.array([_cell(rows, k, radius, what) for k in keys]).reshape(len(keys), 3)
+    ax.bar(np.arange(len(keys)) + offset, vals[:, 0], width, yerr=[vals[:, 1], vals[:, 2]], capsize=2, color=colour,
+           label=label)
+    return vals[:, 0]
+
+
+def _model_rows(index: dict) -> dict[str, dict[str, dict]]:
+    """model -> test set -> its row, models in the index's order."""
+    out: dict[str, dict[str, dict]] = {}
+    for r in index["rows"]:
+        out.setdefault(r["model"], {})[r["test_set"]] = r
+    return out
+
+
+def _robustness_row(axes, index: dict, radius: str) -> None:
+    """One radius: each model's rate on every set beside its own clean rate (dashed, its colour) and the floor
+    (black), and its drop from clean beside the drop that would take it to the floor (dotted, its colour)."""
+    left, right = axes
+    models = _model_rows(index)
+    width = 0.8 / len(models)
+    floor = 100 * index["floor"][radius]["rate"]
+    drops = list(TEST_SETS[1:])
+    for i, (m, rows) in enumerate(models.items()):
+        colour, off = MODEL_COLOURS[i % len(MODEL_COLOURS)], (i - (len(models) - 1) / 2) * width
+        rates = _bars(left, list(TEST_SETS), rows, radius, "pre_rate", off, width, colour, model_label(index, m))
+        _bars(right, drops, rows, radius, "drop", off, width, colour, model_label(index, m))
+        if np.isfinite(rates[0]):
+            left.axhline(rates[0], color=colour, ls="--", lw=1.0)
+            right.axhline(rates[0] - floor, color=colour, ls=":", lw=1.2)
+    left.axhline(floor, color="k", ls="-", lw=1.2, label="per-task-mean floor (black)")
+    left.annotate(f"floor\n{floor:.1f}%", (1.0, floor), xycoords=("axes fraction", "data"), xytext=(3, 0),
+                  textcoords="offset points", ha="left", va="center", fontsize=7)      # outside: on no bar
+    left.plot([], [], color="#555", ls="--", lw=1.0, label="dashed: the model's own clean rate")
+    left.plot([], [], color="#555", ls=":", lw=1.2, label="dotted (right): clean minus floor, a drop to the floor")
+    left.set_xticks(np.arange(len(TEST_SETS)), TEST_SETS, rotation=30)
+    left.set_ylabel(f"Pre-rate({radius} cm) %")
+    left.set_ylim(0, 105)
+    left.set_title(f"Pre-rate({radius} cm) on each held-out set (the same scenes), 95% interval", fontsize=9)
+    right.axhline(0, color="k", lw=0.6)
+    right.set_xticks(np.arange(len(drops)), drops, rotation=30)
+    right.set_ylabel("drop from clean, points")
+    right.set_title(f"drop from clean at {radius} cm, paired demo for demo (95% interval)", fontsize=9)
+    for ax in axes:
+        ax.grid(axis="y", alpha=0.3)
+
+
+def plot_drops(index: dict, out: Path, data: str | None = None, note: str | None = None) -> Path:
+    """Every model's Pre-rate on every set and its drop from clean at each radius (a row each), with 95% intervals,
+    each model's clean level and the floor drawn, so a model at the floor (which has nothing to drop) shows as one."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    loose = index["radii"][0]
-    models = list(dict.fromkeys(r["model"] for r in index["rows"]))
-    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 3.8), gridspec_kw={"width_ratios": [len(TEST_SETS), len(TEST_SETS) - 1]})
-    width = 0.8 / len(models)
-    for i, m in enumerate(models):
-        rows = {r["test_set"]: r for r in index["rows"] if r["model"] == m}
-        rate = np.array([100 * rows[k]["pre_rate"][loose]["rate"] for k in TEST_SETS])
-        ci = np.array([[100 * c for c in rows[k]["pre_rate"][loose]["ci95"]] for k in TEST_SETS])
-        left.bar(np.arange(len(TEST_SETS)) + (i - (len(models) - 1) / 2) * width, rate, width,
-                 yerr=[rate - ci[:, 0], ci[:, 1] - rate], capsize=2, label=m)
-        keys = list(TEST_SETS[1:])
-        d = np.array([100 * rows[k]["drop"][loose]["diff"] for k in keys])
-        lo = np.array([100 * rows[k]["drop"][loose]["ci95"][0] for k in keys])
-        hi = np.array([100 * rows[k]["drop"][loose]["ci95"][1] for k in keys])
-        right.bar(np.arange(len(keys)) + (i - (len(models) - 1) / 2) * width, d, width, yerr=[d - lo, hi - d],
-                  capsize=2, label=m)
-    left.axhline(100 * index["floor"][loose]["rate"], color="k", ls="--", lw=0.8, label="per-task-mean floor")
-    left.set_xticks(np.arange(len(TEST_SETS)), TEST_SETS, rotation=30)
-    left.set_ylabel(f"Pre-rate({loose}) %")
-    left.set_title("on each held-out set (the same scenes)")
-    left.legend(fontsize=8)
-    right.axhline(0, color="k", lw=0.6)
-    right.set_xticks(np.arange(len(TEST_SETS) - 1), TEST_SETS[1:], rotation=30)
-    right.set_ylabel("drop from clean, points")
-    right.set_title("drop from clean, paired (95% interval)")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    radii = index["radii"]
+    fig, axes = plt.subplots(len(radii), 2, figsize=(14, 3.9 * len(radii) + 1.0), squeeze=False, layout="constrained",
+                             gridspec_kw={"width_ratios": [len(TEST_SETS), len(TEST_SETS) - 1]})
+    for row, radius in enumerate(radii):
+        _robustness_row(axes[row], index, radius)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(4, len(labels)), fontsize=8)
+    n = index["rows"][0]["n"] if index["rows"] else 0
+    where = data or f"the held-out set {Path(str(index.get('tests', {}).get(CLEAN, 'test'))).name}"
+    fig.suptitle(f"Robustness: MSRnet ({index['profile']} profile) on {where}, clean and under each factor "
+                 f"(n = {n} a set)" + (f"\n{note}" if note else ""), fontsize=10)
+    fig.savefig(out, dpi=100)
     plt.close(fig)
     return out
 

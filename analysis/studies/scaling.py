@@ -13,6 +13,8 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from workbench.analysis.eval.floor import per_task_mean_results
 from workbench.analysis.eval.results import load_results
 from workbench.analysis.report.markdown import md_table
@@ -129,36 +131,79 @@ def format_scaling(index: dict) -> str:
                       f"{Path(index['test_dataset']).name} (n = {n})", "", md_table(head, body)]) + "\n"
 
 
+PAPER_SIZE = 100                       # demos per task in the paper's collection: the plot's reference line
+
+
+def free_y(occupied: list[tuple[float, float]], lo: float, hi: float) -> float:
+    """The centre of the widest gap in [lo, hi] between the occupied (low, high) spans (lines, intervals): a label
+    put there keeps as far from all of them as the plot allows."""
+    spans = sorted((max(lo, a), min(hi, b)) for a, b in occupied if b >= lo and a <= hi)
+    edges, top = [], lo
+    for a, b in spans:
+        if a > top:
+            edges.append((top, a))
+        top = max(top, b)
+    if hi > top:
+        edges.append((top, hi))
+    if not edges:
+        return (lo + hi) / 2
+    a, b = max(edges, key=lambda e: e[1] - e[0])
+    return (a + b) / 2
+
+
+def _near(x: np.ndarray, y: np.ndarray, at: float, to: float) -> tuple[float, float]:
+    """The low and high of a series over [at, to] on the log x axis (linear between its points)."""
+    xs = np.log(np.clip(x, 1e-9, None))
+    ends = np.interp(np.log([at, to]), xs, y)
+    inside = y[(x >= at) & (x <= to)]
+    vals = np.concatenate([ends, inside])
+    return float(np.nanmin(vals)), float(np.nanmax(vals))
+
+
+def _series(index: dict, radius: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One radius's rates, interval bounds and floor in %, a value a count."""
+    rows = index["rows"]
+    y = np.array([100 * r["pre_rate"][radius]["rate"] for r in rows])
+    lo = np.array([100 * r["pre_rate"][radius]["ci95"][0] for r in rows])
+    hi = np.array([100 * r["pre_rate"][radius]["ci95"][1] for r in rows])
+    floor = np.array([100 * r["floor"][radius]["rate"] for r in rows])
+    return y, lo, hi, floor
+
+
 def plot_scaling(index: dict, path: Path) -> Path:
+    """Pre-rate against demos per task with 95% intervals, each beside the floor of its own demos; the paper's size
+    a vertical line whose label sits in the widest free gap beside it (not on a floor or a curve); legend outside."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import matplotlib.ticker
-    import numpy as np
 
     x = np.array([r["demos_per_task"] for r in index["rows"]], dtype=float)
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(7.6, 4.4), layout="constrained")
+    occupied: list[tuple[float, float]] = []
+    span = (PAPER_SIZE, PAPER_SIZE * 1.4)                   # the label's width beside the line, in demos (log axis)
     for radius, colour in zip(PAPER_RADIUS_KEYS, ("#d9730d", "#2c6fbb")):
-        y = np.array([100 * r["pre_rate"][radius]["rate"] for r in index["rows"]])
-        lo = np.array([100 * r["pre_rate"][radius]["ci95"][0] for r in index["rows"]])
-        hi = np.array([100 * r["pre_rate"][radius]["ci95"][1] for r in index["rows"]])
+        y, lo, hi, floor = _series(index, radius)
         ax.errorbar(x, y, yerr=np.clip([y - lo, hi - y], 0, None), marker="o", capsize=3, color=colour,
-                    label=f"Pre-rate({radius})")
-        fl = [100 * r["floor"][radius]["rate"] for r in index["rows"]]
-        ax.plot(x, fl, ls=":", color=colour, label=f"per-task-mean floor ({radius})")
-    ax.axvline(100, color="#999", lw=0.8)
-    ax.text(100, 2, " paper's size", fontsize=8, color="#666")
+                    label=f"Pre-rate({radius} cm), 95% interval")
+        ax.plot(x, floor, ls=":", color=colour, label=f"per-task-mean floor ({radius} cm)")
+        occupied += [(_near(x, lo, *span)[0], _near(x, hi, *span)[1]), _near(x, floor, *span)]
+    ax.axvline(PAPER_SIZE, color="#999", lw=0.8)
+    y_label = free_y(occupied, 0, 100)
+    ax.text(PAPER_SIZE, y_label, " paper's size\n (100 a task)", fontsize=8, color="#555", ha="left", va="center",
+            gid="paper-size")
     ax.set_xscale("log")
     ax.set_xticks(x, [str(int(v)) for v in x])
     ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("demos per task (simple scenes; 80% of them train)")
-    ax.set_ylabel("rate on the held-out test set (%)")
+    ax.set_ylabel("Pre-rate on the held-out test set (%)")
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
-    ax.set_title(f"MSRnet data scaling ({index['profile']} profile)", fontsize=10)
-    fig.tight_layout()
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    n = index["rows"][0]["pre_rate"][PAPER_RADIUS_KEYS[0]]["n"] if index["rows"] else 0
+    ax.set_title(f"MSRnet data scaling ({index['profile']} profile): held-out "
+                 f"{Path(index['test_dataset']).name}, simple scenes, n = {n}", fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

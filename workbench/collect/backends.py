@@ -70,8 +70,8 @@ def run(cfg: CollectConfig, todo: list[Slot], parts: Path, head: dict, workers: 
 
 def quiet_resource_tracker() -> None:
     """After a kill -9 of `collect`, multiprocessing's resource tracker reports the pool's semaphores as leaked
-    (and cleans them up): a warning about our own death, not the user's to act on. The tracker takes its
-    warning filters from this interpreter's -W options, so add one before the pool starts it."""
+    (and cleans them up): a warning about our own death, not the user's to act on. The resource tracker takes
+    its warning filters from this interpreter's -W options, so add one before the pool starts it."""
     import sys
 
     if TRACKER_FILTER not in sys.warnoptions:

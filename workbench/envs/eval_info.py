@@ -5,8 +5,8 @@
   line cut short by a kill is dropped on resume.
 - `eval_info.json`: written from episodes.jsonl once every episode is in, in the shape of LeRobot's `lerobot-eval`
   (per_task as a list of {task_group, task_id, metrics}, per_group, overall with n_success and pc_success_ci95),
-  our own keys beside (per_episode with seed, scene and outcome; the settings; the workbench version). It exists
-  only for a finished run: a run that starts removes the one before it.
+  our own keys beside (per_episode with seed, scene and outcome; the settings; the workbench version; the machine,
+  which --resume never compares). It exists only for a finished run: a run that starts removes the one before it.
 An episode that cannot be judged (a pour without water) is counted apart (`n_not_judged`) and left out of
 pc_success; a non-finite figure is stored as null and the episode flagged (`non_finite`), never lost.
 """
@@ -21,6 +21,7 @@ from typing import Any
 from workbench.atomic import write_text
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
+from workbench.machine import machine_record
 from workbench.rates import wilson
 
 SETTINGS, EPISODES, EVAL_INFO, VIDEOS = "rollout.json", "episodes.jsonl", "eval_info.json", "videos"
@@ -157,7 +158,10 @@ def summarise(episodes: list[dict], eval_s: float, env_tasks: tuple[str, ...], e
             "overall": overall}
 
 
-def write_eval_info(out: Path, info: dict) -> Path:
+def write_eval_info(out: Path, info: dict, device: str | None = None) -> Path:
+    """eval_info.json, recording (in `info` too) the machine it ran on unless `info` does: workbench/machine.py, with
+    `device` the policy's."""
+    info.setdefault("machine", machine_record(device))
     info, bad = finite(info)
     if bad:
         info["non_finite"] = bad

@@ -60,7 +60,7 @@ class VGG16(Backbone):
 
     def _initialize_weights(self) -> None:
         """torchvision's VGG initialisation: without BatchNorm, PyTorch's default shrinks the signal through the 13
-        convolutions until every image gives the same features (docs/results.md, "VGG16 from scratch")."""
+        convolutions until every image gives the same features (docs/history.md, "VGG16 from scratch")."""
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")

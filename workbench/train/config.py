@@ -13,7 +13,7 @@ from workbench.errors import WorkbenchError
 from workbench.tasks import TASKS
 from workbench.train.loss import LossConfig
 from workbench.train.precision import resolve_precision
-from workbench.train.profiles import Recipe, get_profile, recipe_overrides, with_recipe_overrides
+from workbench.train.profiles import Recipe, get_profile, per_profile, recipe_overrides, with_recipe_overrides
 
 
 def _variants() -> list[str]:
@@ -71,28 +71,30 @@ class TrainConfig:
                                     "fusion; README: views)", metavar="NAMES", parse=camera_names)
     depth: bool = flag(False, "give each view its depth as a fourth input channel")
     fusion: str = flag("concat", "how several views are joined (attention mixes them before joining)", choices=_fusions)
-    task: str | None = flag(None, "the task of a task-specific model", choices=_tasks)
+    task: str | None = flag(None, "the task of a task-specific model, which needs one (default: none)",
+                           choices=_tasks)
     tasks: tuple[str, ...] | None = flag(None, "the tasks a multi-task model learns (default: every task of the training "
                                          "demos)", choices=_tasks, nargs="+", metavar="TASK")
     scenes: str = flag("all", "the scene types trained and validated on", choices=_scene_choices)
     profile: str = flag("cpu", "input size, width and training recipe (README: profiles)", choices=_profiles)
     seed: int = flag(0, "weights' init, shuffle and augmentation", parse=seed_type)
-    pretrained: str | None = flag(None, "torchvision ImageNet checkpoint file for the backbone", parse=str)
-    init_from: str | None = flag(None, "workbench checkpoint to fine-tune from", parse=str)
+    pretrained: str | None = flag(None, "torchvision ImageNet checkpoint file for the backbone (default: none: "
+                                  "random init)", parse=str)
+    init_from: str | None = flag(None, "workbench checkpoint to fine-tune from (default: none)", parse=str)
     resume: bool = flag(False, "continue the run in --out from its last.pt")
     overwrite: bool = flag(False, "replace the run in --out (its best.pt, last.pt, metrics.jsonl, config.json); without "
                            "it, or --resume, an --out that holds a run is refused")
     device: str = flag("auto", "cpu, cuda, cuda:N or auto", parse=str)
     loader_workers: int = flag(0, "data-loader processes", rule="nonneg")
     precision: str | None = flag(None, "arithmetic of the model's forward and backward: fp32, bf16 (autocast; weights, "
-                                 "loss and FK stay fp32), fp16 (GPUs), auto (bf16 where the device has it natively). "
-                                 "Default: the profile's", choices=_precisions)
-    compile: bool | None = flag(None, "torch.compile the training step (minutes of compiling first; docs/throughput.md). "
-                                "Default: the profile's (off)")
-    stop_after: int | None = flag(None, "end after N more epochs (for time-sliced jobs; --resume continues)",
-                                  metavar="N", rule="positive")
+                                 "loss and FK stay fp32), fp16 (GPUs), auto (bf16 where the device has it natively) "
+                                 f"(default: {per_profile(lambda p: p.precision)})", choices=_precisions)
+    compile: bool | None = flag(None, "torch.compile the training step (minutes of compiling first; docs/throughput.md) "
+                                f"(default: {per_profile(lambda p: p.compile)})")
+    stop_after: int | None = flag(None, "end after N more epochs (for time-sliced jobs; --resume continues; default: "
+                                  "run every epoch)", metavar="N", rule="positive")
     demos_per_task: int | None = flag(None, "train on the first N demos of each (task, scene) only (data scaling; "
-                                      "validation stays whole)", metavar="N", rule="positive")
+                                      "validation stays whole; default: every demo)", metavar="N", rule="positive")
     loss: LossConfig = field(default_factory=LossConfig)     # its own flags (train/loss.py)
     options: dict[str, Any] = field(default_factory=dict)   # the policy's own (its PolicySpec's options dataclass)
 

@@ -9,10 +9,12 @@ N(0, 0.044)): with the paper's recipe every model stays at its per-task mean joi
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any, TypeVar
 
 from workbench.cli_args import flag
+from workbench.cli_help import shown_value
 from workbench.errors import WorkbenchError
 
 OPTIMIZERS = ("sgd", "adamw")
@@ -41,8 +43,8 @@ class Recipe:
                           metavar="SHARE", rule="nonneg")                         # augment.py
     ema: float = flag(0.0, "decay of the weights' moving average that validation, best.pt and prediction use (0 = off; "
                       "e.g. 0.98: train/ema.py)", metavar="DECAY", rule="nonneg")
-    select: str = flag("best", "which epoch best.pt keeps: the best validation, or the last (default: best; last "
-                       "with --init-from, a fine-tune)", choices=SELECTIONS)      # last: a validation too small to rank
+    select: str = flag("best", "which epoch best.pt keeps: the best validation, or the last; a fine-tune (--init-from) "
+                       "keeps the last", choices=SELECTIONS)      # last: a validation too small to rank
 
     def validate(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -151,12 +153,12 @@ CPU_BC_EPOCHS = 12
 
 # A fine-tune (Table II's last row) at a twentieth of the profile's learning rate, from the first step: at the
 # one-cycle peak it wrecks the model it starts from; it keeps its last epoch, the complex validation split being too
-# small to rank epochs (docs/results.md, "Unseen distractors" and "Longer training")
+# small to rank epochs (docs/history.md, "Synthetic clutter and the fine-tune"; docs/results.md, "One training")
 FINETUNE_LR_SCALE = 0.05
 
 
 # The plain VGG16 does not learn from scratch at this profile; with BatchNorm and pooled as the other backbones are
-# it does (docs/results.md, "VGG16 from scratch"): `vgg16_bn` is the cpu profile's VGG16 row of Table III
+# it does (docs/history.md, "VGG16 from scratch"): `vgg16_bn` is the cpu profile's VGG16 row of Table III
 CPU_TABLE_BACKBONES = {"vgg16": "vgg16_bn"}
 
 
@@ -181,3 +183,21 @@ def get_profile(name: str) -> Profile:
     if name not in PROFILES:
         raise WorkbenchError(f"unknown profile {name!r} (choose from {', '.join(PROFILES)})")
     return PROFILES[name]
+
+
+def per_profile(value: Callable[[Profile], Any], whose: str = "the profile's") -> str:
+    """A setting the profile decides, for --help: "the profile's: paper 0.01, cpu 0.002, smoke 0.002", or "best in
+    every profile" where they agree."""
+    shown = {name: shown_value(value(p)) for name, p in PROFILES.items()}
+    if len(set(shown.values())) == 1:
+        return f"{next(iter(shown.values()))} in every profile"
+    return f"{whose}: " + ", ".join(f"{name} {v}" for name, v in shown.items())
+
+
+def recipe_default(name: str) -> str:
+    """What stands in for recipe flag --NAME not given, for --help (a BC run's epochs are its profile's bc_epochs)."""
+    words = per_profile(lambda p: getattr(p.recipe, name))
+    if name == "epochs":
+        bc = per_profile(lambda p: p.bc_epochs, whose="a BC run's")
+        words += f"; {bc}"
+    return words

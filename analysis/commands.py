@@ -13,6 +13,7 @@ from workbench.cli_args import add_precision_arg, bounded, image_path, listing, 
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError
 from workbench.paths import require_folder
+from workbench.render import MISMATCH_HELP
 
 
 def register(sub) -> dict:
@@ -38,17 +39,18 @@ def add_evaluate_args(e: argparse.ArgumentParser) -> None:
     from workbench.train.data import SPLITS
 
     e.add_argument("--checkpoint", type=Path, required=True)
-    e.add_argument("--dataset", type=Path, help="default: the dataset the checkpoint names")
+    e.add_argument("--dataset", type=Path, help="the collection to score on (default: the dataset the checkpoint names)")
     e.add_argument("--split", default="test", choices=SPLITS,
                    help="a mask of the dataset, or all (a held-out test file, e.g. from `collect --seed 1000`)")
-    e.add_argument("--scenes", choices=SCENE_CHOICES, default="all")
-    e.add_argument("--radii", type=positive(float), nargs="+", default=list(PAPER_RADII_CM), metavar="CM")
+    e.add_argument("--scenes", choices=SCENE_CHOICES, default="all", help="the scene types scored")
+    e.add_argument("--radii", type=positive(float), nargs="+", default=list(PAPER_RADII_CM), metavar="CM",
+                   help="the radii of the Pre-rates, in cm")
     e.add_argument("--out", type=Path, help="folder for results.json and samples.csv (default: beside the checkpoint)")
     e.add_argument("--closed-loop", action="store_true",
                    help="also perform each task in PyBullet from the prediction to its end: the TCP physics reached "
                         "and whether the task was done (its physical outcome)")
-    e.add_argument("--device", default="auto")
-    add_precision_arg(e, "the checkpoint's (fp32 where this device cannot run it)")
+    e.add_argument("--device", default="auto", help="cpu, cuda, cuda:N or auto")
+    add_precision_arg(e, "the checkpoint's; fp32 where this device cannot run it")
     e.add_argument("--overwrite", action="store_true",
                    help="replace a results.json in --out that another checkpoint or test set made")
     e.add_argument("--allow-seen", action="store_true",
@@ -56,6 +58,7 @@ def add_evaluate_args(e: argparse.ArgumentParser) -> None:
                         "train or valid), each labelled \"seen\" and counted in results.json and the table")
     e.add_argument("--floor", action="store_true",
                    help="also score the per-task-mean predictor of the checkpoint's training data on the same demos")
+    e.add_argument("--allow-renderer-mismatch", action="store_true", help=MISMATCH_HELP)
 
 
 def add_reproduce_args(r: argparse.ArgumentParser) -> None:
@@ -131,7 +134,7 @@ def add_compare_args(cp: argparse.ArgumentParser) -> None:
 
     cp.add_argument("a", type=Path, help="results.json of model A")
     cp.add_argument("b", type=Path, help="results.json of model B")
-    cp.add_argument("--labels", nargs=2, metavar=("A", "B"), help="names for the two models")
+    cp.add_argument("--labels", nargs=2, metavar=("A", "B"), help="names for the two models (default: their variants)")
     cp.add_argument("--radii", nargs="+", default=list(PAPER_RADIUS_KEYS), metavar="CM")
     cp.add_argument("--a-seeds", nargs="+", type=Path, default=[], metavar="RESULTS",
                     help="results of A trained with other seeds, on the same test demos: also compare the means over "
@@ -161,7 +164,8 @@ def cmd_evaluate(args) -> int:
     if args.floor:
         check_out_folder(out / "floor")                  # evaluate() checks `out` itself, before its work
     result = evaluate(args.checkpoint, args.dataset, args.split, args.scenes, args.radii, args.closed_loop, args.device,
-                      allow_seen=args.allow_seen, out=out, overwrite=args.overwrite, precision=args.precision)
+                      allow_seen=args.allow_seen, out=out, overwrite=args.overwrite, precision=args.precision,
+                      allow_renderer_mismatch=args.allow_renderer_mismatch)
     path, csv_path = write_results(result, out)
     m = result["model"]
     print(f"{m['variant']}/{m['backbone']} on {args.split} ({args.scenes} scenes) of {result['dataset']}")

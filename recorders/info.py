@@ -35,7 +35,8 @@ def dataset_info(path: Path) -> dict:
             "expert_outcomes": outcomes,
             "splits": {k: len(mask_names(f, k)) for k in SPLITS},
             "masks": sorted(f["mask"]) if "mask" in f else [],
-            "resolution": env["resolution"], "record_hz": meta.record_hz,
+            "resolution": env["resolution"], "record_hz": meta.record_hz, "renderer": meta.renderer,
+            "gl_renderer": env.get("gl_renderer"),
             "depth": env["depth"], "cameras": list(meta.cameras),
             "schema_version": meta.schema_version, "shard": meta.shard, "job": meta.job,
             "demo_schema": schema,
@@ -89,7 +90,8 @@ def format_info(info: dict) -> str:
     lines = [f"{info['file']}: {info['demos']} demos, {info['transitions']} frames "
              f"(mean {info['mean_length']:.1f}/demo), {info['size_bytes'] / 2**20:.1f} MiB",
              f"  images {info['resolution'][0]}x{info['resolution'][1]} at {info['record_hz']:g} Hz from "
-             f"{', '.join(info.get('cameras', DEFAULT_CAMERAS))}, "
+             f"{', '.join(info.get('cameras', DEFAULT_CAMERAS))} drawn by {info.get('renderer', 'tiny')}"
+             + (f" ({info['gl_renderer']})" if info.get("gl_renderer") else "") + ", "
              f"depth {'yes' if info['depth'] else 'no'}, compression {info['image_compression']}, "
              f"schema v{info['schema_version']}" + (f", shard {info['shard'][0]}/{info['shard'][1]}" if info['shard'] else "")
              + (", per-demo checksums (`workbench verify`)" if info.get("checksums") else ", no checksums (made before them)"),

@@ -126,6 +126,13 @@ class DatasetMeta:
         return list(res) if isinstance(res, list) else None
 
     @property
+    def renderer(self) -> str:
+        """'tiny' or 'egl': what drew the frames (render.py; a file from before the choice: TinyRenderer)."""
+        from workbench.render import of_header
+
+        return of_header(self._recorded)
+
+    @property
     def record_hz(self) -> float:
         """Frames a second; KeyError for a header that does not say (every `collect` file does)."""
         return self.env_kwargs["record_hz"]
@@ -278,6 +285,11 @@ def dataset_fingerprint(path: str | os.PathLike) -> str:
 def data_resolution(path: str | os.PathLike) -> list[int] | None:
     """The (W, H) a dataset's frames were recorded at (the loader resizes them to the profile's input)."""
     return DatasetMeta.read(path).resolution
+
+
+def data_renderer(path: str | os.PathLike) -> str:
+    """'tiny' or 'egl': the renderer that drew a dataset's frames."""
+    return DatasetMeta.read(path).renderer
 
 
 def collection_seed(path: str | os.PathLike) -> int | None:

@@ -171,3 +171,22 @@ def test_the_proxy_report_counts_agreement_and_finds_the_radius_physics_agrees_w
     assert (paper["both"], paper["criterion_only"], paper["neither"]) == (4, 2, 2) and abs(paper["kappa"] - 0.5) < 1e-9
     below = [s | {"pred_tcp_xyz": [0.2, 0.0, 0.05]} for s in samples]     # under the rim: the criterion says no
     assert proxy_report({"dataset": "x", "samples": below})["per_task"]["pour"]["paper"]["4.5"]["both"] == 0
+
+
+def test_rigid_body_water_judges_the_pours_as_multibody_water_did(world, monkeypatch):
+    """The particles as plain rigid bodies (water.MAXIMAL_COORDINATES, the cheaper contacts) leave the expert's
+    outcomes as the one-link multibodies gave them: every success flag the same, each share poured within 0.05."""
+    from workbench import water
+
+    shares = {}
+    for maximal in (False, True):
+        monkeypatch.setattr(water, "MAXIMAL_COORDINATES", maximal)
+        for seed in SEEDS[:4]:
+            spec, plan = scene("pour", seed)
+            world.build(spec)
+            ep = run_expert(world, spec, plan, record_hz=10, render=False)
+            assert ep.outcome is not None
+            shares[maximal, seed] = (ep.outcome.success, ep.outcome.figures["poured"])
+    for seed in SEEDS[:4]:
+        (ok_before, before), (ok_after, after) = shares[False, seed], shares[True, seed]
+        assert ok_before == ok_after and abs(before - after) <= 0.05, (seed, shares[False, seed], shares[True, seed])

@@ -15,6 +15,10 @@ from workbench.bullet import BulletClient, in_frame, link_frame, p
 from workbench.scenes.catalogue import Catalogue, CupSpec
 
 BATCH = 64           # createMultiBody's batchPositions: one call makes this many spheres
+# Each particle a plain rigid body (Bullet's btRigidBody, "maximal coordinates"), not a one-link multibody: the
+# particles' contacts are then solved on the rigid-body path, a third cheaper, and the expert's outcomes stay as
+# they were (on 120 pours every success flag the same, the arm's path within 0.05 mm: docs/throughput.md)
+MAXIMAL_COORDINATES = True
 
 
 def water_volume(cat: Catalogue, cup: CupSpec) -> float:
@@ -55,7 +59,7 @@ def spawn(bc: BulletClient, cat: Catalogue, cup_body: int, cup: CupSpec, arm: in
     ids: list[int] = []
     for i in range(0, len(world), BATCH):
         chunk = world[i:i + BATCH]
-        made = bc.createMultiBody(part.mass, col, vis, batchPositions=chunk)     # the new bodies' ids
+        made = bc.createMultiBody(part.mass, col, vis, batchPositions=chunk, useMaximalCoordinates=MAXIMAL_COORDINATES)
         ids.extend([made] if isinstance(made, int) else made)
     links = range(-1, bc.getNumJoints(arm))
     for b in ids:
@@ -72,7 +76,8 @@ def positions(bc: BulletClient, ids: list[int]) -> np.ndarray:
 
 
 def speeds(bc: BulletClient, ids: list[int]) -> np.ndarray:
-    return np.array([np.linalg.norm(bc.getBaseVelocity(b)[0]) for b in ids])
+    """(n,) particle speeds, m/s (one norm over the array: the judge asks every control step)."""
+    return np.linalg.norm(np.array([bc.getBaseVelocity(b)[0] for b in ids]).reshape(len(ids), 3), axis=1)
 
 
 def inside(bc: BulletClient, cup_body: int, points: np.ndarray, inner_radius: float, height: float) -> np.ndarray:

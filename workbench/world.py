@@ -5,13 +5,17 @@ before it in the same worker (that is what makes output independent of the numbe
 """
 from __future__ import annotations
 
+import contextlib
+import weakref
+
 import numpy as np
 
 from workbench import perturb, water
 from workbench.arm import JOINT_NAMES, TCP_LINK, load_arm
-from workbench.bullet import connect, p
+from workbench.bullet import connect, p, quiet_fds
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key, linear_depth, pybullet_matrices
 from workbench.constants import PHYSICS_HZ
+from workbench.render import DEFAULT_RENDERER, load_egl, resolve
 from workbench.scenes.catalogue import Catalogue, CupSpec, Light
 from workbench.tasks import get_task
 from workbench.tasks.base import SceneSpec
@@ -29,12 +33,17 @@ class World:
     """A headless PyBullet world that builds a `SceneSpec` and renders its fixed cameras (agentview: the paper's)."""
 
     def __init__(self, cat: Catalogue, resolution: tuple[int, int] = (640, 480), depth: bool = False,
-                 cameras: tuple[str, ...] = DEFAULT_CAMERAS):
+                 cameras: tuple[str, ...] = DEFAULT_CAMERAS, renderer: str = DEFAULT_RENDERER):
         self.cat = cat
         self.width, self.height = resolution
         self.depth = depth
         self.cameras = tuple(cameras)
         self.bc = connect()
+        self.renderer = resolve(renderer, resolution)   # tiny or egl, for this world's life (render.py)
+        self.gl_renderer = load_egl(self.bc) if self.renderer == "egl" else None
+        self._quiet_frames = self.gl_renderer is not None  # the plug-in names its GL vendor at frames of new scenes
+        if self.gl_renderer:                             # ... and says goodbye at exit, closed or not
+            weakref.finalize(self, _disconnect, self.bc)
         self.nominal = {c: pybullet_matrices(cat.cameras[c], self.width, self.height) for c in self.cameras}
         self.matrices = dict(self.nominal)
         self.light = cat.light.render_args()
@@ -49,6 +58,7 @@ class World:
         self.held_constraint: int | None = None
         self.held_body: int | None = None     # what the gripper holds (a held object, or a grasped spoon)
         self.particles: list[int] = []        # the pour's water, once it is poured (water.py)
+        self._flag = p.ER_BULLET_HARDWARE_OPENGL if self.renderer == "egl" else p.ER_TINY_RENDERER
 
     # --- building -------------------------------------------------------------------------------
     def build(self, spec: SceneSpec, perturbation: perturb.Perturbation | None = None) -> None:
@@ -232,9 +242,10 @@ class World:
         out: dict[str, np.ndarray] = {}
         for cam in self.cameras:
             view, proj = self.matrices[cam]
-            _, _, rgba, zbuf, _ = self.bc.getCameraImage(self.width, self.height, view, proj,
-                                                         renderer=p.ER_TINY_RENDERER,
-                                                         flags=p.ER_NO_SEGMENTATION_MASK, shadow=0, **self.light)
+            with quiet_fds() if self._quiet_frames else contextlib.nullcontext():
+                _, _, rgba, zbuf, _ = self.bc.getCameraImage(self.width, self.height, view, proj,
+                                                             renderer=self._flag,
+                                                             flags=p.ER_NO_SEGMENTATION_MASK, shadow=0, **self.light)
             # a view: the recorder's np.stack makes the one copy that is needed
             rgb = np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[:, :, :3]
             pert = self.perturbation
@@ -256,7 +267,13 @@ class World:
             import shutil
 
             shutil.rmtree(self._texture_dir, ignore_errors=True)
-        try:
-            self.bc.disconnect()
-        except p.error:
-            pass
+        _disconnect(self.bc)
+
+
+def _disconnect(bc) -> None:
+    """Disconnect a client quietly (the EGL plug-in says goodbye on fd 1), once."""
+    try:
+        with quiet_fds():
+            bc.disconnect()
+    except p.error:
+        pass

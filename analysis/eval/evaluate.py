@@ -20,10 +20,12 @@ from workbench.analysis.eval.results import check_out, provenance
 from workbench.analysis.eval.scoring import assemble, check_radii, scored_rows
 from workbench.device import pick_device
 from workbench.errors import WorkbenchError
+from workbench.machine import machine_record
 from workbench.policies.checks import trained_precision
 from workbench.policies.goal.predict import predict
 from workbench.policies.loading import load_policy_model, policy_of
-from workbench.recorders.meta import collection_seed, data_resolution, dataset_fingerprint
+from workbench.recorders.meta import collection_seed, data_renderer, data_resolution, dataset_fingerprint
+from workbench.render import mismatch
 from workbench.train.checkpoint import SEEN, load_checkpoint, seen_flags_of
 from workbench.train.data import CMDataset, Sample, require_views, select_demos
 from workbench.train.loss import denormalise
@@ -45,7 +47,7 @@ def eval_precision(given: str | None, ck: dict, dev: torch.device) -> tuple[str,
 def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test", scenes: str = "all",
              radii: list[float] | None = None, closed_loop: bool = False, device: str = "auto",
              allow_seen: bool = False, out: Path | None = None, overwrite: bool = False,
-             precision: str | None = None) -> dict:
+             precision: str | None = None, allow_renderer_mismatch: bool = False) -> dict:
     """The results dict of `checkpoint` on a split of `dataset` (default: the one it names).
 
     Before any prediction: `out` (where the caller will write) is checked, and demos the checkpoint was trained or
@@ -64,6 +66,8 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
         check_out(Path(out), provenance(checkpoint, dataset, split, scenes, radii), overwrite)
     own_task = model.cfg.own_task
     require_views(dataset, model.cfg.cameras, model.cfg.depth)
+    other_renderer = mismatch(ck["config"].get("train", {}).get("data_renderer"), data_renderer(dataset),
+                              allow_renderer_mismatch)
     offered = select_demos(dataset, split, scenes, own_task)
     samples = [s for s in offered if s.task in model.cfg.tasks]
     left_out = {t: sum(s.task == t for s in offered) for t in sorted({s.task for s in offered} - set(model.cfg.tasks))}
@@ -96,6 +100,7 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
             "trained_on": ck["dataset"], "recipe": ck["config"].get("recipe"), "epoch": ck["epoch"],
             "precision": precision, "trained_precision": trained_precision(ck)}
     result = assemble(rows, dataset, split, scenes, radii, info, str(checkpoint))
+    result["machine"] = machine_record(dev, precision)
     notes = label_seen(result, seen) + ([precision_note] if precision_note else [])
     if left_out:                          # a file with tasks the model has no class for: scored without them, said
         result["left_out_tasks"] = left_out
@@ -105,6 +110,10 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
     if trained_at and tested_at and list(trained_at) != list(tested_at):
         notes.append(f"trained on frames of {trained_at[0]}x{trained_at[1]}, tested on {tested_at[0]}x"
                      f"{tested_at[1]}: both resized to the model's {info['input_size'][0]}x{info['input_size'][1]}")
+    if other_renderer:                    # scored anyway, on frames another renderer drew: marked
+        result["renderer_mismatch"] = other_renderer
+        notes.append(f"trained on {other_renderer['trained']} frames, scored on {other_renderer['scored']} frames "
+                     "(--allow-renderer-mismatch): out of distribution")
     if notes:
         result["notes"] = notes
     return result

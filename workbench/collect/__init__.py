@@ -34,6 +34,7 @@ def collect(cfg: CollectConfig, out: Path, workers: int, shard: tuple[int, int] 
     the cluster at `address`, or a local Ray of `workers` CPUs); returns a summary with timings. With `repair`,
     a damaged `out` of this job keeps its good demos, is moved to OUT.damaged, and only its bad demos are made."""
     check_backend(backend, address)
+    cfg = cfg.resolved()
     out = resolve_out(out)
     cat = load_catalogue()
     head = header(cfg, cat, shard)

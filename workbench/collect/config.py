@@ -15,6 +15,7 @@ from workbench.cli_args import seed as seed_type
 from workbench.constants import CONTROL_HZ
 from workbench.recorders.hdf5 import SCHEMA_VERSION
 from workbench.recorders.meta import DatasetMeta
+from workbench.render import DEFAULT_RENDERER, EGL_FROM_PIXELS, RENDERERS, header_record, of_header, resolve
 from workbench.scenes.catalogue import PAPER_CAMERA, WATER_MODES, Catalogue
 from workbench.tasks import PAPER_TASKS
 from workbench.urdf import urdf_dir
@@ -39,6 +40,9 @@ class CollectConfig:
                                     metavar="NAMES", parse=camera_names)
     water: str = flag("particles", "the pour's water: rigid particles, judged by where they land, or none: cheaper, "
                       "and pour outcomes are then not judged", choices=WATER_MODES)
+    renderer: str = flag(DEFAULT_RENDERER, "what draws the frames: tiny (TinyRenderer, software), egl (PyBullet's "
+                         "EGL plug-in, faster for large frames), or auto (EGL from "
+                         f"{EGL_FROM_PIXELS:,} pixels a frame, 800x600, where it loads); recorded in the header", choices=RENDERERS)
     perturb: tuple[tuple[str, float], ...] = ()      # (factor, level) drawn from the held-out ranges (perturb.py)
     randomise: tuple[tuple[str, float], ...] = ()    # (factor, level) drawn from the training ranges
 
@@ -47,6 +51,10 @@ class CollectConfig:
         from workbench.perturb import looks
 
         return looks(self.perturb, self.randomise)
+
+    def resolved(self) -> "CollectConfig":
+        """This config with `auto` made tiny or egl for its frame size (render.py): what the header records."""
+        return replace(self, renderer=resolve(self.renderer, self.resolution))
 
     def catalogue(self, cat: Catalogue) -> Catalogue:
         """The catalogue this collection runs on: its particles switched to this config's `water`."""
@@ -62,7 +70,7 @@ class CollectConfig:
                                           "fov": c.fov, "near": c.near, "far": c.far},
                                "cameras": [camera_record(n, cat.cameras[n], w, h, self.depth) for n in self.cameras],
                                "resolution": list(self.resolution), "record_hz": self.record_hz,
-                               "depth": self.depth, "water": self.water, "physics_hz": 240, "renderer": "ER_TINY_RENDERER",
+                               "depth": self.depth, "water": self.water, "physics_hz": 240, **header_record(self.renderer),
                                "actions": {"type": "joint_position", "normalized": "2 (q - low) / (high - low) - 1",
                                            "joints": list(arm.names), "low": arm.lower.tolist(),
                                            "high": arm.upper.tolist()},
@@ -90,6 +98,6 @@ def config_from_header(head: dict) -> CollectConfig:
     job, env = meta.job, meta.env_kwargs
     return CollectConfig(tasks=tuple(job["tasks"]), counts=tuple((scene, int(n)) for scene, n in job["counts"]), seed=job["seed"],
                          resolution=tuple(env["resolution"]), record_hz=meta.record_hz, depth=meta.depth, cameras=meta.cameras,
-                         water=env.get("water", "none"),
+                         water=env.get("water", "none"), renderer=of_header(env),
                          perturb=tuple((n, float(lv)) for n, lv in job.get("perturb", [])),
                          randomise=tuple((n, float(lv)) for n, lv in job.get("randomise", [])))

@@ -9,6 +9,7 @@ from pathlib import Path
 from workbench.atomic import leftovers
 from workbench.collect.hints import REMAKE
 from workbench.errors import WorkbenchError
+from workbench.render import mix_refused
 from workbench.recorders.hdf5 import READ_ERRORS, check_dataset, copy_part
 from workbench.recorders.meta import DatasetMeta, demo_index, demo_order
 from workbench.recorders.reading import open_dataset
@@ -47,7 +48,8 @@ def check_parts(parts: Path, head: dict) -> set[int]:
             raise WorkbenchError(f"{job_file}: corrupt (not JSON); the parts beside it cannot be trusted to belong to "
                                  "this job: remove the folder to start afresh") from None
         if theirs != head:
-            raise WorkbenchError(f"{parts}: holds parts of a different collection; remove it or change --out")
+            raise WorkbenchError(f"{parts}: holds parts of a different collection{mix_refused(theirs, head)}; "
+                                 "remove it or change --out")
     else:
         job_file.write_text(json.dumps(head, sort_keys=True))
     done = set()
@@ -98,12 +100,14 @@ def finished(out: Path, head: dict) -> dict:
             f"remakes the rest), or move it away and run it again: {REMAKE}")
     try:
         with open_dataset(out) as f:
-            same = DatasetMeta.of(f).head == head
+            theirs = DatasetMeta.of(f).head
+            same = theirs == head
             report = check_dataset(f, checksums=True) if same else None
     except WorkbenchError as exc:
         raise WorkbenchError(f"{exc}; if this command made it, {hint}") from None
     if report is None:
-        raise WorkbenchError(f"{out}: exists with another configuration; choose another --out or remove it")
+        raise WorkbenchError(f"{out}: exists with another configuration{mix_refused(theirs, head)}; choose another "
+                             "--out or remove it")
     if not report.ok:
         raise WorkbenchError(f"{report.line(out)}; nothing was changed; {hint}")
     return {"out": str(out), "status": "complete already", "demos": 0, "checked": report.planned}

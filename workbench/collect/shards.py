@@ -11,6 +11,7 @@ from workbench.collect.hints import recovery_hint
 from workbench.collect.plan import plan_slots, split_masks
 from workbench.collect.resume import resolve_out
 from workbench.errors import WorkbenchError
+from workbench.render import mix_refused
 from workbench.recorders.hdf5 import check_dataset, merge
 from workbench.recorders.meta import DatasetMeta, demo_name
 from workbench.recorders.reading import open_dataset
@@ -28,7 +29,7 @@ def merge_shards(shards: list[Path], out: Path) -> int:
     base = {k: v for k, v in heads[0].items() if k != "shard"}
     for path, h in zip(shards, heads):
         if {k: v for k, v in h.items() if k != "shard"} != base:
-            raise WorkbenchError(f"{path}: belongs to another collection than {shards[0]}")
+            raise WorkbenchError(f"{path}: belongs to another collection than {shards[0]}{mix_refused(h, heads[0])}")
     present: set[str] = set()
     for path, h in zip(shards, heads):
         present |= _whole_shard(path, h)

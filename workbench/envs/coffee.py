@@ -15,6 +15,7 @@ the furthest of the task's stages reached. Inputs are checked: an action of the 
 value is a ValueError, a finite one is clipped to the Box; options outside their ranges are refused.
 `perturb` / `randomise` (["light=0.5", "camera", ...], as `collect` takes them) draw perturbation factors per episode
 from its seed, as collection does: episode s under `perturb` looks as the perturbed demo of seed s (perturb.py).
+`renderer` is tiny, egl or auto, as `collect --renderer` (render.py); it changes the frames, never the physics.
 """
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ from workbench.cli_args import parse_resolution
 from workbench.constants import CONTROL_HZ, PHYSICS_HZ
 from workbench.errors import WorkbenchError
 from workbench.perturb import draw, looks, parse_factors
+from workbench.render import DEFAULT_RENDERER, RENDERERS
 from workbench.scenes.catalogue import PAPER_CAMERA, WATER_MODES, load_catalogue
 from workbench.tasks import PAPER_TASKS, SCENE_TYPES, TASKS, env_name
 from workbench.tasks.base import SceneSpec
@@ -70,7 +72,8 @@ class CoffeeMakerEnv(gym.Env):
                  resolution: tuple[int, int] | list[int] | str = DEFAULT_RESOLUTION, depth: bool = False,
                  control_hz: float = RECORD_HZ, render_mode: str | None = None, water: str = "particles",
                  perturb: tuple[str, ...] | list[str] = (), randomise: tuple[str, ...] | list[str] = (),
-                 tasks: tuple[str, ...] | list[str] = PAPER_TASKS, reward_mode: str = "sparse"):
+                 tasks: tuple[str, ...] | list[str] = PAPER_TASKS, reward_mode: str = "sparse",
+                 renderer: str = DEFAULT_RENDERER):
         cat = load_catalogue()
         try:
             resolution = parse_resolution(resolution)
@@ -99,6 +102,8 @@ class CoffeeMakerEnv(gym.Env):
             raise EnvInputError(f"unknown camera {unknown[0] if unknown else '(none)'!r}: one of {', '.join(cat.cameras)}")
         if water not in WATER_MODES:
             raise EnvInputError(f"unknown water {water!r}: one of {', '.join(WATER_MODES)}")
+        if renderer not in RENDERERS:
+            raise EnvInputError(f"renderer must be one of {', '.join(RENDERERS)}, got {renderer!r}")
         if render_mode not in (None, "rgb_array"):
             raise EnvInputError(f"render_mode must be rgb_array or None, got {render_mode!r}")
         self.task, self.scene, self.cameras, self.depth = task, scene, tuple(cameras), bool(depth)
@@ -108,7 +113,8 @@ class CoffeeMakerEnv(gym.Env):
         self.period = max(1, round(PHYSICS_HZ / self.control_hz))           # physics steps an action
         self.metadata = {**self.metadata, "render_fps": self.control_hz}
         self.cat = replace(cat, particles=replace(cat.particles, mode=water))
-        self.world = World(self.cat, self.resolution, depth, self.cameras)
+        self.world = World(self.cat, self.resolution, depth, self.cameras, renderer)
+        self.renderer = self.world.renderer                                 # tiny or egl, as resolved
         self.ik = PlanarIK(load_arm())
         self.arm = self.world.arm_spec
         w, h = self.resolution

@@ -45,51 +45,55 @@ def add_rollout_args(r: argparse.ArgumentParser) -> None:
     from workbench.envs.video import VIDEO_FORMATS
     from workbench.policies import POLICIES
     from workbench.scenes.catalogue import WATER_MODES
+    from workbench.render import MISMATCH_HELP, RENDERERS
     from workbench.tasks import SCENE_TYPES
 
     w, h = DEFAULT_RESOLUTION
-    r.add_argument("--env", default="workbench/CoffeeMaker-v0", choices=list(env_ids()))
+    r.add_argument("--env", default="workbench/CoffeeMaker-v0", choices=list(env_ids()), help="the environment")
     r.add_argument("--policy", default="expert",
                    help=f"{' | '.join(POLICIES)} | module:factory | path/to/file.py:factory (a factory returning an "
                         "object with reset() and act(obs) -> action; called with the environment if it takes an "
                         "argument; a module is found from the current folder too)")
-    r.add_argument("--checkpoint", type=Path, help="msrnet, bc: the workbench checkpoint (best.pt)")
+    r.add_argument("--checkpoint", type=Path, help="msrnet, bc: the workbench checkpoint (best.pt; default: none)")
     r.add_argument("--dataset", type=Path, help="replay: the collection whose demos are replayed (at its record rate); "
                                                 "any other policy: play the scenes of its demos (a held-out set), not "
-                                                "seeds SEED + i")
+                                                "seeds SEED + i (default: none)")
     r.add_argument("--allow-seen", action="store_true",
                    help="with --checkpoint and --dataset: play demos the model was trained on too (refused by "
                         "default), each marked seen in eval_info.json")
     r.add_argument("--episodes", type=cli_args.bounded(int, 1, MAX_EPISODES), default=10,
-                   help="episodes to play (with --dataset: at most its demos of --scene; default 10)")
-    r.add_argument("--seed", type=cli_args.seed, default=0, help="episode i is reset with seed SEED + i (default 0)")
+                   help="episodes to play (with --dataset: at most its demos of --scene)")
+    r.add_argument("--seed", type=cli_args.seed, default=0, help="episode i is reset with seed SEED + i")
     r.add_argument("--scene", choices=SCENE_TYPES, default="simple",
-                   help="of every episode (a replay: of its demos; default simple)")
+                   help="of every episode (a replay: of its demos)")
     r.add_argument("--resolution", type=cli_args.resolution,
                    help=f"WxH (default: the checkpoint's data resolution, the dataset's, or {w}x{h})")
+    r.add_argument("--renderer", choices=RENDERERS,
+                   help="what draws the frames: tiny, egl or auto (default: what drew the checkpoint's training data, "
+                        "or the replayed dataset, else tiny)")
+    r.add_argument("--allow-renderer-mismatch", action="store_true", help=MISMATCH_HELP)
     r.add_argument("--cameras", help="comma-separated (default: the model's, else agentview)")
     r.add_argument("--depth", action="store_true")
     r.add_argument("--water", choices=WATER_MODES, default="particles",
-                   help="the pour's water (default particles); with none a pour is not judged and is left out of "
-                        "the rates (n_not_judged)")
+                   help="the pour's water; with none a pour is not judged and is left out of the rates (n_not_judged)")
     r.add_argument("--perturb", nargs="+", default=[], metavar="FACTOR[=LEVEL]",
                    help="draw these perturbation factors per episode from its seed, as `collect --perturb` does")
     r.add_argument("--reward-mode", choices=REWARD_MODES, default="sparse",
-                   help="the environment's reward (default sparse; ManiSkill's modes: docs/outcomes.md)")
+                   help="the environment's reward (ManiSkill's modes: docs/outcomes.md)")
     r.add_argument("--max-episode-steps", type=cli_args.bounded(int, 1, 10_000), default=MAX_EPISODE_STEPS,
-                   help=f"default {MAX_EPISODE_STEPS}")
+                   help="steps before an episode is cut off (truncated)")
     r.add_argument("--videos", type=cli_args.bounded(int, 0, MAX_EPISODES), default=2, metavar="K",
-                   help="videos of the first K episodes (0: none; default 2)")
-    r.add_argument("--video-format", choices=VIDEO_FORMATS, default="mp4", help="mp4 (H.264; default) or gif")
+                   help="videos of the first K episodes (0: none)")
+    r.add_argument("--video-format", choices=VIDEO_FORMATS, default="mp4", help="mp4 (H.264) or gif")
     r.add_argument("--workers", type=cli_args.bounded(int, 1, 256), default=1,
-                   help="processes that play episodes (default 1), or CPUs of a local Ray; results do not depend on it")
+                   help="processes that play episodes, or CPUs of a local Ray; results do not depend on it")
     r.add_argument("--backend", choices=BACKENDS, default="local",
                    help="local: a process pool; ray: each episode a Ray task (pip install 'msrnet-workbench[ray]')")
-    r.add_argument("--address", metavar="ADDR", help="the Ray cluster (host:port, or auto); default: a local Ray")
+    r.add_argument("--address", metavar="ADDR", help="the Ray cluster (host:port, or auto; default: a local Ray)")
     r.add_argument("--step-timeout", type=cli_args.positive(float), default=STEP_TIMEOUT_S, metavar="S",
-                   help=f"a policy's step taking longer ends the run in one line (default {STEP_TIMEOUT_S:g} s)")
-    r.add_argument("--device", default="cpu")
-    r.add_argument("--out", type=Path, required=True)
+                   help="a policy's step taking longer than S seconds ends the run in one line")
+    r.add_argument("--device", default="cpu", help="where a model policy runs: cpu, cuda, cuda:N or auto")
+    r.add_argument("--out", type=Path, required=True, help="the run's folder: episodes.jsonl, eval_info.json, videos")
     r.add_argument("--resume", action="store_true", help="finish the interrupted run in --out (the same command)")
     r.add_argument("--overwrite", action="store_true", help="replace the run in --out")
     r.add_argument("--quiet", action="store_true")
@@ -157,6 +161,7 @@ def plan(args) -> tuple[RolloutSetup, list[EpisodeSpec], dict[str, Any]]:
     from workbench.envs.coffee import DEFAULT_RESOLUTION, RECORD_HZ, env_ids
     from workbench.policies import POLICIES
     from workbench.policies.user import load_factory
+    from workbench.render import DEFAULT_RENDERER, mismatch, resolve
 
     needs = POLICIES.get(args.policy).needs if args.policy in POLICIES else None
     if args.policy not in POLICIES:
@@ -165,6 +170,7 @@ def plan(args) -> tuple[RolloutSetup, list[EpisodeSpec], dict[str, Any]]:
         raise WorkbenchError(f"--policy {args.policy} needs --dataset")
     cameras: tuple[str, ...] = ("agentview",)
     depth, res, hz = args.depth, DEFAULT_RESOLUTION, RECORD_HZ
+    drew = None                                    # the renderer of the model's training data, or of a replay's file
     ck: dict = {}
     if needs == "checkpoint":
         from workbench.train.checkpoint import load_checkpoint
@@ -174,6 +180,7 @@ def plan(args) -> tuple[RolloutSetup, list[EpisodeSpec], dict[str, Any]]:
         ck = load_checkpoint(args.checkpoint)          # read once: its views here, its seen record below
         cameras, ck_depth, ck_res = _checkpoint_views(ck)
         depth, res = depth or ck_depth, ck_res or res
+        drew = ck["config"].get("train", {}).get("data_renderer") or "tiny"
     if args.dataset is not None:
         from workbench.recorders.meta import DatasetMeta
 
@@ -184,6 +191,7 @@ def plan(args) -> tuple[RolloutSetup, list[EpisodeSpec], dict[str, Any]]:
             meta = DatasetMeta.read(args.dataset)
             res = tuple(meta.resolution or res)  # type: ignore[assignment]
             hz = float(meta.env_kwargs.get("record_hz", RECORD_HZ))
+            drew = meta.renderer
     else:
         specs = [EpisodeSpec(i, args.seed + i, args.scene) for i in range(args.episodes)]
     if args.cameras:
@@ -192,13 +200,18 @@ def plan(args) -> tuple[RolloutSetup, list[EpisodeSpec], dict[str, Any]]:
                   "resolution": list(args.resolution or res), "depth": bool(depth), "scene": args.scene,
                   "water": args.water, "perturb": list(args.perturb), "control_hz": hz,
                   "reward_mode": args.reward_mode}
+    renderer = resolve(args.renderer or drew or DEFAULT_RENDERER, tuple(env_kwargs["resolution"]))
+    other = mismatch(drew, renderer, args.allow_renderer_mismatch) if needs == "checkpoint" else None
+    if renderer != "tiny":                         # (a TinyRenderer run's settings are those from before the choice)
+        env_kwargs["renderer"] = renderer
     setup = RolloutSetup(args.env, env_kwargs, args.policy, str(args.checkpoint) if args.checkpoint else None,
                          args.device, needs == "dataset", float(args.step_timeout), int(args.videos),
                          args.video_format, os.getcwd())
     settings = {"env": args.env, "env_kwargs": env_kwargs, "policy": args.policy,
                 "checkpoint": setup.checkpoint, "dataset": str(args.dataset) if args.dataset else None,
                 "seed": args.seed, "episodes": len(specs), "scene": args.scene, "allow_seen": bool(args.allow_seen),
-                "videos": args.videos, "video_format": args.video_format}
+                "videos": args.videos, "video_format": args.video_format} | (
+                    {"renderer_mismatch": other} if other else {})
     return setup, specs, settings
 
 
@@ -266,7 +279,7 @@ def rollout(args) -> dict[str, Any]:
                  "reward_mode": args.reward_mode, "workers": args.workers, "backend": args.backend}
         if any(e.get("seen") for e in done.values()):
             info["seen_in_training"] = sum(bool(e.get("seen")) for e in done.values())
-        write_eval_info(out, info)
+        write_eval_info(out, info, args.device)
     return info
 
 

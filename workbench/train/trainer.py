@@ -27,7 +27,8 @@ from workbench.atomic import atomic_path, leftovers, write_text
 from workbench.errors import WorkbenchError
 from workbench.jsonio import write_json
 from workbench.lock import hold_folder
-from workbench.recorders.meta import DatasetMeta, collection_seed, data_resolution, dataset_fingerprint
+from workbench.machine import machine_record
+from workbench.recorders.meta import DatasetMeta, collection_seed, data_renderer, data_resolution, dataset_fingerprint
 from workbench.tasks import TASKS
 from workbench.train import distributed
 from workbench.train.checkpoint import SEEN, load_checkpoint, save_checkpoint, seen_record
@@ -174,7 +175,7 @@ def open_session(cfg: TrainConfig, recipe: Recipe, mcfg: Any, algo: Algorithm, m
     opt = make_optimizer(model, recipe)
     sched = make_scheduler(opt, recipe, recipe.epochs * len(train_dl))
     compiled = get_profile(cfg.profile).compile if cfg.compile is None else cfg.compile
-    config = run_config(cfg, mcfg, recipe, dataset, precision, compiled, ranks.world)
+    config = run_config(cfg, mcfg, recipe, dataset, precision, compiled, ranks.world, device)
     fingerprint = dataset_fingerprint(dataset)
     seen = seen_demos(train_s + valid_s, fingerprint, collection_seed(dataset), inherited)
     net = net or model
@@ -189,13 +190,16 @@ def dataset_path(cfg: TrainConfig) -> Path:
 
 
 def run_config(cfg: TrainConfig, mcfg: Any, recipe: Recipe, dataset: Path, precision: str, compiled: bool,
-               processes: int) -> dict:
+               processes: int, device: torch.device | None = None) -> dict:
     """What a run records of itself (config.json, every checkpoint's `config`): the model's config, the run's options
-    as resolved, the recipe and the profile; `restore` compares a resume against it."""
+    as resolved, the recipe and the profile, which `restore` compares a resume against (resume_refusal); and the
+    machine it runs on (workbench/machine.py), which it does not: a resume elsewhere records its own."""
     return {"model": mcfg.to_dict(),
             "train": cfg.to_dict() | {"dataset": str(dataset), "data_resolution": data_resolution(dataset),
+                                      "data_renderer": data_renderer(dataset),
                                       "precision": precision, "compile": compiled},
-            "recipe": recipe.to_dict(), "profile": get_profile(cfg.profile).to_dict(), "processes": processes}
+            "recipe": recipe.to_dict(), "profile": get_profile(cfg.profile).to_dict(), "processes": processes,
+            "machine": machine_record(device, precision)}
 
 
 def compile_model(net: nn.Module) -> nn.Module:
@@ -265,9 +269,24 @@ def parallel(model: nn.Module, ranks: distributed.Ranks, device: torch.device) -
     return model, net
 
 
-# what a resumed run must share with the run that wrote last.pt
+# what a resumed run must share with the run that wrote last.pt (never the machine: a resume may run elsewhere)
 RESUME_KEYS = {"model": None, "recipe": None, "train": ("variant", "backbone", "task", "scenes", "profile", "seed",
                                                         "pretrained", "init_from", "loss", "demos_per_task")}
+
+
+def resume_refusal(mine: dict, theirs: dict) -> str | None:
+    """Why a run configured as `mine` may not go on from a checkpoint whose config is `theirs` (the first of
+    RESUME_KEYS that differs), or None."""
+    for key, sub in RESUME_KEYS.items():
+        mine_v, theirs_v = mine[key], theirs.get(key, {})
+        if key == "recipe":
+            theirs_v = Recipe.completed(theirs_v)
+        names = sub or sorted(set(mine_v) | set(theirs_v))
+        diff = [n for n in names if mine_v.get(n) != theirs_v.get(n)]
+        if diff:
+            n = diff[0]
+            return f"was made with {key} {n}={theirs_v.get(n)!r}, this run asks {mine_v.get(n)!r}"
+    return None
 
 
 def restore(s: Session) -> None:
@@ -280,17 +299,8 @@ def restore(s: Session) -> None:
     here = DatasetMeta.read(s.cfg.dataset, fingerprints=True)            # a run from before demo digests counted resumes too
     if not here.fingerprint_matches(ck.get("dataset", {}).get("fingerprint")):
         raise WorkbenchError(f"{last}: was trained on other data; cannot resume")
-    theirs = ck["config"]
-    for key, sub in RESUME_KEYS.items():
-        mine_v, theirs_v = s.config[key], theirs.get(key, {})
-        if key == "recipe":
-            theirs_v = Recipe.completed(theirs_v)
-        names = sub or sorted(set(mine_v) | set(theirs_v))
-        diff = [n for n in names if mine_v.get(n) != theirs_v.get(n)]
-        if diff:
-            n = diff[0]
-            raise WorkbenchError(f"{last}: was made with {key} {n}={theirs_v.get(n)!r}, this run asks "
-                                 f"{mine_v.get(n)!r}; cannot resume (pick another --out)")
+    if (why := resume_refusal(s.config, ck["config"])) is not None:
+        raise WorkbenchError(f"{last}: {why}; cannot resume (pick another --out)")
     if s.ema is not None:
         s.model.load_state_dict(ck["live_model"])
         s.ema.load(ck["model"], ck["ema"])

@@ -75,6 +75,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/views_cost.py
 	$(BIN)/python benchmarks/rollout_workers.py
 	$(BIN)/python benchmarks/export_lerobot.py
+	$(BIN)/python benchmarks/env_step.py --renderers tiny,egl
 
 clean:
 	rm -rf out .pytest_cache

@@ -248,3 +248,41 @@ def test_the_robustness_study_runs_and_resumes(tmp_path):
 def test_bad_robustness_options_are_one_line(tmp_path, args, capsys):
     one_line_in_process(capsys, "reproduce", "--runs", str(tmp_path / "r"), *args)
     assert not (tmp_path / "r").exists()
+
+
+def _pour(perturb: list[str]) -> tuple:
+    """An expert's pour in Pour-v0 (seed 7, 32x24): its joint path, final state, outcome and frames."""
+    import gymnasium as gym
+
+    import workbench.envs  # noqa: F401
+    from workbench.policies.expert import ExpertPolicy
+
+    env = gym.make("workbench/Pour-v0", resolution=(32, 24), perturb=perturb)
+    policy = ExpertPolicy(env)
+    obs, _ = env.reset(seed=7)
+    policy.reset()
+    joints, frames, done = [obs["agent_pos"]], [obs["pixels"]["agentview"]], False
+    while not done:
+        obs, _, term, trunc, info = env.step(policy.act(obs))
+        joints.append(obs["agent_pos"])
+        frames.append(obs["pixels"]["agentview"])
+        done = term or trunc
+    out = (np.array(joints), env.unwrapped.world.state(), info["outcome"], np.array(frames))
+    env.close()
+    return out
+
+
+@pytest.fixture(scope="module")
+def clean_pour() -> tuple:
+    return _pour([])
+
+
+@pytest.mark.parametrize("factor", FACTORS)
+def test_a_perturbed_pour_in_the_environment_is_its_clean_twins_physics(clean_pour, factor):
+    """With the water in it (whose contacts amplify any difference in what the solver is given): every factor
+    changes the frames and nothing that physics computes, step by step, to the bit."""
+    (q0, s0, o0, f0), (q1, s1, o1, f1) = clean_pour, _pour([factor])
+    assert o0["poured"] > 0 and o0 == o1
+    np.testing.assert_array_equal(q0, q1)
+    np.testing.assert_array_equal(s0, s1)
+    assert not np.array_equal(f0, f1)                                # the factor is seen

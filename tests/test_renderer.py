@@ -11,7 +11,7 @@ import gymnasium as gym
 import h5py
 import numpy as np
 import pytest
-from helpers import cli_here, one_line_error
+from helpers import cli_here, one_line_error, run_cli
 
 import workbench.envs  # noqa: F401
 from workbench import render
@@ -25,9 +25,9 @@ TINY = ("--resolution", "32x24", "--quiet", "--workers", "1", "--seed", "3")
 
 
 def collect(out: Path, renderer: str, *extra: str) -> Path:
-    proc = cli_here("collect", "--tasks", "pour", "take_spoon", "--simple", "1", "--complex", "0", *TINY,
-                    "--renderer", renderer, "--out", str(out), *extra)
-    assert proc.returncode == 0, proc.stderr
+    """A small collection in a process of its own, as a user's command runs (an EGL world a process)."""
+    run_cli("collect", "--tasks", "pour", "take_spoon", "--simple", "1", "--complex", "0", *TINY,
+            "--renderer", renderer, "--out", str(out), *extra, check=True)
     return out
 
 
@@ -157,3 +157,19 @@ def test_the_environment_draws_with_egl_and_steps_the_same_physics():
     assert np.abs(runs["tiny"][0].astype(int) - runs["egl"][0]).mean() > 5
     with pytest.raises(ValueError, match="renderer must be one of"):
         gym.make("workbench/TakeSpoon-v0", renderer="vulkan")
+
+
+@needs_egl
+def test_egl_frames_do_not_depend_on_the_workers_history(tmp_path):
+    """A worker's later demos are drawn as a fresh worker draws them (the plug-in's first frames of a new scene
+    still show the last one: render.EGL_WARM_FRAMES are thrown away)."""
+    runs = {}
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}.hdf5"
+        run_cli("collect", "--tasks", "pour", "--simple", "2", "--complex", "1", "--resolution", "96x72",
+                "--quiet", "--seed", "900", "--renderer", "egl", "--workers", workers, "--out", str(out), check=True)
+        with h5py.File(out) as f:
+            runs[workers] = {d: f["data"][d]["obs/agentview_image"][()] for d in f["data"]}
+    assert runs["1"].keys() == runs["2"].keys()
+    for d in runs["1"]:
+        np.testing.assert_array_equal(runs["1"][d], runs["2"][d], err_msg=d)

@@ -74,7 +74,8 @@ def test_run_study_takes_its_steps_in_order_and_refuses_another_plan(tmp_path):
     study = _Study(ctx, {"seed": 0})
     assert run_study(study, Resources()) == {"trained": {}}
     assert study.steps == ["plans", "jobs", "evaluations", "report"]
-    assert json.loads((runs / "plan.json").read_text()) == {"seed": 0}
+    written = json.loads((runs / "plan.json").read_text())
+    assert written.pop("machine")["cpu"] and written == {"seed": 0}       # the plan, and the machine it ran on
     other = _Study(ctx, {"seed": 1})
     with pytest.raises(WorkbenchError, match="--force"):
         run_study(other, Resources())

@@ -21,11 +21,14 @@ from workbench.errors import WorkbenchError
 
 RENDERERS = ("tiny", "egl", "auto")
 DEFAULT_RENDERER = "tiny"            # every dataset and model made before there was a choice is TinyRenderer's
-# auto picks EGL from this many pixels a frame. On Mesa's llvmpipe (2 cores) EGL's frame costs 50-120 ms at any size
-# and TinyRenderer's grows with the pixels: EGL is 0.37x as fast at 320x240, 1.08x at 640x480 (1.03x in a 2-worker
-# collection, whose files are 4x larger: EGL's anti-aliased frames compress worse), 1.67x at 960x720, 2.39x at
-# 1280x960 (benchmarks/env_step.py --renderers; docs/throughput.md). From 800x600 it pays.
+# auto picks EGL from this many pixels a frame. On Mesa's llvmpipe (2 cores) EGL's frame costs 20-60 ms and grows
+# slowly with its size, TinyRenderer's grows with the pixels: EGL gives 0.4x TinyRenderer's environment steps/s at
+# 160x120 and 1.35-1.46x at 640x480 in one process, but 1.05x in a 2-worker collection at 640x480, whose files are
+# 4.4x larger (anti-aliased frames compress worse); per frame 1.7x at 960x720 (docs/throughput.md). From 800x600 it pays.
 EGL_FROM_PIXELS = 800 * 600
+# frames EGL draws of a new scene and throws away: the plug-in's first two after a build still show some of the
+# scene it drew before (on llvmpipe, 0.3% of the pixels), so a demo's frames would depend on the worker's history
+EGL_WARM_FRAMES = 2
 HEADER = {"tiny": "ER_TINY_RENDERER", "egl": "ER_BULLET_HARDWARE_OPENGL"}      # env_kwargs["renderer"]'s words
 
 

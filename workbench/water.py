@@ -48,12 +48,39 @@ def lattice(cat: Catalogue, cup: CupSpec, n: int) -> np.ndarray:
     return np.array(pts[:n])
 
 
+PARKED_AT = (1000.0, 0.0, 0.0)     # where the water waits, metres: beyond every camera's far plane, touching nothing
+PARKED_STEP = 0.05                 # between waiting particles: further apart than a contact is looked for
+
+
+def make(bc: BulletClient, cat: Catalogue, cup: CupSpec, arm: int) -> list[int]:
+    """The particles a cup of spec `cup` holds, made with the scene where they wait (PARKED_AT, apart, falling
+    freely) until `pour_into` fills the cup with them: made later, mid-episode, they would take body ids a
+    perturbation's decor had freed (world.py), and Bullet's solver sweeps bodies in that order."""
+    n = particle_count(cat, cup)
+    x0, y0, z0 = PARKED_AT
+    side = math.ceil(math.sqrt(n))
+    return _bodies(bc, cat, arm, [(x0 + PARKED_STEP * (i % side), y0 + PARKED_STEP * (i // side), z0) for i in range(n)])
+
+
+def pour_into(bc: BulletClient, cat: Catalogue, ids: list[int], cup_body: int, cup: CupSpec) -> None:
+    """Put the waiting particles `ids` into `cup_body` (a cup of spec `cup`, wherever it stands), at rest in their
+    lattice at its bottom."""
+    pos, orn = link_frame(bc, cup_body)
+    for b, x in zip(ids, lattice(cat, cup, len(ids))):
+        bc.resetBasePositionAndOrientation(b, bc.multiplyTransforms(pos, orn, tuple(x), (0, 0, 0, 1))[0], (0, 0, 0, 1))
+        bc.resetBaseVelocity(b, (0, 0, 0), (0, 0, 0))
+
+
 def spawn(bc: BulletClient, cat: Catalogue, cup_body: int, cup: CupSpec, arm: int) -> list[int]:
-    """Fill `cup_body` (a cup of spec `cup`, wherever it stands) with its particles; their body ids."""
-    part = cat.particles
+    """Fill `cup_body` (a cup of spec `cup`, wherever it stands) with new particles; their body ids."""
     pos, orn = link_frame(bc, cup_body)
     local = lattice(cat, cup, particle_count(cat, cup))
-    world = [bc.multiplyTransforms(pos, orn, tuple(x), (0, 0, 0, 1))[0] for x in local]
+    return _bodies(bc, cat, arm, [bc.multiplyTransforms(pos, orn, tuple(x), (0, 0, 0, 1))[0] for x in local])
+
+
+def _bodies(bc: BulletClient, cat: Catalogue, arm: int, world: list) -> list[int]:
+    """Particles at the points `world`, as the catalogue makes them: spheres the arm passes through."""
+    part = cat.particles
     col = bc.createCollisionShape(p.GEOM_SPHERE, radius=part.radius)
     vis = bc.createVisualShape(p.GEOM_SPHERE, radius=part.radius, rgbaColor=part.rgba)
     ids: list[int] = []

@@ -15,7 +15,7 @@ from workbench.arm import JOINT_NAMES, TCP_LINK, load_arm
 from workbench.bullet import connect, p, quiet_fds
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key, linear_depth, pybullet_matrices
 from workbench.constants import PHYSICS_HZ
-from workbench.render import DEFAULT_RENDERER, load_egl, resolve
+from workbench.render import DEFAULT_RENDERER, EGL_WARM_FRAMES, load_egl, resolve
 from workbench.scenes.catalogue import Catalogue, CupSpec, Light
 from workbench.tasks import get_task
 from workbench.tasks.base import SceneSpec
@@ -58,6 +58,8 @@ class World:
         self.held_constraint: int | None = None
         self.held_body: int | None = None     # what the gripper holds (a held object, or a grasped spoon)
         self.particles: list[int] = []        # the pour's water, once it is poured (water.py)
+        self.waiting: list[int] = []          # ... and before, where it waits
+        self.decor: list[tuple[int, tuple, tuple]] = []
         self._flag = p.ER_BULLET_HARDWARE_OPENGL if self.renderer == "egl" else p.ER_TINY_RENDERER
 
     # --- building -------------------------------------------------------------------------------
@@ -89,12 +91,20 @@ class World:
             body = bc.loadURDF(str(urdf_path(spec.held.urdf)), wpos, worn)
             self.bodies.append(body)
             self.attach(body)
+        self.waiting = []                     # the water, made with the scene, until it is poured (water.make)
+        if spec.held is not None and get_task(spec.task).pours_water and self.cat.particles.mode == "particles":
+            self.waiting = water.make(bc, self.cat, self.cat.cup(spec.held.variant), self.arm)
         self._look(perturbation)
+        if self.renderer == "egl":          # its first two frames of a new scene still show some of the last one's
+            for _ in range(EGL_WARM_FRAMES):
+                self._render()
+            self.frame = 0
 
     def _look(self, pert: perturb.Perturbation | None) -> None:
         """Apply a demo's perturbation to what the cameras see (the light, colours, visual-only objects, the
         cameras, the sensor); physics is left as it was. Every build starts from the catalogue's look."""
         self.perturbation, self.frame = pert, 0
+        self.decor: list[tuple[int, tuple, tuple]] = []    # (visual shape, position, orientation): `_decor`
         self.light, self.matrices, self.views = self.cat.light.render_args(), dict(self.nominal), self.cat.cameras
         if pert is None:
             return
@@ -123,8 +133,10 @@ class World:
             for xyz, size in WALLS:
                 self._decor("box", size, bg["wall"], xyz, 0.0)
 
-    def _decor(self, shape: str, size, rgba, xyz, yaw: float) -> int:
-        """A visual-only body (no collision shape: physics never meets it), standing at `xyz`."""
+    def _decor(self, shape: str, size, rgba, xyz, yaw: float) -> None:
+        """A visual-only thing standing at `xyz`, in the frames and never in physics: its body exists only while a
+        frame is drawn (`_decor_shown`). A body without a collision shape still changes what Bullet's solver does
+        with the water's contacts (a perturbed pour would drift from its clean twin); one made and removed does not."""
         if shape == "sphere":
             vis = self.bc.createVisualShape(p.GEOM_SPHERE, radius=size[0] / 2, rgbaColor=rgba)
         elif shape == "cylinder":
@@ -132,7 +144,17 @@ class World:
         else:
             vis = self.bc.createVisualShape(p.GEOM_BOX, halfExtents=[s / 2 for s in size], rgbaColor=rgba)
         z = xyz[2] if shape != "sphere" else size[0] / 2
-        return self.bc.createMultiBody(0, -1, vis, [xyz[0], xyz[1], z], self.bc.getQuaternionFromEuler((0, 0, yaw)))
+        self.decor.append((vis, (xyz[0], xyz[1], z), self.bc.getQuaternionFromEuler((0, 0, yaw))))
+
+    @contextlib.contextmanager
+    def _decor_shown(self):
+        """The decor's bodies, for the frames drawn inside (none where there is no decor)."""
+        bodies = [self.bc.createMultiBody(0, -1, vis, pos, orn) for vis, pos, orn in self.decor]
+        try:
+            yield
+        finally:
+            for b in bodies:
+                self.bc.removeBody(b)
 
     def _pattern(self, rgba, texture: dict) -> str:
         """A two-colour checker of the drawn period, written once per process as a PNG the renderer loads."""
@@ -212,7 +234,11 @@ class World:
     def pour_water(self, cup_body: int, cup: CupSpec) -> None:
         """Fill `cup_body` with the catalogue's particles (once; water.py), unless they are switched off."""
         if not self.particles and self.cat.particles.mode == "particles":
-            self.particles = water.spawn(self.bc, self.cat, cup_body, cup, self.arm)
+            if self.waiting and len(self.waiting) == water.particle_count(self.cat, cup):
+                water.pour_into(self.bc, self.cat, self.waiting, cup_body, cup)
+                self.particles, self.waiting = self.waiting, []
+            else:                                           # a cup the scene did not hold: made now
+                self.particles = water.spawn(self.bc, self.cat, cup_body, cup, self.arm)
 
     def jaws_touch(self, body: int, tol: float = 0.002) -> bool:
         """Both jaws (the fixed one on `gripper`, the moving `jaw`) within `tol` of `body`."""
@@ -239,6 +265,10 @@ class World:
     def render(self) -> dict[str, np.ndarray]:
         """Every camera's frame by its dataset key: `obs/<camera>_image` RGB (H, W, 3) uint8 and, if asked for,
         `obs/<camera>_depth` (H, W, 1) float32, metres along the optical axis."""
+        with self._decor_shown():
+            return self._render()
+
+    def _render(self) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}
         for cam in self.cameras:
             view, proj = self.matrices[cam]

@@ -160,6 +160,7 @@ class Task(ABC):
     grasp_below: float = 0.0           # ... once the gripper command is under this (its jaws are closing)
     release_above: float | None = None  # a held object is let go once the gripper command is over this (None: never)
     free_roles: tuple[str, ...] = ()   # the table objects physics may move (the rest stand still); a held one always
+    pours_water: bool = False          # its held cup holds the catalogue's water (World.build makes the particles)
 
     def describe(self) -> str:
         """The task's instruction, or one made from its name ("tap cup") for a task that gives none."""

@@ -43,6 +43,7 @@ class Pour(Task):
     home_gripper = 0.0
     descent = Descent(APPROACH, PITCHES, reach_s=1.0, descend_s=0.4, steps=4)
     free_roles = ("target_cup",)
+    pours_water = True
 
     def held(self, rng: np.random.Generator, cat: Catalogue) -> Held:
         variant = choose(rng, [c.name for c in cat.cups])

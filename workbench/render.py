@@ -11,8 +11,8 @@ a `World` loads it or not at its start and never switches.
 from __future__ import annotations
 
 import functools
+import importlib.util
 import os
-import pkgutil
 import sys
 import tempfile
 import warnings
@@ -63,10 +63,11 @@ def _captured(fn):
 def load_egl(bc) -> str:
     """Load the EGL plug-in into client `bc`; the GL renderer's name (e.g. 'llvmpipe (LLVM 15.0.6, 256 bits)').
     RendererError, in one line, where it cannot load."""
-    loader = pkgutil.get_loader("eglRenderer")
-    if loader is None:
+    spec = importlib.util.find_spec("eglRenderer")
+    if spec is None or spec.origin is None:
         raise RendererError("--renderer egl: this pybullet has no eglRenderer plug-in")
-    plugin, said = _captured(lambda: bc.loadPlugin(loader.get_filename(), "_eglRendererPlugin"))  # type: ignore[union-attr]
+    origin = spec.origin
+    plugin, said = _captured(lambda: bc.loadPlugin(origin, "_eglRendererPlugin"))
     gl = next((line.split("=", 1)[1].strip() for line in said.splitlines() if line.startswith("GL_RENDERER=")), None)
     if plugin < 0 or gl is None:
         raise RendererError("--renderer egl: the EGL plug-in did not load here (no EGL display or GL driver: "

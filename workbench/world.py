@@ -59,7 +59,7 @@ class World:
         self.held_body: int | None = None     # what the gripper holds (a held object, or a grasped spoon)
         self.particles: list[int] = []        # the pour's water, once it is poured (water.py)
         self.waiting: list[int] = []          # ... and before, where it waits
-        self.decor: list[tuple[int, tuple, tuple]] = []
+        self.decor: list[tuple[int, tuple, tuple]] = []   # what perturb's decor looks like (`_decor`)
         self._flag = p.ER_BULLET_HARDWARE_OPENGL if self.renderer == "egl" else p.ER_TINY_RENDERER
 
     # --- building -------------------------------------------------------------------------------
@@ -104,7 +104,7 @@ class World:
         """Apply a demo's perturbation to what the cameras see (the light, colours, visual-only objects, the
         cameras, the sensor); physics is left as it was. Every build starts from the catalogue's look."""
         self.perturbation, self.frame = pert, 0
-        self.decor: list[tuple[int, tuple, tuple]] = []    # (visual shape, position, orientation): `_decor`
+        self.decor = []                                    # (visual shape, position, orientation): `_decor`
         self.light, self.matrices, self.views = self.cat.light.render_args(), dict(self.nominal), self.cat.cameras
         if pert is None:
             return

@@ -9,10 +9,10 @@ from pathlib import Path
 from workbench.atomic import leftovers
 from workbench.collect.hints import REMAKE
 from workbench.errors import WorkbenchError
-from workbench.render import mix_refused
 from workbench.recorders.hdf5 import READ_ERRORS, check_dataset, copy_part
 from workbench.recorders.meta import DatasetMeta, demo_index, demo_order
 from workbench.recorders.reading import open_dataset
+from workbench.render import mix_refused
 
 
 def resolve_out(out: Path) -> Path:

@@ -11,10 +11,10 @@ from workbench.collect.hints import recovery_hint
 from workbench.collect.plan import plan_slots, split_masks
 from workbench.collect.resume import resolve_out
 from workbench.errors import WorkbenchError
-from workbench.render import mix_refused
 from workbench.recorders.hdf5 import check_dataset, merge
 from workbench.recorders.meta import DatasetMeta, demo_name
 from workbench.recorders.reading import open_dataset
+from workbench.render import mix_refused
 
 
 def merge_shards(shards: list[Path], out: Path) -> int:

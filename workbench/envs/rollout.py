@@ -44,8 +44,8 @@ def add_rollout_args(r: argparse.ArgumentParser) -> None:
     from workbench.envs.rewards import REWARD_MODES
     from workbench.envs.video import VIDEO_FORMATS
     from workbench.policies import POLICIES
-    from workbench.scenes.catalogue import WATER_MODES
     from workbench.render import MISMATCH_HELP, RENDERERS
+    from workbench.scenes.catalogue import WATER_MODES
     from workbench.tasks import SCENE_TYPES
 
     w, h = DEFAULT_RESOLUTION

@@ -52,7 +52,7 @@ smoke-grid: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder --durations=40
 
 # the edit-test loop: everything but the collections, trainings and whole studies marked slow
 test-fast: $(STAMP)

@@ -13,6 +13,7 @@ import os
 import shlex
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from workbench.cli_args import (
@@ -47,24 +48,40 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _builtins() -> dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], str]]:
+    """name -> (help, how its flags are added, where its command function lives) of the built-in commands."""
+    from workbench.envs.rollout import add_rollout_args
+
+    return {
+        "collect": ("record IK-scripted demonstrations to HDF5", add_collect_args, "cmd_collect"),
+        "train": ("train MSRnet or a baseline on a dataset", add_train_args, "cmd_train"),
+        "merge": ("merge shard files of one collection into a single dataset", add_merge_args, "cmd_merge"),
+        "info": ("summarise a dataset", add_info_args, "cmd_info"),
+        "verify": ("check that every planned demo is present, whole and matches its checksum", add_verify_args,
+                   "cmd_verify"),
+        "show": ("contact sheet PNG of initial frames (and a GIF of one demo)", add_show_args, "cmd_show"),
+        "export": ("write a dataset in another tool's format (LeRobot v3.0)", add_export_args, "cmd_export"),
+        "rollout": ("score a policy (expert, replay, msrnet, bc, or your own) in the Gymnasium environments by "
+                    "physical outcome; eval_info.json", add_rollout_args, "cmd_rollout"),
+    }
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The CLI's parser. Given the built-in `command` being run, only its flags are built and no plug-in is read:
+    the others' flags import torch and every plug-in, seconds a call for a `collect` that needs neither."""
     top = _Parser(prog="workbench", description=__doc__)
     sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    add_collect_args(sub.add_parser("collect", help="record IK-scripted demonstrations to HDF5"))
-    add_train_args(sub.add_parser("train", help="train MSRnet or a baseline on a dataset"))
-    add_merge_args(sub.add_parser("merge", help="merge shard files of one collection into a single dataset"))
-    add_info_args(sub.add_parser("info", help="summarise a dataset"))
-    add_verify_args(sub.add_parser("verify", help="check that every planned demo is present, whole and matches its "
-                                                  "checksum"))
-    add_show_args(sub.add_parser("show", help="contact sheet PNG of initial frames (and a GIF of one demo)"))
-    from workbench.envs.rollout import add_rollout_args, cmd_rollout
+    builtins = _builtins()
+    for name, (help_text, add_args, _) in builtins.items():
+        parser = sub.add_parser(name, help=help_text)
+        if command in (None, name):
+            add_args(parser)
+    from workbench.envs.rollout import cmd_rollout
 
-    add_export_args(sub.add_parser("export", help="write a dataset in another tool's format (LeRobot v3.0)"))
-
-    add_rollout_args(sub.add_parser("rollout", help="score a policy (expert, replay, msrnet, bc, or your own) in the "
-                                                    "Gymnasium environments by physical outcome; eval_info.json"))
-    COMMANDS.update({"collect": cmd_collect, "train": cmd_train, "merge": cmd_merge, "info": cmd_info,
-                     "verify": cmd_verify, "show": cmd_show, "rollout": cmd_rollout, "export": cmd_export})
+    here = globals() | {"cmd_rollout": cmd_rollout}
+    COMMANDS.update({name: here[fn] for name, (_, _, fn) in builtins.items()})
+    if command in builtins:
+        return top
     for ep, register in plugins("workbench.commands", "command"):    # the analysis commands, and any plug-in's
         try:
             COMMANDS.update(register(sub))
@@ -322,7 +339,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     started = time.time()
     try:
-        args = build_parser().parse_args(argv)
+        first = next((a for a in argv if not a.startswith("-")), None)       # the command, if one is named first
+        args = build_parser(first if argv and argv[0] == first else None).parse_args(argv)
     except WorkbenchError as exc:            # a task plugin that does not load, named in one line
         print(f"workbench: error: {one_line(exc)}", file=sys.stderr)
         return 2

@@ -25,9 +25,9 @@ def main() -> None:
     ap.add_argument("--demos-per-task", type=int, default=10)
     ap.add_argument("--resolutions", nargs="+", default=["160x120", "640x480"])
     a = ap.parse_args()
-    from rollout_workers import machine  # this folder is on the path when run as a script
+    from workbench.machine import machine_line
 
-    print(f"machine: {machine()}")
+    print(f"machine: {machine_line()}")
     with tempfile.TemporaryDirectory() as tmp:
         for res in a.resolutions:
             data, out = Path(tmp) / f"{res}.hdf5", Path(tmp) / f"{res}-lerobot"

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -29,16 +27,6 @@ def rate(out: Path, episodes: int, resolution: str, extra: list[str]) -> tuple[f
     subprocess.run(cmd, check=True, cwd=ROOT, capture_output=True, text=True)
     elapsed = time.perf_counter() - t0
     return episodes / elapsed, json.loads((out / "eval_info.json").read_text())["per_episode"]
-
-
-def machine() -> str:
-    import torch
-
-    model = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                  if ln.startswith("model name")), platform.processor())
-    flags = Path("/proc/cpuinfo").read_text()
-    simd = [f for f in ("avx512f", "avx512_bf16", "amx_tile", "avx2") if f" {f}" in flags]
-    return f"{model}, {os.cpu_count()} cores, {'/'.join(simd)}, torch {torch.__version__}"
 
 
 def main() -> None:
@@ -62,7 +50,9 @@ def main() -> None:
                 rates[k].append(eps_s)
                 episodes[k] = [{x: v for x, v in e.items()} for e in per]
     base = statistics.median(rates["1 worker"])
-    print(f"machine: {machine()}")
+    from workbench.machine import machine_line
+
+    print(f"machine: {machine_line()}")
     print(f"rollout of the expert, CoffeeMaker-v0, {a.episodes} episodes at {a.resolution}, {a.rounds} round(s):")
     for k, v in rates.items():
         print(f"  {k:16s} {statistics.median(v):6.3f} episodes/s   {statistics.median(v) / base:5.2f}x one worker")

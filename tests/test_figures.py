@@ -42,7 +42,7 @@ from workbench.analysis.studies.robustness import (  # noqa: E402
 )
 from workbench.analysis.studies.scaling import free_y, plot_scaling  # noqa: E402
 from workbench.analysis.studies.study import StudyRun  # noqa: E402
-from workbench.rates import rate, wilson  # noqa: E402
+from workbench.rates import rate, rate_counts  # noqa: E402
 
 RADII = ("4.5", "2.25")
 TASKS = ("pour", "take_spoon", "stir")
@@ -89,24 +89,19 @@ def assert_legend_clear(fig) -> None:
             assert not overlaps(box, ax.get_window_extent(r)), (leg, ax.get_title())
 
 
-def rate_of(k: int, n: int) -> dict:
-    lo, hi = wilson(k, n)
-    return {"rate": k / n, "ci95": [lo, hi], "k": k, "n": n}
-
-
 # --- Tables I-III ---------------------------------------------------------------------------------------------------
 
 def table_block(test_set: str, file: str, shift: int, ceiling: bool = True) -> dict:
 
     cols = ["pre_rate_4.5", "pre_rate_2.25", "rea_rate"]
     rows = [{"label": label, "test_set": file, "n": 30, "paper": dict(zip(cols, paper)),
-             "ours": {"pre_rate_4.5": rate_of(k45 - shift, 30), "pre_rate_2.25": rate_of(k225, 30),
-                      "rea_rate": rate_of(30, 30)}}
+             "ours": {"pre_rate_4.5": rate_counts(k45 - shift, 30), "pre_rate_2.25": rate_counts(k225, 30),
+                      "rea_rate": rate_counts(30, 30)}}
             for label, paper, k45, k225 in (("MSRnet without SSP", [0.767, 0.567, 1.0], 30, 20),
                                             ("MSRnet", [0.833, 0.70, 1.0], 29, 22))]
     refs = [(FLOOR, 3, 1)] + ([(CEILING, 30, 30)] if ceiling else [])
     rows += [{"label": label, "test_set": file, "n": 30, "paper": dict.fromkeys(cols),
-              "ours": {"pre_rate_4.5": rate_of(a, 30), "pre_rate_2.25": rate_of(b, 30), "rea_rate": None}}
+              "ours": {"pre_rate_4.5": rate_counts(a, 30), "pre_rate_2.25": rate_counts(b, 30), "rea_rate": None}}
              for label, a, b in refs]
     return {"title": "Multi-task and task-specific model", "columns": cols, "test_set": test_set, "rows": rows}
 
@@ -309,8 +304,8 @@ def test_the_bc_study_writes_both_figures(tmp_path, monkeypatch, figures):
 # --- scaling --------------------------------------------------------------------------------------------------------
 
 def scaling_index() -> dict:
-    rows = [{"demos_per_task": n, "pre_rate": {"4.5": rate_of(a, 300), "2.25": rate_of(b, 300)},
-             "floor": {"4.5": rate_of(32, 300), "2.25": rate_of(6, 300)}}
+    rows = [{"demos_per_task": n, "pre_rate": {"4.5": rate_counts(a, 300), "2.25": rate_counts(b, 300)},
+             "floor": {"4.5": rate_counts(32, 300), "2.25": rate_counts(6, 300)}}
             for n, a, b in ((100, 204, 83), (300, 276, 215), (1000, 298, 222))]
     return {"profile": "cpu", "test_dataset": "data/test.hdf5", "rows": rows}
 
@@ -353,13 +348,13 @@ def robustness_index(models: dict[str, tuple[int, int]]) -> dict:
     for m, (clean, other) in models.items():
         for key in TEST_SETS:
             k = clean if key == "clean" else other
-            row = {"model": m, "test_set": key, "n": 30, "pre_rate": {r: rate_of(k, 30) for r in RADII}}
+            row = {"model": m, "test_set": key, "n": 30, "pre_rate": {r: rate_counts(k, 30) for r in RADII}}
             if key != "clean":
                 d = (clean - other) / 30
                 row["drop"] = {r: {"diff": d, "ci95": [d - 0.1, d + 0.1]} for r in RADII}
             rows.append(row)
     return {"profile": "smoke", "radii": list(RADII), "rows": rows, "tests": {"clean": "runs/rb/test.hdf5"},
-            "floor": {r: rate_of(3, 30) for r in RADII}, "randomise": [["light", 1.0]]}
+            "floor": {r: rate_counts(3, 30) for r in RADII}, "randomise": [["light", 1.0]]}
 
 
 def test_the_robustness_figure_shows_both_radii_every_model_and_its_clean_level(tmp_path, figures):

@@ -13,20 +13,23 @@ import numpy as np
 
 
 @contextlib.contextmanager
-def quiet_fds():
-    """Send fds 1 and 2 to /dev/null for the duration (Python-level streams are flushed first)."""
+def quiet_fds(into: int | None = None):
+    """Send fds 1 and 2 to /dev/null (or to the open file descriptor `into`, to read what was said) for the
+    duration (Python-level streams are flushed first, and, into a file, at the end too)."""
     sys.stdout.flush()
     sys.stderr.flush()
     saved = [os.dup(1), os.dup(2)]
-    devnull = os.open(os.devnull, os.O_WRONLY)
+    target = os.open(os.devnull, os.O_WRONLY) if into is None else into
     try:
-        os.dup2(devnull, 1)
-        os.dup2(devnull, 2)
+        os.dup2(target, 1)
+        os.dup2(target, 2)
         yield
     finally:
+        if into is not None:
+            sys.stdout.flush()
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)
-        for fd in (*saved, devnull):
+        for fd in (*saved, *([target] if into is None else [])):
             os.close(fd)
 
 

@@ -48,21 +48,21 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _builtins() -> dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], str]]:
-    """name -> (help, how its flags are added, where its command function lives) of the built-in commands."""
-    from workbench.envs.rollout import add_rollout_args
+def _builtins() -> dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[..., int]]]:
+    """name -> (help, how its flags are added, its command function) of the built-in commands."""
+    from workbench.envs.rollout import add_rollout_args, cmd_rollout
 
     return {
-        "collect": ("record IK-scripted demonstrations to HDF5", add_collect_args, "cmd_collect"),
-        "train": ("train MSRnet or a baseline on a dataset", add_train_args, "cmd_train"),
-        "merge": ("merge shard files of one collection into a single dataset", add_merge_args, "cmd_merge"),
-        "info": ("summarise a dataset", add_info_args, "cmd_info"),
+        "collect": ("record IK-scripted demonstrations to HDF5", add_collect_args, cmd_collect),
+        "train": ("train MSRnet or a baseline on a dataset", add_train_args, cmd_train),
+        "merge": ("merge shard files of one collection into a single dataset", add_merge_args, cmd_merge),
+        "info": ("summarise a dataset", add_info_args, cmd_info),
         "verify": ("check that every planned demo is present, whole and matches its checksum", add_verify_args,
-                   "cmd_verify"),
-        "show": ("contact sheet PNG of initial frames (and a GIF of one demo)", add_show_args, "cmd_show"),
-        "export": ("write a dataset in another tool's format (LeRobot v3.0)", add_export_args, "cmd_export"),
+                   cmd_verify),
+        "show": ("contact sheet PNG of initial frames (and a GIF of one demo)", add_show_args, cmd_show),
+        "export": ("write a dataset in another tool's format (LeRobot v3.0)", add_export_args, cmd_export),
         "rollout": ("score a policy (expert, replay, msrnet, bc, or your own) in the Gymnasium environments by "
-                    "physical outcome; eval_info.json", add_rollout_args, "cmd_rollout"),
+                    "physical outcome; eval_info.json", add_rollout_args, cmd_rollout),
     }
 
 
@@ -76,10 +76,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         parser = sub.add_parser(name, help=help_text)
         if command in (None, name):
             add_args(parser)
-    from workbench.envs.rollout import cmd_rollout
-
-    here = globals() | {"cmd_rollout": cmd_rollout}
-    COMMANDS.update({name: here[fn] for name, (_, _, fn) in builtins.items()})
+    COMMANDS.update({name: fn for name, (_, _, fn) in builtins.items()})
     if command in builtins:
         return top
     for ep, register in plugins("workbench.commands", "command"):    # the analysis commands, and any plug-in's
@@ -339,8 +336,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     started = time.time()
     try:
-        first = next((a for a in argv if not a.startswith("-")), None)       # the command, if one is named first
-        args = build_parser(first if argv and argv[0] == first else None).parse_args(argv)
+        args = build_parser(argv[0] if argv and not argv[0].startswith("-") else None).parse_args(argv)
     except WorkbenchError as exc:            # a task plugin that does not load, named in one line
         print(f"workbench: error: {one_line(exc)}", file=sys.stderr)
         return 2

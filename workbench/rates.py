@@ -31,7 +31,11 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
 def rate(flags) -> dict:
     """{"rate", "ci95", "k", "n"} of a list of booleans."""
     flags = [bool(f) for f in flags]
-    k, n = sum(flags), len(flags)
+    return rate_counts(sum(flags), len(flags))
+
+
+def rate_counts(k: int, n: int) -> dict:
+    """{"rate", "ci95", "k", "n"} of k successes in n (the results files' rate, from its counts)."""
     lo, hi = wilson(k, n)
     return {"rate": (k / n) if n else None, "ci95": [lo, hi], "k": k, "n": n}
 

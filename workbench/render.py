@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import functools
 import importlib.util
-import os
-import sys
 import tempfile
 import warnings
 
@@ -22,8 +20,8 @@ from workbench.errors import WorkbenchError
 RENDERERS = ("tiny", "egl", "auto")
 DEFAULT_RENDERER = "tiny"            # every dataset and model made before there was a choice is TinyRenderer's
 # auto picks EGL from this many pixels a frame. On Mesa's llvmpipe (2 cores) EGL's frame costs 20-60 ms and grows
-# slowly with its size, TinyRenderer's grows with the pixels: EGL gives 0.4x TinyRenderer's environment steps/s at
-# 160x120 and 1.35-1.46x at 640x480 in one process, but 1.05x in a 2-worker collection at 640x480, whose files are
+# slowly with its size, TinyRenderer's grows with the pixels: EGL gives 0.42x TinyRenderer's environment steps/s at
+# 160x120 and 1.36-1.55x at 640x480 in one process, but 1.05x in a 2-worker collection at 640x480, whose files are
 # 4.4x larger (anti-aliased frames compress worse); per frame 1.7x at 960x720 (docs/throughput.md). From 800x600 it pays.
 EGL_FROM_PIXELS = 800 * 600
 # frames EGL draws of a new scene and throws away: the plug-in's first two after a build still show some of the
@@ -36,26 +34,21 @@ MISMATCH_HELP = ("score a model on frames of another renderer than its training 
                  "out of distribution), marked in the results")
 
 
+NO_EGL = ("--renderer egl: the EGL plug-in did not load here (no EGL display or GL driver: libegl1 and a Mesa or "
+          "GPU driver are needed); use --renderer tiny")
+
+
 class RendererError(WorkbenchError):
     """The EGL renderer was asked for and cannot load here."""
 
 
 def _captured(fn):
     """Run fn() with fds 1 and 2 sent to a file (the plug-in prints its GL strings there); (result, the text)."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
+    from workbench.bullet import quiet_fds
+
     with tempfile.TemporaryFile(mode="w+b") as out:
-        try:
-            os.dup2(out.fileno(), 1)
-            os.dup2(out.fileno(), 2)
+        with quiet_fds(into=out.fileno()):
             result = fn()
-        finally:
-            sys.stdout.flush()
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            for fd in saved:
-                os.close(fd)
         out.seek(0)
         return result, out.read().decode(errors="replace")
 
@@ -70,8 +63,7 @@ def load_egl(bc) -> str:
     plugin, said = _captured(lambda: bc.loadPlugin(origin, "_eglRendererPlugin"))
     gl = next((line.split("=", 1)[1].strip() for line in said.splitlines() if line.startswith("GL_RENDERER=")), None)
     if plugin < 0 or gl is None:
-        raise RendererError("--renderer egl: the EGL plug-in did not load here (no EGL display or GL driver: "
-                            "libegl1 and a Mesa or GPU driver are needed); use --renderer tiny")
+        raise RendererError(NO_EGL)
     return gl
 
 
@@ -99,8 +91,7 @@ def resolve(name: str, resolution: tuple[int, int]) -> str:
         return "tiny"
     if name == "egl":
         if egl_renderer() is None:
-            raise RendererError("--renderer egl: the EGL plug-in did not load here (no EGL display or GL driver: "
-                                "libegl1 and a Mesa or GPU driver are needed); use --renderer tiny")
+            raise RendererError(NO_EGL)
         return "egl"
     if resolution[0] * resolution[1] < EGL_FROM_PIXELS:
         return "tiny"

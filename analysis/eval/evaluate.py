@@ -26,7 +26,7 @@ from workbench.policies.goal.predict import predict
 from workbench.policies.loading import load_policy_model, policy_of
 from workbench.recorders.meta import collection_seed, data_renderer, data_resolution, dataset_fingerprint
 from workbench.render import mismatch
-from workbench.train.checkpoint import SEEN, load_checkpoint, seen_flags_of
+from workbench.train.checkpoint import SEEN, load_checkpoint, seen_flags_of, trained_renderer
 from workbench.train.data import CMDataset, Sample, require_views, select_demos
 from workbench.train.loss import denormalise
 from workbench.train.precision import resolve_precision
@@ -66,8 +66,7 @@ def evaluate(checkpoint: Path, dataset: Path | None = None, split: str = "test",
         check_out(Path(out), provenance(checkpoint, dataset, split, scenes, radii), overwrite)
     own_task = model.cfg.own_task
     require_views(dataset, model.cfg.cameras, model.cfg.depth)
-    other_renderer = mismatch(ck["config"].get("train", {}).get("data_renderer"), data_renderer(dataset),
-                              allow_renderer_mismatch)
+    other_renderer = mismatch(trained_renderer(ck), data_renderer(dataset), allow_renderer_mismatch)
     offered = select_demos(dataset, split, scenes, own_task)
     samples = [s for s in offered if s.task in model.cfg.tasks]
     left_out = {t: sum(s.task == t for s in offered) for t in sorted({s.task for s in offered} - set(model.cfg.tasks))}

@@ -67,7 +67,8 @@ def check_overwrite(path: Path, result: dict, overwrite: bool) -> None:
 def write_results(result: dict, out: Path) -> tuple[Path, Path]:
     """results.json (atomically) and a per-sample CSV beside it; the results record the machine (workbench/machine.py)
     unless whoever made them already did."""
-    result.setdefault("machine", machine_record())
+    if "machine" not in result:                # evaluate records its own, with the device and precision
+        result["machine"] = machine_record()
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.json"
     write_json(path, result)

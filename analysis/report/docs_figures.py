@@ -18,14 +18,8 @@ from workbench.analysis.report.tables import TEST_SETS, paper_tables, plot_table
 from workbench.analysis.studies.bc import plot_bc_vs_msrnet
 from workbench.analysis.studies.robustness import CLEAN, plot_drops
 from workbench.analysis.studies.scaling import plot_scaling
-from workbench.rates import wilson
+from workbench.rates import rate_counts
 from workbench.tasks import PAPER_RADIUS_KEYS
-
-
-def rate_of(k: int, n: int) -> dict:
-    """A rate dict as the results files hold it, from its counts."""
-    lo, hi = wilson(k, n)
-    return {"rate": k / n if n else None, "ci95": [lo, hi], "k": k, "n": n}
 
 
 def tables_from(numbers: dict) -> dict:
@@ -39,7 +33,7 @@ def tables_from(numbers: dict) -> dict:
         for r in block["rows"]:
             pvals = paper[table]["rows"].get(r.get("paper_row", r["label"]), [None] * len(cols))
             rows.append({"label": r["label"], "test_set": r["test_set"], "n": r["n"],
-                         "ours": {c: rate_of(r[c], r["n"]) if c in r else None for c in cols},
+                         "ours": {c: rate_counts(r[c], r["n"]) if c in r else None for c in cols},
                          "paper": dict(zip(cols, pvals))})
         out[key] = {"title": paper[table]["title"], "columns": cols,
                     "test_set": TEST_SETS.get(test_set, test_set), "rows": rows}
@@ -50,8 +44,8 @@ def scaling_from(numbers: dict) -> dict:
     """plot_scaling's index from figures.json's scaling block."""
     s, n = numbers["scaling"], numbers["scaling"]["n"]
     rows = [{"demos_per_task": r["demos_per_task"],
-             "pre_rate": {k: rate_of(v, n) for k, v in r["pre_rate"].items()},
-             "floor": {k: rate_of(v, n) for k, v in r["floor"].items()}} for r in s["rows"]]
+             "pre_rate": {k: rate_counts(v, n) for k, v in r["pre_rate"].items()},
+             "floor": {k: rate_counts(v, n) for k, v in r["floor"].items()}} for r in s["rows"]]
     return {"profile": s["profile"], "test_dataset": s["test_dataset"], "rows": rows}
 
 
@@ -61,7 +55,7 @@ def _robustness_rows(name: str, model: dict, sets: list[str], n: int) -> list[di
     k, cis = model["pre_rate"], model.get("drop_ci95", {})
     rows = []
     for s in sets:
-        row = {"model": name, "test_set": s, "n": n, "pre_rate": {r: rate_of(v, n) for r, v in k[s].items()}}
+        row = {"model": name, "test_set": s, "n": n, "pre_rate": {r: rate_counts(v, n) for r, v in k[s].items()}}
         if s != CLEAN:
             row["drop"] = {r: {"diff": (k[CLEAN][r] - v) / n, "ci95": cis.get(s, {}).get(r)}
                            for r, v in k[s].items() if r in k[CLEAN]}
@@ -74,14 +68,14 @@ def robustness_from(numbers: dict) -> dict:
     b, n = numbers["robustness"], numbers["robustness"]["n"]
     rows = [row for name, model in b["models"].items() for row in _robustness_rows(name, model, b["test_sets"], n)]
     return {"profile": b["profile"], "radii": list(PAPER_RADIUS_KEYS), "rows": rows,
-            "floor": {r: rate_of(v, n) for r, v in b["floor"].items()}}
+            "floor": {r: rate_counts(v, n) for r, v in b["floor"].items()}}
 
 
 def bc_from(numbers: dict) -> dict:
     """plot_bc_vs_msrnet's index from figures.json's bc block."""
     b = numbers["bc"]
     rows = [{"policy": r["policy"], "scene": r["scene"], "demos_per_task": r["demos_per_task"],
-             "success": rate_of(r["success"], b["n"])} for r in b["rows"]]
+             "success": rate_counts(r["success"], b["n"])} for r in b["rows"]]
     return {"profile": b["profile"], "scenes": b["scenes"], "counts": b["counts"], "rows": rows}
 
 

@@ -52,7 +52,7 @@ def check_plan(runs: Path, plan: dict, force: bool, owned: list[Path], grows: tu
         for p in owned:
             shutil.rmtree(p, ignore_errors=True)
     runs.mkdir(parents=True, exist_ok=True)
-    write_json(path, {k: v for k, v in plan.items() if k not in RECORDED} | {"machine": machine_record()})
+    write_json(path, plan | {"machine": machine_record()})
 
 
 DONE = "done.json"

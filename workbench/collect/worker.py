@@ -13,7 +13,7 @@ from workbench.collect.plan import Slot, attempt_seed
 from workbench.errors import WorkbenchError
 from workbench.expert import run_expert
 from workbench.recorders.hdf5 import write_part
-from workbench.recorders.meta import demo_name
+from workbench.recorders.meta import DatasetMeta, demo_name
 from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import TASKS
 
@@ -27,7 +27,7 @@ def init_worker(cfg: CollectConfig, parts: str, head: dict) -> None:
     cat = cfg.catalogue(load_catalogue())
     WORKER.update(cfg=cfg, cat=cat, ik=PlanarIK(load_arm()), parts=Path(parts), header=head, looks=cfg.looks(),
                   world=World(cat, cfg.resolution, cfg.depth, cfg.cameras, cfg.renderer))
-    drew, recorded = WORKER["world"].gl_renderer, json.loads(head["env_args"])["env_kwargs"].get("gl_renderer")
+    drew, recorded = WORKER["world"].gl_renderer, DatasetMeta(head).env_kwargs.get("gl_renderer")
     if drew != recorded:                  # a Ray node whose GL stack is not the one the header names: no mix
         raise WorkbenchError(f"this worker's EGL renderer is {drew!r}, the collection's header says {recorded!r}: "
                              "one dataset is drawn by one renderer")

@@ -161,7 +161,8 @@ def summarise(episodes: list[dict], eval_s: float, env_tasks: tuple[str, ...], e
 def write_eval_info(out: Path, info: dict, device: str | None = None) -> Path:
     """eval_info.json, recording (in `info` too) the machine it ran on unless `info` does: workbench/machine.py, with
     `device` the policy's."""
-    info.setdefault("machine", machine_record(device))
+    if "machine" not in info:
+        info["machine"] = machine_record(device)
     info, bad = finite(info)
     if bad:
         info["non_finite"] = bad

@@ -173,14 +173,14 @@ def plan(args) -> tuple[RolloutSetup, list[EpisodeSpec], dict[str, Any]]:
     drew = None                                    # the renderer of the model's training data, or of a replay's file
     ck: dict = {}
     if needs == "checkpoint":
-        from workbench.train.checkpoint import load_checkpoint
+        from workbench.train.checkpoint import load_checkpoint, trained_renderer
 
         if args.checkpoint is None:
             raise WorkbenchError(f"--policy {args.policy} needs --checkpoint")
         ck = load_checkpoint(args.checkpoint)          # read once: its views here, its seen record below
         cameras, ck_depth, ck_res = _checkpoint_views(ck)
         depth, res = depth or ck_depth, ck_res or res
-        drew = ck["config"].get("train", {}).get("data_renderer") or "tiny"
+        drew = trained_renderer(ck)
     if args.dataset is not None:
         from workbench.recorders.meta import DatasetMeta
 

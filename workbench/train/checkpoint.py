@@ -43,6 +43,11 @@ def _seen_fault(seen) -> str | None:
     return None
 
 
+def trained_renderer(ck: dict) -> str:
+    """'tiny' or 'egl': the renderer that drew a checkpoint's training frames (one from before the record: tiny)."""
+    return ck["config"].get("train", {}).get("data_renderer") or "tiny"
+
+
 def save_checkpoint(path: Path, payload: dict) -> None:
     """Write under a temporary name, fsync, rename: a kill never leaves half a checkpoint."""
     with atomic_path(Path(path)) as tmp:

@@ -21,10 +21,12 @@ from workbench.machine import machine_line
 
 
 class Clock:
-    """Seconds spent inside named calls, summed (a call inside another is counted in both: see `split`)."""
+    """Seconds spent inside named calls while `on` (inside `env.step`, not `reset`), summed (a call inside another
+    is counted in both: see `split`)."""
 
     def __init__(self) -> None:
         self.spent: dict[str, float] = defaultdict(float)
+        self.on = False
 
     def wrap(self, owner, name: str, key: str) -> None:
         fn = getattr(owner, name)
@@ -34,7 +36,8 @@ class Clock:
             try:
                 return fn(*args, **kwargs)
             finally:
-                self.spent[key] += time.perf_counter() - t0
+                if self.on:
+                    self.spent[key] += time.perf_counter() - t0
         setattr(owner, name, timed)
 
 
@@ -63,14 +66,13 @@ def profile(env_id: str, resolution: tuple[int, int], episodes: int, water: str,
     for ep in range(episodes):
         obs, _ = env.reset(seed=100 + ep)
         policy.reset()
-        for k in list(clock.spent):
-            clock.spent[k] = 0.0 if steps == 0 else clock.spent[k]
         done = False
         while not done:
             action = policy.act(obs)
-            t0 = time.perf_counter()
+            clock.on, t0 = True, time.perf_counter()
             obs, _, term, trunc, _ = env.step(action)
             total += time.perf_counter() - t0
+            clock.on = False
             steps += 1
             done = term or trunc
     env.close()

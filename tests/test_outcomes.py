@@ -16,7 +16,7 @@ from workbench.arm import PlanarIK, load_arm
 from workbench.expert import perform, run_expert
 from workbench.scenes.catalogue import load_catalogue
 from workbench.tasks import TASKS
-from workbench.tasks.outcome import Outcome
+from workbench.tasks.outcome import Outcome, tilt_deg
 from workbench.tasks.take_spoon import OPEN
 from workbench.world import World
 
@@ -190,3 +190,28 @@ def test_rigid_body_water_judges_the_pours_as_multibody_water_did(world, monkeyp
     for seed in SEEDS[:4]:
         (ok_before, before), (ok_after, after) = shares[False, seed], shares[True, seed]
         assert ok_before == ok_after and abs(before - after) <= 0.05, (seed, shares[False, seed], shares[True, seed])
+
+
+def test_a_judges_cached_frame_and_tilt_read_what_the_full_reads_do(world):
+    """The stir judge reads the cup's and spoon's frames at every other physics step through LinkFrame (the
+    inertial offset read once) and tilt_deg without the rotation matrix: the numbers must be the full reads' own,
+    bit for bit, on bodies that move and tip."""
+    import math
+
+    from workbench.bullet import LinkFrame, link_frame, p
+
+    spec, _ = scene("stir", 1)
+    world.build(spec)
+    bc, seen = world.bc, 0
+    for body in world.bodies:
+        frame = LinkFrame(bc, body)
+        for k in range(3):
+            orn = bc.getQuaternionFromEuler((0.3 * k, -0.2 * k, 0.1))
+            bc.resetBasePositionAndOrientation(body, (0.1 * k, 0.2, 0.05 + 0.01 * k), orn)
+            bc.stepSimulation()
+            assert frame() == link_frame(bc, body)
+            _, q = frame()
+            z = np.array(p.getMatrixFromQuaternion(q)).reshape(3, 3)[:, 2]
+            assert tilt_deg(q) == math.degrees(math.acos(float(np.clip(z[2], -1.0, 1.0))))
+            seen += 1
+    assert seen >= 6 and tilt_deg(bc.getQuaternionFromEuler((0.5, 0, 0))) == pytest.approx(math.degrees(0.5))

@@ -53,11 +53,31 @@ def link_frame(bc: BulletClient, body: int) -> tuple[tuple[float, ...], tuple[fl
     return bc.multiplyTransforms(pos, orn, inv_pos, inv_orn)
 
 
+class LinkFrame:
+    """`link_frame` of one body, read at every physics step (a judge's): the body's inertial offset is fixed, so it is
+    read once and a read costs two PyBullet calls instead of four (the same numbers)."""
+
+    def __init__(self, bc: BulletClient, body: int) -> None:
+        info = bc.getDynamicsInfo(body, -1)
+        self.body = body
+        self._offset = bc.invertTransform(info[3], info[4])
+        self._pose, self._compose = bc.getBasePositionAndOrientation, bc.multiplyTransforms
+
+    def __call__(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        pos, orn = self._pose(self.body)
+        return self._compose(pos, orn, *self._offset)
+
+
 def in_frame(bc: BulletClient, body: int, points) -> np.ndarray:
     """(n, 3) world points in `body`'s link frame (`link_frame`): where they are relative to a cup, however it stands."""
-    pos, orn = link_frame(bc, body)
+    return to_frame(link_frame(bc, body), points)
+
+
+def to_frame(frame: tuple, points) -> np.ndarray:
+    """(n, 3) world points in the frame (position, quaternion) `frame`."""
+    pos, orn = frame
     rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
     return (np.asarray(points, dtype=float).reshape(-1, 3) - np.asarray(pos)) @ rot
 
 
-__all__ = ["p", "connect", "BulletClient", "quiet_fds", "link_frame", "in_frame"]
+__all__ = ["p", "connect", "BulletClient", "quiet_fds", "link_frame", "LinkFrame", "in_frame", "to_frame"]

@@ -76,9 +76,10 @@ def seconds(steps: int) -> float:
 
 
 def tilt_deg(orn) -> float:
-    """Angle in degrees between a body's z axis and the world's (0: upright)."""
-    z = np.asarray(_rotation(orn))[:, 2]
-    return math.degrees(math.acos(float(np.clip(z[2], -1.0, 1.0))))
+    """Angle in degrees between a body's z axis and the world's (0: upright): the rotation matrix's (2, 2) element,
+    read without building the matrix (a judge asks at every other physics step)."""
+    z = p.getMatrixFromQuaternion(orn)[8]
+    return math.degrees(math.acos(min(1.0, max(-1.0, z))))
 
 
 def _rotation(orn) -> np.ndarray:
@@ -87,7 +88,12 @@ def _rotation(orn) -> np.ndarray:
 
 def local_point(world: "World", body: int, xyz) -> np.ndarray:
     """A point fixed in `body`'s frame (its URDF origin), in world coordinates."""
-    pos, orn = link_frame(world.bc, body)
+    return point_in_world(link_frame(world.bc, body), xyz)
+
+
+def point_in_world(frame: tuple, xyz) -> np.ndarray:
+    """A point fixed in the frame (position, quaternion) `frame`, in world coordinates."""
+    pos, orn = frame
     return np.asarray(pos) + _rotation(orn) @ np.asarray(xyz, dtype=float)
 
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from workbench.arm import PlanarIK
-from workbench.bullet import link_frame
+from workbench.bullet import LinkFrame, to_frame
 from workbench.constants import PHYSICS_HZ
 from workbench.scenes.catalogue import Catalogue
 from workbench.scenes.sampler import Placed, Want
@@ -24,7 +24,7 @@ from workbench.tasks.base import (
     pitch_range,
     rim_target,
 )
-from workbench.tasks.outcome import Judge, Outcome, in_cup_frame, local_point, seconds, tilt_deg
+from workbench.tasks.outcome import Judge, Outcome, point_in_world, seconds, tilt_deg
 from workbench.tasks.registry import register_task
 from workbench.urdf import cup_urdf
 
@@ -115,7 +115,8 @@ class StirJudge(Judge):
         self.cup, self.spoon = world.bodies[0], world.bodies[-1]
         self.tip = (sg.bowl_offset + sg.bowl_radius, 0.0, -sg.handle[2] / 2 + sg.bowl_thickness / 2)
         self.radius = self.cup_spec.rim_diameter / 2 - g.wall - self.o.rim_margin
-        self.home = np.asarray(link_frame(world.bc, self.cup)[0])
+        self.cup_frame, self.spoon_frame = LinkFrame(world.bc, self.cup), LinkFrame(world.bc, self.spoon)
+        self.home = np.asarray(self.cup_frame()[0])
         self.start: int | None = None
         self.looks = self.ins = 0
         self.tilt = self.shift = 0.0
@@ -124,10 +125,11 @@ class StirJudge(Judge):
         super().step()
         if self.t % self.EVERY:
             return
-        pos, orn = link_frame(self.world.bc, self.cup)
+        cup = self.cup_frame()
+        pos, orn = cup
         self.tilt = max(self.tilt, tilt_deg(orn))
         self.shift = max(self.shift, float(np.linalg.norm(np.asarray(pos)[:2] - self.home[:2])))
-        tip = in_cup_frame(self.world, self.cup, local_point(self.world, self.spoon, self.tip))
+        tip = to_frame(cup, point_in_world(self.spoon_frame(), self.tip))[0]
         below = tip[2] < self.cup_spec.height
         if self.start is None and below:
             self.start = self.t

@@ -36,7 +36,6 @@ from workbench.analysis.studies.bc import POLICIES, BCStudy, plot_bc_vs_msrnet, 
 from workbench.analysis.studies.robustness import (  # noqa: E402
     MODEL_COLOURS,
     TEST_SETS,
-    merge_studies,
     model_label,
     plot_drops,
 )
@@ -355,6 +354,15 @@ def robustness_index(models: dict[str, tuple[int, int]]) -> dict:
             rows.append(row)
     return {"profile": "smoke", "radii": list(RADII), "rows": rows, "tests": {"clean": "runs/rb/test.hdf5"},
             "floor": {r: rate_counts(3, 30) for r in RADII}, "randomise": [["light", 1.0]]}
+
+
+def merge_studies(studies: dict[str, dict]) -> dict:
+    """Several robustness studies of the same test sets as one index for the figure: the first one's plain model
+    and floor, and each study's randomised model under its own label (the `studies` key)."""
+    first = next(iter(studies.values()))
+    rows = [r for r in first["rows"] if r["model"] == "plain"]
+    rows += [r | {"model": label} for label, index in studies.items() for r in index["rows"] if r["model"] == "randomised"]
+    return first | {"rows": rows}
 
 
 def test_the_robustness_figure_shows_both_radii_every_model_and_its_clean_level(tmp_path, figures):

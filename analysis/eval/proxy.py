@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from workbench.analysis.report.style import PALETTE
 from workbench.errors import WorkbenchError
 from workbench.tasks import PAPER_RADII_CM, TASKS
 
@@ -68,7 +69,7 @@ def format_proxy(rep: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-TASK_COLOURS = ("#2c6fbb", "#d9730d", "#4a9d5b", "#8e44ad", "#c0392b", "#7f7f7f")
+TASK_COLOURS = PALETTE
 
 
 def _kappa_curve(sweep: dict) -> tuple[np.ndarray, np.ndarray]:

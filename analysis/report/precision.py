@@ -7,9 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+from workbench.analysis.report.style import PALETTE
 from workbench.rates import wilson
 
-PRECISION_COLOURS = {"fp32": "#2c6fbb", "bf16": "#d9730d"}
+PRECISION_COLOURS = dict(zip(("fp32", "bf16"), PALETTE))
 Row = tuple[str, str, int, int, int]          # (label, e.g. "Pre-rate(4.5)"; precision; seed; k; n)
 
 

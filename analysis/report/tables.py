@@ -15,6 +15,7 @@ import numpy as np
 
 from workbench.analysis.eval.results import load_results
 from workbench.analysis.report.markdown import md_table
+from workbench.analysis.report.style import PALETTE, percent_bars
 from workbench.analysis.stats.compare import format_comparisons
 from workbench.errors import WorkbenchError
 from workbench.tasks import PAPER_RADIUS_KEYS
@@ -157,7 +158,7 @@ def format_report(runs: Path, fmt: str = "md") -> str:
     return text
 
 
-TEST_SET_COLOURS = ("#d9730d", "#2c6fbb", "#4a9d5b")
+TEST_SET_COLOURS = (PALETTE[1], PALETTE[0], PALETTE[2])      # the held-out set orange
 
 
 def _is_reference(label: str) -> bool:
@@ -203,14 +204,6 @@ def _draw_levels(ax, x: np.ndarray, t: dict, labels: list[str], col: str, colour
     return "ceiling" in drawn
 
 
-def _rate_bars(vals: list[dict | None]) -> tuple[np.ndarray, np.ndarray]:
-    """Rates in % (NaN where none) and their 95% interval's distances below and above."""
-    y = np.array([100 * v["rate"] if v and v["rate"] is not None else np.nan for v in vals])
-    err = np.array([[100 * (v["rate"] - v["ci95"][0]), 100 * (v["ci95"][1] - v["rate"])]
-                    if v and v["rate"] is not None else [0, 0] for v in vals]).T.reshape(2, len(vals))
-    return y, np.clip(err, 0, None)
-
-
 def _table_panel(ax, blocks: list[tuple[str, dict]], model_rows: list[dict], col: str, legend: bool) -> None:
     """One radius of one table: the paper's bar and ours on each test set per row, floors and the ceiling."""
     labels = [r["label"] for r in model_rows]
@@ -221,9 +214,10 @@ def _table_panel(ax, blocks: list[tuple[str, dict]], model_rows: list[dict], col
     ceiling = False
     for i, (_, t) in enumerate(blocks):
         rows = {r["label"]: r for r in t["rows"]}
-        y, err = _rate_bars([rows[lab]["ours"][col] if lab in rows else None for lab in labels])
+        y, below, above = percent_bars([rows[lab]["ours"][col] if lab in rows else None for lab in labels])
         colour = TEST_SET_COLOURS[i % len(TEST_SET_COLOURS)]
-        ax.bar(x - 0.4 + width * (i + 1.5), y, width, yerr=err, capsize=2, color=colour, label=f"ours: {t['test_set']}")
+        ax.bar(x - 0.4 + width * (i + 1.5), y, width, yerr=[below, above], capsize=2, color=colour,
+               label=f"ours: {t['test_set']}")
         ceiling |= _draw_levels(ax, x, t, labels, col, colour, legend)
     if not ceiling:                  # no ceiling run in the index: the criterion's own ceiling, 100%
         ax.axhline(100, color="k", ls="--", lw=1.1, label="ceiling (100%)" if legend else None)

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench.analysis.report.markdown import md_table
+from workbench.analysis.report.style import PALETTE, percent_bars
 from workbench.analysis.stats.compare import format_p, mcnemar_exact, paired_counts, paired_difference_ci
 from workbench.analysis.studies.profile_collections import Collections, StudyData
 from workbench.analysis.studies.scheduler import Job, Resources
@@ -276,16 +277,13 @@ def plot_failures(rollouts: dict, scenes: tuple[str, ...], count: int, out: Path
     return out
 
 
-POLICY_COLOURS = {"msrnet": "#2c6fbb", "bc": "#d9730d", "bc-told": "#4a9d5b"}
+POLICY_COLOURS = dict(zip(("msrnet", "bc", "bc-told"), PALETTE))
 
 
 def _success_series(index: dict, policy: str, scene: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A policy's task-done % at each count of one scene type, and the 95% interval's distances below and above."""
     rows = {r["demos_per_task"]: r["success"] for r in index["rows"] if r["policy"] == policy and r["scene"] == scene}
-    y = np.array([100 * rows[n]["rate"] if n in rows else np.nan for n in index["counts"]])
-    lo = np.array([100 * rows[n]["ci95"][0] if n in rows else np.nan for n in index["counts"]])
-    hi = np.array([100 * rows[n]["ci95"][1] if n in rows else np.nan for n in index["counts"]])
-    return y, np.clip(y - lo, 0, None), np.clip(hi - y, 0, None)
+    return percent_bars([rows.get(n) for n in index["counts"]])
 
 
 def plot_bc_vs_msrnet(index: dict, out: Path, data: str = "") -> Path:

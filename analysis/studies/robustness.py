@@ -18,6 +18,7 @@ import numpy as np
 
 from workbench.analysis.eval.results import load_results
 from workbench.analysis.report.markdown import md_table
+from workbench.analysis.report.style import PALETTE, percent_bars
 from workbench.analysis.stats.compare import compare, format_p
 from workbench.analysis.studies.profile_collections import Collections, StudyData
 from workbench.analysis.studies.scheduler import Job, Resources
@@ -244,7 +245,7 @@ def format_robustness(index: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-MODEL_COLOURS = ("#2c6fbb", "#d9730d", "#4a9d5b", "#8e44ad", "#7f7f7f")
+MODEL_COLOURS = PALETTE
 
 
 def model_label(index: dict, model: str) -> str:
@@ -257,26 +258,12 @@ def model_label(index: dict, model: str) -> str:
     return model
 
 
-def merge_studies(studies: dict[str, dict]) -> dict:
-    """Several robustness studies of the same test sets as one index for the figure: the first one's plain model
-    and floor, and each study's randomised model under its own label (the `studies` key)."""
-    first = next(iter(studies.values()))
-    rows = [r for r in first["rows"] if r["model"] == "plain"]
-    rows += [r | {"model": label} for label, index in studies.items() for r in index["rows"] if r["model"] == "randomised"]
-    return first | {"rows": rows}
-
-
 def _cell(rows: dict, key: str, radius: str, what: str) -> tuple[float, float, float]:
     """(value, below, above) in %/points of one model's rate ("pre_rate") or drop ("drop") on one set; NaN where the
     index has none (no bar), NaN errors where it has no interval (no error bar)."""
     v = (rows.get(key) or {}).get(what, {}).get(radius)
-    mid = None if not v else (v["rate"] if what == "pre_rate" else v["diff"])
-    if mid is None:
-        return np.nan, np.nan, np.nan
-    ci = v.get("ci95")
-    if not ci:
-        return 100 * mid, np.nan, np.nan
-    return 100 * mid, max(0.0, 100 * (mid - ci[0])), max(0.0, 100 * (ci[1] - mid))
+    mid, below, above = percent_bars([v], "rate" if what == "pre_rate" else "diff")
+    return float(mid[0]), float(below[0]), float(above[0])
 
 
 def _bars(ax, keys: list[str], rows: dict, radius: str, what: str, offset: float, width: float, colour: str,

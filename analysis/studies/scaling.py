@@ -18,6 +18,7 @@ import numpy as np
 from workbench.analysis.eval.floor import per_task_mean_results
 from workbench.analysis.eval.results import load_results
 from workbench.analysis.report.markdown import md_table
+from workbench.analysis.report.style import PALETTE, percent_bars
 from workbench.analysis.studies.plan import done_record
 from workbench.analysis.studies.scheduler import Job, Resources
 from workbench.analysis.studies.study import Evaluation, Plan, StudyRun, checkpoint_evaluation, run_study, start_study
@@ -163,11 +164,9 @@ def _near(x: np.ndarray, y: np.ndarray, at: float, to: float) -> tuple[float, fl
 def _series(index: dict, radius: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One radius's rates, interval bounds and floor in %, a value a count."""
     rows = index["rows"]
-    y = np.array([100 * r["pre_rate"][radius]["rate"] for r in rows])
-    lo = np.array([100 * r["pre_rate"][radius]["ci95"][0] for r in rows])
-    hi = np.array([100 * r["pre_rate"][radius]["ci95"][1] for r in rows])
-    floor = np.array([100 * r["floor"][radius]["rate"] for r in rows])
-    return y, lo, hi, floor
+    y, below, above = percent_bars([r["pre_rate"][radius] for r in rows])
+    floor = percent_bars([r["floor"][radius] for r in rows])[0]
+    return y, y - below, y + above, floor
 
 
 def plot_scaling(index: dict, path: Path) -> Path:
@@ -183,9 +182,9 @@ def plot_scaling(index: dict, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7.6, 4.4), layout="constrained")
     occupied: list[tuple[float, float]] = []
     span = (PAPER_SIZE, PAPER_SIZE * 1.4)                   # the label's width beside the line, in demos (log axis)
-    for radius, colour in zip(PAPER_RADIUS_KEYS, ("#d9730d", "#2c6fbb")):
+    for radius, colour in zip(PAPER_RADIUS_KEYS, (PALETTE[1], PALETTE[0])):
         y, lo, hi, floor = _series(index, radius)
-        ax.errorbar(x, y, yerr=np.clip([y - lo, hi - y], 0, None), marker="o", capsize=3, color=colour,
+        ax.errorbar(x, y, yerr=[y - lo, hi - y], marker="o", capsize=3, color=colour,
                     label=f"Pre-rate({radius} cm), 95% interval")
         ax.plot(x, floor, ls=":", color=colour, label=f"per-task-mean floor ({radius} cm)")
         occupied += [(_near(x, lo, *span)[0], _near(x, hi, *span)[1]), _near(x, floor, *span)]

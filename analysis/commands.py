@@ -16,31 +16,38 @@ from workbench.paths import require_folder
 from workbench.render import MISMATCH_HELP
 
 
-def register(sub) -> dict:
-    """Add the analysis subparsers to `sub`; returns name -> command function."""
-    add_evaluate_args(sub.add_parser("evaluate", help="score a checkpoint the paper's way; writes results.json"))
-    add_reproduce_args(sub.add_parser("reproduce", help="train and evaluate every model of Tables I-III (or another "
-                                                        "study)"))
-    add_scaling_args(sub.add_parser("scaling", help="MSRnet at several demos per task: Pre-rate against data scale"))
-    add_compare_args(sub.add_parser("compare", help="paired comparison of two results on the same test demos "
-                                                    "(McNemar)"))
-    add_tables_args(sub.add_parser("tables", help="Tables I-III beside the paper's numbers, and their figures"))
-    add_heatmap_args(sub.add_parser("heatmap", help="failure heatmap over the table from a results.json"))
+def register(sub, command: str | None = None) -> dict:
+    """Add the analysis subparsers to `sub`; returns name -> command function. Given the `command` being run (the
+    CLI passes it), only its flags are built: evaluate's and reproduce's import torch, seconds that `heatmap`,
+    `compare`, `tables` and `proxy` do not need."""
     from workbench.analysis.eval.proxy import add_proxy_args, cmd_proxy
 
-    add_proxy_args(sub.add_parser("proxy", help="the paper's criterion against physical success, from a closed-loop "
-                                                "results.json: 2x2 tables, kappa, the best-agreeing radius"))
-    return {"evaluate": cmd_evaluate, "reproduce": cmd_reproduce, "scaling": cmd_scaling, "compare": cmd_compare,
-            "tables": cmd_tables, "heatmap": cmd_heatmap, "proxy": cmd_proxy}
+    commands = {
+        "evaluate": ("score a checkpoint the paper's way; writes results.json", add_evaluate_args, cmd_evaluate),
+        "reproduce": ("train and evaluate every model of Tables I-III (or another study)", add_reproduce_args,
+                      cmd_reproduce),
+        "scaling": ("MSRnet at several demos per task: Pre-rate against data scale", add_scaling_args, cmd_scaling),
+        "compare": ("paired comparison of two results on the same test demos (McNemar)", add_compare_args,
+                    cmd_compare),
+        "tables": ("Tables I-III beside the paper's numbers, and their figures", add_tables_args, cmd_tables),
+        "heatmap": ("failure heatmap over the table from a results.json", add_heatmap_args, cmd_heatmap),
+        "proxy": ("the paper's criterion against physical success, from a closed-loop results.json: 2x2 tables, "
+                  "kappa, the best-agreeing radius", add_proxy_args, cmd_proxy),
+    }
+    for name, (help_text, add_args, _) in commands.items():
+        parser = sub.add_parser(name, help=help_text)
+        if command in (None, name):
+            add_args(parser)
+    return {name: fn for name, (_, _, fn) in commands.items()}
 
 
 def add_evaluate_args(e: argparse.ArgumentParser) -> None:
+    from workbench.recorders.hdf5 import READ_SPLITS
     from workbench.tasks import PAPER_RADII_CM, SCENE_CHOICES
-    from workbench.train.data import SPLITS
 
     e.add_argument("--checkpoint", type=Path, required=True)
     e.add_argument("--dataset", type=Path, help="the collection to score on (default: the dataset the checkpoint names)")
-    e.add_argument("--split", default="test", choices=SPLITS,
+    e.add_argument("--split", default="test", choices=READ_SPLITS,
                    help="a mask of the dataset, or all (a held-out test file, e.g. from `collect --seed 1000`)")
     e.add_argument("--scenes", choices=SCENE_CHOICES, default="all", help="the scene types scored")
     e.add_argument("--radii", type=positive(float), nargs="+", default=list(PAPER_RADII_CM), metavar="CM",

@@ -35,6 +35,8 @@ IMAGE_KEY = image_key(DEFAULT_CAMERAS[0])         # the paper's camera: every re
 # rendering (~60 ms a frame) is the cost of collection, so the cheaper level keeps it render-bound.
 IMAGE_COMPRESSION = {"compression": "gzip", "compression_opts": 1}
 SPLITS = ("train", "valid", "test")
+ALL = "all"                              # the split that is a whole file: a held-out test set
+READ_SPLITS = (*SPLITS, ALL)             # what a reader selects: a mask, or the whole file
 PER_FRAME = (IMAGE_KEY, "obs/joint_pos", "obs/tcp_pos", "obs/tcp_quat", "actions", "states", "rewards", "dones")
 DEMO_ATTRS = ("num_samples", "task", "task_name", "scene", "ep_meta")
 HASH_FRAMES = 16                         # frames read at a time when hashing: bounded memory at 640x480

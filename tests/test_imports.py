@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests.helpers import ROOT
 
 # the package and the sibling folders it holds as subpackages (workbench/analysis -> ../analysis, ...)
@@ -126,3 +128,15 @@ def test_a_network_imports_no_simulator_and_results_need_no_torch():
     assert "workbench.tasks.pour" not in tasks and "pybullet" not in tasks
     asked = loaded_after("from workbench.tasks import TASKS; list(TASKS)")
     assert "workbench.tasks.pour" in asked
+
+
+@pytest.mark.parametrize("command,flags", [("collect", ["--out", "x.hdf5"]), ("info", ["x.hdf5"]),
+                                           ("heatmap", ["--results", "r.json"]), ("compare", ["a.json", "b.json"]),
+                                           ("tables", ["--runs", "runs"]), ("evaluate", ["--checkpoint", "b.pt"])])
+def test_the_cli_builds_a_command_without_torch_where_its_flags_need_none(command, flags):
+    """Only the command being run has its flags built, an analysis command's too: torch's import is seconds that
+    `workbench heatmap` or `collect` would pay at every call just to parse (evaluate imports it when it runs)."""
+    loaded = loaded_after(f"from workbench.cli import build_parser; "
+                          f"assert build_parser({command!r}).parse_args({[command, *flags]!r}).command == {command!r}")
+    assert "torch" not in loaded
+    assert ("workbench.analysis.commands" in loaded) == (command in ("heatmap", "compare", "tables", "evaluate"))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import inspect
 import json
 import os
 import shlex
@@ -81,10 +82,20 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         return top
     for ep, register in plugins("workbench.commands", "command"):    # the analysis commands, and any plug-in's
         try:
-            COMMANDS.update(register(sub))
+            COMMANDS.update(_registered(register, sub, command))
         except Exception as e:                                  # a plug-in's fault: it alone is left out
             broken("workbench.commands", ep, "command", f"failed to register: {type(e).__name__}: {first_line(e)}")
     return top
+
+
+def _registered(register, sub, command: str | None) -> dict:
+    """A plug-in's commands. A `register` that takes `command` is told the one being run, so that it may build only
+    that command's flags; one that does not (the plain `register(sub)` a plug-in may keep) builds them all."""
+    try:
+        takes = "command" in inspect.signature(register).parameters
+    except (TypeError, ValueError):
+        takes = False
+    return register(sub, command=command) if takes else register(sub)
 
 
 def add_collect_args(c: argparse.ArgumentParser) -> None:

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import h5py
 import numpy as np
@@ -21,7 +23,7 @@ from torch.utils.data import Dataset
 from workbench.arm import load_arm
 from workbench.cameras import DEFAULT_CAMERAS, depth_key, image_key
 from workbench.errors import WorkbenchError
-from workbench.recorders.hdf5 import IMAGE_KEY, split_leaks
+from workbench.recorders.hdf5 import ALL, IMAGE_KEY, split_leaks
 from workbench.recorders.labels import label_problem, place_problem
 from workbench.recorders.meta import CHECKSUM_ATTR, DatasetMeta, demo_order
 from workbench.recorders.reading import READ_ERRORS, mask_names, open_dataset, unreadable
@@ -32,8 +34,6 @@ IMAGENET_STD = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
 REQUIRED = (IMAGE_KEY, "goal_joints")
 # depth (metres) to the scale of the normalised colours: the table lies 0.4-1.1 m from every camera
 DEPTH_MEAN, DEPTH_STD, DEPTH_MAX = 0.75, 0.25, 2.0
-ALL = "all"                      # the split that is a whole file: a held-out test set
-SPLITS = ("train", "valid", "test", ALL)
 LABEL_TOL = 1e-3                 # rad: a goal stored as float32 may sit a rounding outside the URDF limits
 
 
@@ -54,12 +54,12 @@ def _text(v) -> str:
     return v.decode() if isinstance(v, bytes) else str(v)
 
 
-def seen_identity(group: h5py.Group) -> tuple[str, str]:
+def seen_identity(group: h5py.Group | Mapping[str, Any]) -> tuple[str, str]:
     """(digest, key) of one demo: what a checkpoint records of its training demos so that evaluation can tell a
     seen demo from a held-out one. The digest catches a byte-identical copy; the key, from the per-attempt seed
     that (collection seed, task, scene, slot, attempt) determine, the same scene collected at another resolution.
     "" for what the demo does not carry (a file from before checksums, a demo without a seed)."""
-    a = group.attrs
+    a = group.attrs if isinstance(group, h5py.Group) else group      # a group, or its attributes already read
     digest = _text(a[CHECKSUM_ATTR]) if CHECKSUM_ATTR in a else ""
     if "seed" not in a or "task_name" not in a or "scene" not in a:
         return digest, ""
@@ -80,7 +80,8 @@ def select_demos(path: Path, split: str, scenes: str = "all", task: str | None =
         else:
             names = _mask(f, path, split)
         if scenes != "all":
-            names = [n for n in names if n in set(_mask(f, path, scenes))]
+            keep = set(_mask(f, path, scenes))
+            names = [n for n in names if n in keep]
         absent = [n for n in names if n not in present]
         if absent:
             more = f" and {len(absent) - 1} more" if len(absent) > 1 else ""
@@ -90,11 +91,12 @@ def select_demos(path: Path, split: str, scenes: str = "all", task: str | None =
         out = []
         for n in names:
             try:
-                attrs = f["data"][n].attrs
+                g = f["data"][n]
+                attrs = dict(g.attrs)          # each attribute read once: h5py reads one per access, the checks many
                 problem = label_problem(attrs) or (place_problem(attrs, places[n]) if n in places else None)
                 if problem is not None:
                     raise WorkbenchError(f"{path}: {n} {problem}; run `workbench verify {path}`")
-                sample = _sample(f["data"][n], n, path, task)
+                sample = _sample(g, attrs, n, path, task)
             except READ_ERRORS as exc:
                 raise unreadable(path, n, exc) from None
             if sample is not None:
@@ -126,24 +128,23 @@ def _mask(f: h5py.File, path: Path, key: str) -> list[str]:
         raise unreadable(path, f"mask/{key}", exc) from None
 
 
-def _sample(g: h5py.Group, name: str, path: Path, task: str | None) -> Sample | None:
-    """One demo's sample, or None when it is another task's."""
-    missing = [k for k in REQUIRED if k not in g] + [a for a in ("task_name", "scene", "ep_meta") if a not in g.attrs]
+def _sample(g: h5py.Group, attrs: Mapping[str, Any], name: str, path: Path, task: str | None) -> Sample | None:
+    """One demo's sample (`attrs`: its attributes, read and label-checked by the caller), or None when it is
+    another task's."""
+    missing = [k for k in REQUIRED if k not in g] + [a for a in ("task_name", "scene", "ep_meta") if a not in attrs]
     if missing:
         raise WorkbenchError(f"{path}: {name} lacks {', '.join(missing)}; not a workbench CM dataset")
-    if (problem := label_problem(g.attrs)) is not None:
-        raise WorkbenchError(f"{path}: {name} {problem}; run `workbench verify {path}`")
-    if task is not None and g.attrs["task_name"] != task:
+    if task is not None and attrs["task_name"] != task:
         return None
-    target, height = _goal(g, name, path)
-    return Sample(name, _text(g.attrs["task_name"]), _text(g.attrs["scene"]), target, height,
-                  int(g.attrs.get("slot", -1)), *seen_identity(g))
+    target, height = _goal(attrs, name, path)
+    return Sample(name, _text(attrs["task_name"]), _text(attrs["scene"]), target, height,
+                  int(attrs.get("slot", -1)), *seen_identity(attrs))
 
 
-def _goal(g: h5py.Group, name: str, path: Path) -> tuple[tuple[float, float, float], float]:
+def _goal(attrs: Mapping[str, Any], name: str, path: Path) -> tuple[tuple[float, float, float], float]:
     """The target and height rule of a demo's ep_meta, which validation scores against; bad ones in one line."""
     try:
-        meta = json.loads(g.attrs["ep_meta"])
+        meta = json.loads(attrs["ep_meta"])
         target, height = tuple(float(v) for v in meta["target_xyz"]), float(meta["height_ref"])
     except (json.JSONDecodeError, KeyError, TypeError, ValueError):
         raise WorkbenchError(f"{path}: {name} has an ep_meta without a readable target_xyz and height_ref") from None

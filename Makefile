@@ -20,26 +20,27 @@ $(STAMP): pyproject.toml setup.py
 	$(BIN)/python -m pip install -q termcolor psutil
 	touch $@
 
-# the whole loop on its small default: one MSRnet that learns *where* (the cpu profile at 160x120, 30 epochs, its
-# weights' moving average kept and scored: short runs end on the steep part of their curve, where the last weights
-# swing; docs/training.md), scored on a held-out test set beside the per-task-mean floor, and its heatmap. No water
-# in the pours (--water none): the quickstart scores the paper's criterion through FK, which needs no particles,
-# and the collection takes half the time. No synthetic clutter (--clutter 0): it trains for unseen distractors, and the
-# quickstart's scenes are simple; without it the 30-epoch run converges on every seed (docs/results.md, "The
-# quickstart's recipe"). fp32 and one thread pinned: the same arithmetic whatever the machine's core count (the
-# thread count changes the order of a convolution's sums: seed 0 scored 82.7% on one thread, 92.0% on two; four
-# seeds on one thread 80.0-86.7%, three on two 73.3-92.0%)
+# the whole loop on its small default: one MSRnet that learns *where* (the cpu profile at 160x120, 20 epochs at a
+# peak learning rate of 1e-3, its weights' moving average kept and scored: a short run at the profile's 2e-3 ends on
+# the steep part of its curve, where the last weights swing; docs/training.md), scored on a held-out test set beside
+# the per-task-mean floor, and its heatmap. No water in the pours (--water none): the quickstart scores the paper's
+# criterion through FK, which needs no particles, and the collection takes half the time. No synthetic clutter
+# (--clutter 0): it trains for unseen distractors, and the quickstart's scenes are simple. fp32 on two threads,
+# pinned: the same arithmetic on any machine of this kind with two cores or more (the thread count changes the order
+# of a convolution's sums); the recipe holds on one thread too (docs/results.md, "The quickstart's recipe")
 QS := out/quickstart
 QS_DATA := --scenes simple --resolution 160x120 --water none --quiet
-QS_TRAIN := --scenes simple --profile cpu --epochs 30 --ema 0.98 --clutter 0 --precision fp32
-QS_THREADS := OMP_NUM_THREADS=1
+QS_TRAIN := --scenes simple --profile cpu --epochs 20 --lr 1e-3 --ema 0.98 --clutter 0 --precision fp32
+QS_THREADS := OMP_NUM_THREADS=2
 quickstart: $(STAMP)
 	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 300 --out $(QS)/cm.hdf5
 	$(BIN)/workbench collect $(QS_DATA) --demos-per-task 50 --seed 1000 --out $(QS)/test.hdf5
-	$(QS_THREADS) $(BIN)/workbench train --dataset $(QS)/cm.hdf5 $(QS_TRAIN) --out $(QS)/msrnet --quiet
-	$(QS_THREADS) $(BIN)/workbench evaluate --checkpoint $(QS)/msrnet/best.pt --dataset $(QS)/test.hdf5 --split all --floor --out $(QS)/msrnet/eval_heldout
+	$(QS_THREADS) $(BIN)/workbench train --dataset $(QS)/cm.hdf5 $(QS_TRAIN) --out $(QS)/msrnet --overwrite --quiet
+	@# the evaluation computes mostly on one core: the contact sheet is drawn on the other meanwhile
+	$(BIN)/workbench show $(QS)/cm.hdf5 --out $(QS)/contact_sheet.png --gif $(QS)/demo.gif & shown=$$!; \
+	$(QS_THREADS) $(BIN)/workbench evaluate --checkpoint $(QS)/msrnet/best.pt --dataset $(QS)/test.hdf5 --split all --floor --out $(QS)/msrnet/eval_heldout; \
+	scored=$$?; wait $$shown && test $$scored = 0
 	$(BIN)/workbench heatmap --results $(QS)/msrnet/eval_heldout/results.json --out $(QS)/heatmap_msrnet.png
-	$(BIN)/workbench show $(QS)/cm.hdf5 --out $(QS)/contact_sheet.png --gif $(QS)/demo.gif
 	@echo "quickstart wrote everything under $(QS)/: the MSRnet run (msrnet/, its held-out results in eval_heldout/),"
 	@echo "its heatmap, contact_sheet.png and demo.gif"
 

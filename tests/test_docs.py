@@ -208,10 +208,17 @@ QUICKSTART = "The quickstart's recipe"
 
 
 def test_readmes_quickstart_figures_are_the_results_tables():
+    """The README's spread and printed figure are results.md's rows of the Makefile's recipe, at its thread count."""
+    make = (ROOT / "Makefile").read_text(encoding="utf-8")
+    threads = re.search(r"^QS_THREADS := OMP_NUM_THREADS=(\d+)$", make, re.M)
+    recipe = re.search(r"^QS_TRAIN := --scenes simple --profile cpu (.*) --precision fp32$", make, re.M)
+    assert threads and recipe, "the Makefile's QS_THREADS and QS_TRAIN"
     header, rows = table_under(RESULTS.read_text(encoding="utf-8"), QUICKSTART, "threads")
     col = "Pre-rate(4.5) %"
-    runs = [r for r in rows if dict(zip(header, r))["threads"] == "1" and "quickstart" in r[0]
-            and "on two threads" not in r[0]]
+    own = f"{recipe[1]} (the quickstart)"
+    assert any(r[0] == own for r in rows), f"results.md has no row {own!r} for the Makefile's recipe"
+    runs = [r for r in rows if r[0] in (own, "the quickstart")]
+    assert {dict(zip(header, r))["threads"] for r in runs} == {threads[1]}, "the quickstart's rows at its threads"
     rates = [float(dict(zip(header, r))[col].split()[0]) for r in runs]
     floor = pick(header, rows, {"recipe": "per-task-mean floor (same demos)"})[col]
     readme = README.read_text(encoding="utf-8")
@@ -222,9 +229,10 @@ def test_readmes_quickstart_figures_are_the_results_tables():
     mean = re.search(r"mean (?:about )?(\d+(?:\.\d)?)%", readme[m.start():m.start() + 300])
     assert mean and abs(float(mean[1]) - sum(rates) / len(rates)) <= 0.5, (mean and mean[0], rates)
     assert f"floor {floor.split()[0]}% [{floor.split('[')[1]}" in readme, f"README's quickstart floor is {floor}"
-    printed = pick(header, rows, {"recipe": "--epochs 30 --ema 0.98 --clutter 0 (the quickstart)", "seed": "0"})[col]
+    printed = pick(header, rows, {"recipe": own, "seed": "0"})[col]
     m = re.search(r"printed Pre-rate\(4\.5\) (\d+\.\d)% (\[[\d.]+, [\d.]+\])", readme)
     assert m and f"{m[1]} {m[2]}" == printed, f"README says make quickstart printed {m and m[0]!r}; results.md: {printed}"
+    assert recipe[1] in readme, f"the README names the quickstart's recipe as the Makefile runs it: {recipe[1]}"
 
 
 def test_every_results_section_opens_with_its_command_date_and_machine():

@@ -235,6 +235,10 @@ def test_ema_weights_are_what_the_checkpoint_predicts_with_and_resume_keeps_the_
     assert same_weights(straight["live_model"], sliced["live_model"])
     assert straight["ema"]["steps"] == sliced["ema"]["steps"] >= 3       # one update a step, counted across it
     assert not same_weights(straight["model"], straight["live_model"])   # the average is not the last step's weights
+    # the average never touches the training: the live weights are a run's without it, so one run with --ema pairs
+    # the average against the profile without it (docs/results.md, "The moving average at the cpu profile")
+    smoke(train_dataset, tmp_path / "plain", epochs=3)
+    assert same_weights(load_checkpoint(tmp_path / "plain" / "last.pt")["model"], straight["live_model"])
     # best.pt's `model` (what evaluate loads) is the average: its validation predictions are the recorded metrics
     best = load_checkpoint(tmp_path / "straight" / "best.pt")
     s = build(TrainConfig(dataset=str(train_dataset), out=str(tmp_path / "probe"), profile="smoke", ema=0.9))

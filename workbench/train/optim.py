@@ -27,7 +27,7 @@ def parameter_groups(model: nn.Module, recipe: Recipe) -> list[dict]:
 
 
 # torch's fused kernel (one over all 571 parameter tensors of the cpu profile's MSRnet: its AdamW step 8 ms instead of
-# 24, benchmarks/train_roofline.py) is not the default: the quickstart's 20-epoch MSRnet, same data and seed, scored
+# 24, benchmarks/train_roofline.py) is not the default: the 20-epoch MSRnet of an early quickstart, same data and seed, scored
 # Pre-rate(4.5) 58.7% with it against 82.7% with torch's per-tensor default (one seed each, docs/history.md). Its
 # update agrees with the default's to 1e-7 a step; a short run amplifies that, and the gain (1.05-1.16x) is not worth
 # an unexplained drop. make_optimizer(fused=True) keeps it for the roofline.

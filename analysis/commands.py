@@ -9,7 +9,7 @@ import argparse
 import json
 from pathlib import Path
 
-from workbench.cli_args import add_precision_arg, bounded, image_path, listing, nonneg_float, positive, seed
+from workbench.cli_args import Command, add_commands, add_precision_arg, bounded, image_path, listing, nonneg_float, positive, seed
 from workbench.collect.backends import BACKENDS
 from workbench.errors import WorkbenchError
 from workbench.paths import require_folder
@@ -22,7 +22,7 @@ def register(sub, command: str | None = None) -> dict:
     `compare`, `tables` and `proxy` do not need."""
     from workbench.analysis.eval.proxy import add_proxy_args, cmd_proxy
 
-    commands = {
+    commands: dict[str, Command] = {
         "evaluate": ("score a checkpoint the paper's way; writes results.json", add_evaluate_args, cmd_evaluate),
         "reproduce": ("train and evaluate every model of Tables I-III (or another study)", add_reproduce_args,
                       cmd_reproduce),
@@ -34,11 +34,7 @@ def register(sub, command: str | None = None) -> dict:
         "proxy": ("the paper's criterion against physical success, from a closed-loop results.json: 2x2 tables, "
                   "kappa, the best-agreeing radius", add_proxy_args, cmd_proxy),
     }
-    for name, (help_text, add_args, _) in commands.items():
-        parser = sub.add_parser(name, help=help_text)
-        if command in (None, name):
-            add_args(parser)
-    return {name: fn for name, (_, _, fn) in commands.items()}
+    return add_commands(sub, commands, command)
 
 
 def add_evaluate_args(e: argparse.ArgumentParser) -> None:

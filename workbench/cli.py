@@ -14,10 +14,11 @@ import os
 import shlex
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 from workbench.cli_args import (
+    Command,
+    add_commands,
     add_dataclass_flags,
     bounded,
     image_path,
@@ -49,7 +50,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _builtins() -> dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[..., int]]]:
+def _builtins() -> dict[str, Command]:
     """name -> (help, how its flags are added, its command function) of the built-in commands."""
     from workbench.envs.rollout import add_rollout_args, cmd_rollout
 
@@ -73,11 +74,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     top = _Parser(prog="workbench", description=__doc__)
     sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
     builtins = _builtins()
-    for name, (help_text, add_args, _) in builtins.items():
-        parser = sub.add_parser(name, help=help_text)
-        if command in (None, name):
-            add_args(parser)
-    COMMANDS.update({name: fn for name, (_, _, fn) in builtins.items()})
+    COMMANDS.update(add_commands(sub, builtins, command))
     if command in builtins:
         return top
     for ep, register in plugins("workbench.commands", "command"):    # the analysis commands, and any plug-in's

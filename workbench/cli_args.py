@@ -212,6 +212,21 @@ def config_kwargs(cls: type, args: Any) -> dict[str, Any]:
     return out
 
 
+# a command as a parser table holds it: (its --help line, how its flags are added, its function)
+Command = tuple[str, Callable[[argparse.ArgumentParser], None], Callable[..., int]]
+
+
+def add_commands(sub: Any, commands: dict[str, Command], command: str | None) -> dict[str, Callable[..., int]]:
+    """Add each of `commands` as a subparser of `sub`, with its flags only where it is the `command` being run (or
+    where none is named: `--help` lists them all): the others' flags may import torch, seconds a call for nothing.
+    Returns name -> command function."""
+    for name, (help_text, add_args, _) in commands.items():
+        parser = sub.add_parser(name, help=help_text)
+        if command in (None, name):
+            add_args(parser)
+    return {name: fn for name, (_, _, fn) in commands.items()}
+
+
 def add_precision_arg(p: argparse.ArgumentParser, default: str) -> None:
     from workbench.train.precision import PRECISIONS
 

@@ -65,17 +65,20 @@ def make(bc: BulletClient, cat: Catalogue, cup: CupSpec, arm: int) -> list[int]:
 def pour_into(bc: BulletClient, cat: Catalogue, ids: list[int], cup_body: int, cup: CupSpec) -> None:
     """Put the waiting particles `ids` into `cup_body` (a cup of spec `cup`, wherever it stands), at rest in their
     lattice at its bottom."""
-    pos, orn = link_frame(bc, cup_body)
-    for b, x in zip(ids, lattice(cat, cup, len(ids))):
-        bc.resetBasePositionAndOrientation(b, bc.multiplyTransforms(pos, orn, tuple(x), (0, 0, 0, 1))[0], (0, 0, 0, 1))
+    for b, at in zip(ids, _in_cup(bc, cat, cup_body, cup, len(ids))):
+        bc.resetBasePositionAndOrientation(b, at, (0, 0, 0, 1))
         bc.resetBaseVelocity(b, (0, 0, 0), (0, 0, 0))
 
 
 def spawn(bc: BulletClient, cat: Catalogue, cup_body: int, cup: CupSpec, arm: int) -> list[int]:
     """Fill `cup_body` (a cup of spec `cup`, wherever it stands) with new particles; their body ids."""
+    return _bodies(bc, cat, arm, _in_cup(bc, cat, cup_body, cup, particle_count(cat, cup)))
+
+
+def _in_cup(bc: BulletClient, cat: Catalogue, cup_body: int, cup: CupSpec, n: int) -> list:
+    """The world points of `n` particles' lattice at the bottom of `cup_body`, wherever it stands."""
     pos, orn = link_frame(bc, cup_body)
-    local = lattice(cat, cup, particle_count(cat, cup))
-    return _bodies(bc, cat, arm, [bc.multiplyTransforms(pos, orn, tuple(x), (0, 0, 0, 1))[0] for x in local])
+    return [bc.multiplyTransforms(pos, orn, tuple(x), (0, 0, 0, 1))[0] for x in lattice(cat, cup, n)]
 
 
 def _bodies(bc: BulletClient, cat: Catalogue, arm: int, world: list) -> list[int]:

@@ -126,7 +126,7 @@ def dataset_demos(path: Path, episodes: int, env_task: str | None, scene: str,
             if seen:
                 from workbench.train.data import seen_identity
 
-                ident = seen_identity(g.attrs)
+                ident = seen_identity(g)
             out.append((EpisodeSpec(len(out), int(g.attrs["seed"]), meta["scene"], meta["task"], name,
                                     tuple(float(v) for v in meta["target_xyz"]), g["actions"][()]), ident))
             if len(out) == episodes:

@@ -54,12 +54,12 @@ def _text(v) -> str:
     return v.decode() if isinstance(v, bytes) else str(v)
 
 
-def seen_identity(a: Mapping[str, Any]) -> tuple[str, str]:
+def seen_identity(group: h5py.Group | Mapping[str, Any]) -> tuple[str, str]:
     """(digest, key) of one demo: what a checkpoint records of its training demos so that evaluation can tell a
     seen demo from a held-out one. The digest catches a byte-identical copy; the key, from the per-attempt seed
     that (collection seed, task, scene, slot, attempt) determine, the same scene collected at another resolution.
-    "" for what the demo does not carry (a file from before checksums, a demo without a seed). `a`: the demo's
-    attributes (its group's `.attrs`, or a dict of them already read)."""
+    "" for what the demo does not carry (a file from before checksums, a demo without a seed)."""
+    a = group.attrs if isinstance(group, h5py.Group) else group      # a group, or its attributes already read
     digest = _text(a[CHECKSUM_ATTR]) if CHECKSUM_ATTR in a else ""
     if "seed" not in a or "task_name" not in a or "scene" not in a:
         return digest, ""
